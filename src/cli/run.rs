@@ -1,0 +1,117 @@
+//! `pipe run <pipeline>`.
+
+use std::io::IsTerminal as _;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use crate::cli::error::CliError;
+use crate::cli::progress::{Bars, Lines};
+use crate::cli::project::open;
+use crate::cli::{err_line, out};
+use crate::engine::{Observer, RunOptions, RunSummary, run as run_pipeline};
+
+#[derive(Debug, Args)]
+pub(crate) struct RunArgs {
+    /// The pipeline file, e.g. `pipelines/demo.yaml`.
+    pipeline: PathBuf,
+    /// Thread slots to fill at once (default: the number of cores).
+    #[arg(long, short)]
+    jobs: Option<usize>,
+    /// After a failure, keep starting instances that do not depend on it.
+    #[arg(long, short = 'k')]
+    keep_going: bool,
+    /// Override a param: `--set stage.param=value` (repeatable).
+    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
+    sets: Vec<String>,
+    /// Print the run summary as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Also write the JSON run summary to this file.
+    #[arg(long, value_name = "FILE")]
+    summary: Option<PathBuf>,
+    /// Plain lines instead of progress bars, and a line for every cached instance.
+    #[arg(long, short)]
+    verbose: bool,
+}
+
+pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> {
+    let project = open(&args.pipeline, cache, &args.sets)?;
+    let options = RunOptions {
+        jobs: args.jobs.unwrap_or(RunOptions::default().jobs).max(1),
+        keep_going: args.keep_going,
+    };
+    let tty = std::io::stderr().is_terminal() && !args.verbose;
+    let summary = if tty {
+        let bars = Bars::new();
+        let s = run_pipeline(
+            &project.pipeline,
+            &project.store,
+            &bars as &dyn Observer,
+            options,
+            Some(&project.reports),
+        );
+        bars.finish();
+        s?
+    } else {
+        let lines = Lines {
+            verbose: args.verbose,
+        };
+        run_pipeline(
+            &project.pipeline,
+            &project.store,
+            &lines,
+            options,
+            Some(&project.reports),
+        )?
+    };
+    let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
+    if let Some(path) = &args.summary {
+        std::fs::write(path, &json)?;
+    }
+    if args.json {
+        out(&(json + "\n"));
+    }
+    report(&summary);
+    if summary.ok {
+        Ok(())
+    } else {
+        Err(CliError::StageFailed(format!(
+            "{} of {} instances failed",
+            summary.counts.failed, summary.counts.total
+        )))
+    }
+}
+
+fn report(s: &RunSummary) {
+    let c = s.counts;
+    let mut parts = vec![format!("{} cached", c.cached), format!("{} ran", c.ran)];
+    if c.failed > 0 {
+        parts.push(format!("{} failed", c.failed));
+    }
+    if c.skipped > 0 {
+        parts.push(format!("{} skipped", c.skipped));
+    }
+    if c.not_run > 0 {
+        parts.push(format!("{} not run", c.not_run));
+    }
+    err_line(&format!(
+        "{}: {} instances: {} in {:.2}s",
+        s.pipeline,
+        c.total,
+        parts.join(", "),
+        s.elapsed_s
+    ));
+    for i in s.instances.iter().filter(|i| i.error.is_some()) {
+        err_line(&format!(
+            "\nerror in `{}`:\n  {}",
+            i.name,
+            i.error.as_deref().unwrap_or_default().replace('\n', "\n  ")
+        ));
+    }
+    if c.failed > 0 && !s.instances.is_empty() {
+        err_line(&format!(
+            "\nhint: fix the failure and run again: finished results are kept, so only the failed and skipped instances rerun"
+        ));
+    }
+}

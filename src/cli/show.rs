@@ -1,0 +1,91 @@
+//! `pipe show <pipeline> <instance>`: the record behind an instance's result, its inputs,
+//! its output files and its log.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use crate::cli::error::CliError;
+use crate::cli::out;
+use crate::cli::project::open;
+use crate::engine::{PlanStatus, ReadOnly, Store, plan, store::Manifest};
+
+#[derive(Debug, Args)]
+pub(crate) struct ShowArgs {
+    /// The pipeline file.
+    pipeline: PathBuf,
+    /// The instance, e.g. `train[alpha=0.2]`.
+    instance: String,
+    /// Override a param: `--set stage.param=value` (repeatable).
+    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
+    sets: Vec<String>,
+}
+
+pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError> {
+    let project = open(&args.pipeline, cache, &args.sets)?;
+    let Some(index) = project.pipeline.instance(&args.instance) else {
+        return Err(CliError::Usage(format!(
+            "no instance `{}` in `{}`\n\nhint: `pipe plan {}` lists them",
+            args.instance,
+            args.pipeline.display(),
+            args.pipeline.display()
+        )));
+    };
+    let store = ReadOnly(project.store.clone());
+    let journal = project.store.journal(&project.pipeline.file)?;
+    let p = plan(&project.pipeline, &store, journal.as_ref())?;
+    let entry = &p.entries[index];
+    let mut text = format!("instance  {}\nstage     {}\n", entry.name, entry.stage);
+    let inst = &project.pipeline.instances[index];
+    let _ = writeln!(text, "kind      {} (v{})", inst.kind, inst.version);
+    let _ = writeln!(text, "params    {}", inst.params);
+    for (name, b) in &inst.inputs {
+        let names: Vec<&str> = b
+            .instances
+            .iter()
+            .map(|&u| project.pipeline.instances[u].name.as_str())
+            .collect();
+        let _ = writeln!(text, "input     {name} ← {}", names.join(", "));
+    }
+    let record = match (entry.status, entry.fingerprint) {
+        (PlanStatus::Cached, Some(fp)) => store.record(&fp)?,
+        _ => None,
+    };
+    let Some(r) = record else {
+        let _ = writeln!(text, "\nno result in the cache: a run would compute it");
+        for reason in &entry.reasons {
+            let _ = writeln!(text, "  - {reason}");
+        }
+        out(&text);
+        return Ok(());
+    };
+    let _ = writeln!(text, "fingerprint {}", r.fingerprint);
+    let _ = writeln!(
+        text,
+        "outputs   {} ({})",
+        r.outputs,
+        project
+            .store
+            .root()
+            .join("views")
+            .join(r.outputs.to_hex())
+            .display()
+    );
+    let _ = writeln!(
+        text,
+        "ran       on {} with pipe {}, {:.2}s, started at unix time {}",
+        r.host, r.pipe_version, r.duration_s, r.started_unix
+    );
+    let manifest: Manifest = serde_json::from_slice(&store.read_blob(&r.outputs)?)
+        .map_err(|e| CliError::Internal(e.into()))?;
+    let _ = writeln!(text, "\nfiles:");
+    for (path, f) in &manifest.files {
+        let _ = writeln!(text, "  {path}  {} bytes  {}", f.size, f.digest.short());
+    }
+    let log = store.read_blob(&r.log)?;
+    let _ = writeln!(text, "\nlog ({} bytes):", log.len());
+    text.push_str(&String::from_utf8_lossy(&log));
+    out(&text);
+    Ok(())
+}

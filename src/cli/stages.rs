@@ -1,0 +1,55 @@
+//! `pipe stages`: every kind this build knows, with its inputs and params.
+
+use std::fmt::Write as _;
+
+use clap::Args;
+
+use crate::cli::error::CliError;
+use crate::cli::out;
+use crate::stages::registry;
+
+#[derive(Debug, Args)]
+pub(crate) struct StagesArgs {
+    /// Print as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
+    let r = registry();
+    if args.json {
+        let kinds: Vec<serde_json::Value> = r
+            .kinds()
+            .map(|k| {
+                serde_json::json!({
+                    "kind": k.kind,
+                    "version": k.version,
+                    "doc": k.doc,
+                    "params": k.fields,
+                    "inputs": k.inputs.iter().map(|i| serde_json::json!({"name": i.name, "many": i.many, "doc": i.doc})).collect::<Vec<_>>(),
+                    "any_inputs": k.any_inputs,
+                    "publish": k.publish,
+                })
+            })
+            .collect();
+        out(&(serde_json::to_string_pretty(&kinds).expect("kinds serialize") + "\n"));
+        return Ok(());
+    }
+    let mut text = String::new();
+    for k in r.kinds() {
+        let _ = writeln!(text, "{} (v{})\n  {}", k.kind, k.version, k.doc);
+        if !k.fields.is_empty() {
+            let _ = writeln!(text, "  params: {}", k.fields.join(", "));
+        }
+        for i in k.inputs {
+            let how = if i.many { "gathers" } else { "reads" };
+            let _ = writeln!(text, "  input `{}` ({how}): {}", i.name, i.doc);
+        }
+        if k.any_inputs {
+            let _ = writeln!(text, "  inputs: any names");
+        }
+        text.push('\n');
+    }
+    out(&text);
+    Ok(())
+}

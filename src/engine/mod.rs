@@ -1,0 +1,31 @@
+//! The generic engine: pipeline file → validated [`Pipeline`] → instances keyed by
+//! [`Fingerprint`] → [`Store`] → scheduler → [`Event`]s and a [`RunSummary`].
+//!
+//! It never names a pendulum: kinds come in through a [`StageRegistry`], and the engine
+//! never prints (the CLI renders [`Event`]s).
+#![warn(missing_docs)]
+
+mod events;
+mod executor;
+mod field_names;
+mod fingerprint;
+mod instance_key;
+pub mod pipeline;
+mod plan;
+mod registry;
+mod run;
+mod scheduler;
+mod stage;
+pub mod store;
+mod summary;
+
+pub use events::{Event, Observer, Silent};
+pub use fingerprint::{Digest, Fingerprint, GatheredKey, InputKey, KeyComponents};
+pub use pipeline::{Binding, Instance, Override, Pipeline, PipelineError, StageDef, load};
+pub use plan::{Plan, PlanEntry, PlanStatus, plan};
+pub use registry::{DynStage, KindInfo, ParamsError, StageRegistry};
+pub use run::{publish, run};
+pub use scheduler::RunOptions;
+pub use stage::{InputArtifact, InputDecl, ParamIssue, Resources, Stage, StageContext};
+pub use store::{LocalStore, ReadOnly, Store, StoreError};
+pub use summary::{Counts, InstanceResult, RunSummary, Status};

@@ -1,0 +1,383 @@
+//! A stage's `matrix:`: axes whose cartesian product (one `zip:` group moving together as
+//! one axis, `exclude:` entries removed, `include:` entries added) gives its instances.
+//!
+//! ```yaml
+//! matrix:
+//!   alpha: [0, 0.2, 0.5]          # an axis binds the param of the same name
+//!   lambda: [1, 10]
+//!   zip: { seed: [1, 2], data_seed: [11, 12] }   # move together: (1, 11), (2, 12)
+//!   exclude: [{ alpha: 0, lambda: 10 }]          # drops every row that matches
+//!   include: [{ alpha: 0.99, lambda: 1, seed: 1, data_seed: 11 }]   # a full row
+//! ```
+//! An axis name is a param path (`grid.theta` binds a nested param). Every row has the same
+//! axes, so instance names and fan-out stay unambiguous.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use crate::engine::pipeline::problem::{Problem, did_you_mean};
+use crate::engine::pipeline::yaml::{Loc, Node, Value};
+
+/// One row: axis name → value.
+pub(crate) type Row = BTreeMap<String, serde_json::Value>;
+
+/// A parsed `matrix:` block.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Matrix {
+    axes: Vec<(String, Vec<serde_json::Value>)>,
+    zip: Vec<(String, Vec<serde_json::Value>)>,
+    include: Vec<Row>,
+    exclude: Vec<Row>,
+    pub(crate) loc: Loc,
+}
+
+impl Matrix {
+    /// The axis names (own axes; every row has exactly these).
+    pub(crate) fn axis_names(&self) -> BTreeSet<&str> {
+        let mut names: BTreeSet<&str> = self
+            .axes
+            .iter()
+            .chain(&self.zip)
+            .map(|(n, _)| n.as_str())
+            .collect();
+        if names.is_empty()
+            && let Some(first) = self.include.first()
+        {
+            names = first.keys().map(String::as_str).collect();
+        }
+        names
+    }
+
+    /// The rows, in order: product (first axis slowest), then includes.
+    pub(crate) fn rows(&self) -> Vec<Row> {
+        let mut rows: Vec<Row> = if self.axes.is_empty() && self.zip.is_empty() {
+            Vec::new()
+        } else {
+            vec![Row::new()]
+        };
+        for (name, values) in &self.axes {
+            rows = rows
+                .iter()
+                .flat_map(|r| {
+                    values.iter().map(move |v| {
+                        let mut r = r.clone();
+                        r.insert(name.clone(), v.clone());
+                        r
+                    })
+                })
+                .collect();
+        }
+        if let Some((_, first)) = self.zip.first() {
+            rows = rows
+                .iter()
+                .flat_map(|r| {
+                    (0..first.len()).map(move |i| {
+                        let mut r = r.clone();
+                        for (name, values) in &self.zip {
+                            r.insert(name.clone(), values[i].clone());
+                        }
+                        r
+                    })
+                })
+                .collect();
+        }
+        rows.retain(|r| {
+            !self
+                .exclude
+                .iter()
+                .any(|e| e.iter().all(|(k, v)| r.get(k) == Some(v)))
+        });
+        for inc in &self.include {
+            if !rows.contains(inc) {
+                rows.push(inc.clone());
+            }
+        }
+        rows
+    }
+}
+
+/// Parses `node`; `fields` are the kind's params, which axes must bind.
+pub(crate) fn parse_matrix(
+    node: &Node,
+    fields: &[&str],
+    kind: &str,
+    problems: &mut Vec<Problem>,
+) -> Option<Matrix> {
+    let Some(entries) = node.as_map() else {
+        problems.push(
+            Problem::new(
+                node.loc,
+                format!("`matrix` must be a mapping, found {}", node.describe()),
+            )
+            .hint("write `matrix: { alpha: [0, 0.2, 0.5] }`"),
+        );
+        return None;
+    };
+    let before = problems.len();
+    let mut m = Matrix {
+        loc: node.loc,
+        ..Matrix::default()
+    };
+    let mut include = Vec::new();
+    let mut exclude = Vec::new();
+    for (key, value) in entries {
+        match key.name.as_str() {
+            "include" => include.extend(read_rows(value, "include", problems)),
+            "exclude" => exclude.extend(read_rows(value, "exclude", problems)),
+            "zip" => {
+                let Some(zip) = value.as_map() else {
+                    problems.push(Problem::new(
+                        value.loc,
+                        format!(
+                            "`zip` maps axis names to equally long lists, found {}",
+                            value.describe()
+                        ),
+                    ));
+                    continue;
+                };
+                for (k, v) in zip {
+                    if let Some(values) = read_axis(&k.name, k.loc, v, fields, kind, problems) {
+                        m.zip.push((k.name.clone(), values));
+                    }
+                }
+                let lens: BTreeSet<usize> = m.zip.iter().map(|(_, v)| v.len()).collect();
+                if lens.len() > 1 {
+                    problems.push(
+                        Problem::new(value.loc, "the axes under `zip` have different lengths")
+                            .hint("zipped axes move together, so each needs the same number of values"),
+                    );
+                }
+            }
+            _ => {
+                if let Some(values) = read_axis(&key.name, key.loc, value, fields, kind, problems) {
+                    m.axes.push((key.name.clone(), values));
+                }
+            }
+        }
+    }
+    let all: BTreeSet<String> = m
+        .axes
+        .iter()
+        .chain(&m.zip)
+        .map(|(n, _)| n.clone())
+        .collect();
+    if all.len() < m.axes.len() + m.zip.len() {
+        problems.push(Problem::new(
+            node.loc,
+            "an axis appears both as an axis and under `zip`",
+        ));
+    }
+    for (loc, row) in &exclude {
+        for k in row.keys() {
+            if !all.contains(k) {
+                problems.push(
+                    Problem::new(*loc, format!("`exclude` names `{k}`, which is not an axis"))
+                        .maybe_hint(did_you_mean(k, all.iter().map(String::as_str))),
+                );
+            }
+        }
+    }
+    let first_keys: Option<BTreeSet<String>> = if all.is_empty() {
+        include
+            .first()
+            .map(|(_, r): &(Loc, Row)| r.keys().cloned().collect())
+    } else {
+        Some(all.clone())
+    };
+    for (loc, row) in &include {
+        let keys: BTreeSet<String> = row.keys().cloned().collect();
+        if Some(&keys) != first_keys.as_ref() {
+            let want = first_keys
+                .iter()
+                .flatten()
+                .map(|k| format!("`{k}`"))
+                .collect::<Vec<_>>();
+            problems.push(
+                Problem::new(
+                    *loc,
+                    "an `include` entry must give every axis of the matrix",
+                )
+                .hint(format!("give exactly {}", want.join(", "))),
+            );
+        }
+        for k in row.keys() {
+            if !binds(k, fields) {
+                problems.push(axis_binds_nothing(k, *loc, fields, kind));
+            }
+        }
+    }
+    m.include = include.into_iter().map(|(_, r)| r).collect();
+    m.exclude = exclude.into_iter().map(|(_, r)| r).collect();
+    if problems.len() > before {
+        return None;
+    }
+    if m.rows().is_empty() {
+        problems.push(
+            Problem::new(node.loc, "the matrix has no rows")
+                .hint("`exclude` removed every combination, or the matrix has no axes"),
+        );
+        return None;
+    }
+    Some(m)
+}
+
+fn binds(axis: &str, fields: &[&str]) -> bool {
+    let head = axis.split('.').next().unwrap_or(axis);
+    fields.contains(&head)
+}
+
+fn axis_binds_nothing(axis: &str, loc: Loc, fields: &[&str], kind: &str) -> Problem {
+    let hint = did_you_mean(axis, fields.iter().copied()).unwrap_or_else(|| {
+        format!(
+            "an axis sets the param of its name; kind `{kind}` has params {}",
+            fields
+                .iter()
+                .map(|f| format!("`{f}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    });
+    Problem::new(
+        loc,
+        format!("matrix axis `{axis}` binds no param of kind `{kind}`"),
+    )
+    .hint(hint)
+}
+
+fn read_axis(
+    name: &str,
+    loc: Loc,
+    value: &Node,
+    fields: &[&str],
+    kind: &str,
+    problems: &mut Vec<Problem>,
+) -> Option<Vec<serde_json::Value>> {
+    if !binds(name, fields) {
+        problems.push(axis_binds_nothing(name, loc, fields, kind));
+        return None;
+    }
+    let Value::Seq(items) = &value.value else {
+        problems.push(
+            Problem::new(
+                value.loc,
+                format!(
+                    "matrix axis `{name}` must be a list of values, found {}",
+                    value.describe()
+                ),
+            )
+            .hint(format!("write `{name}: [a, b, c]`")),
+        );
+        return None;
+    };
+    if items.is_empty() {
+        problems.push(Problem::new(
+            value.loc,
+            format!("matrix axis `{name}` has no values"),
+        ));
+        return None;
+    }
+    let mut values = Vec::new();
+    for item in items {
+        if !is_scalar(item) {
+            problems.push(Problem::new(
+                item.loc,
+                format!("matrix values are scalars, found {}", item.describe()),
+            ));
+            return None;
+        }
+        let v = item.to_json();
+        if values.contains(&v) {
+            problems.push(Problem::new(
+                item.loc,
+                format!("matrix axis `{name}` lists `{v}` twice"),
+            ));
+            return None;
+        }
+        values.push(v);
+    }
+    Some(values)
+}
+
+fn is_scalar(n: &Node) -> bool {
+    matches!(
+        n.value,
+        Value::Bool(_) | Value::Int(_) | Value::Float(_) | Value::Str(_)
+    )
+}
+
+fn read_rows(node: &Node, what: &str, problems: &mut Vec<Problem>) -> Vec<(Loc, Row)> {
+    let Value::Seq(items) = &node.value else {
+        problems.push(Problem::new(
+            node.loc,
+            format!("`{what}` is a list of mappings, found {}", node.describe()),
+        ));
+        return Vec::new();
+    };
+    let mut rows = Vec::new();
+    for item in items {
+        let Some(entries) = item.as_map() else {
+            problems.push(Problem::new(
+                item.loc,
+                format!(
+                    "an `{what}` entry is a mapping of axis to value, found {}",
+                    item.describe()
+                ),
+            ));
+            continue;
+        };
+        let mut row = Row::new();
+        for (k, v) in entries {
+            if !is_scalar(v) {
+                problems.push(Problem::new(
+                    v.loc,
+                    format!("matrix values are scalars, found {}", v.describe()),
+                ));
+                continue;
+            }
+            row.insert(k.name.clone(), v.to_json());
+        }
+        rows.push((item.loc, row));
+    }
+    rows
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::pipeline::yaml::parse;
+
+    fn rows(text: &str) -> Vec<Row> {
+        let node = parse(text).unwrap();
+        let mut problems = Vec::new();
+        let m = parse_matrix(&node, &["a", "b", "c"], "k", &mut problems);
+        assert!(problems.is_empty(), "{problems:?}");
+        m.unwrap().rows()
+    }
+
+    #[test]
+    fn product_is_cartesian_and_ordered() {
+        let r = rows("{a: [1, 2, 3], b: [x, y, z, w]}");
+        assert_eq!(r.len(), 12);
+        assert_eq!(r[0]["a"], 1);
+        assert_eq!(r[1]["b"], "y");
+    }
+
+    #[test]
+    fn zip_include_exclude() {
+        let r = rows(
+            "{a: [1, 2], zip: {b: [1, 2], c: [3, 4]}, exclude: [{a: 1, b: 2}], include: [{a: 9, b: 9, c: 9}]}",
+        );
+        assert_eq!(r.len(), 4);
+        assert!(r.iter().all(|row| row.len() == 3));
+        assert!(!r.iter().any(|row| row["a"] == 1 && row["b"] == 2));
+        assert_eq!(r[3]["a"], 9);
+    }
+
+    #[test]
+    fn axes_that_bind_nothing_are_reported() {
+        let node = parse("{alfa: [1]}").unwrap();
+        let mut problems = Vec::new();
+        assert!(parse_matrix(&node, &["alpha"], "k", &mut problems).is_none());
+        assert_eq!(problems.len(), 1);
+        assert!(problems[0].message.contains("binds no param"));
+    }
+}

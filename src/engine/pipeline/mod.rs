@@ -1,0 +1,141 @@
+//! Pipelines: a YAML file → a validated [`Pipeline`] of stage instances in dependency order.
+//!
+//! `load` is the one step from file to model (syntax, fields, kinds, params, inputs, cycles,
+//! matrices: every problem reported at once); after it nothing re-checks. Sweeps are
+//! expanded here, so the graph, the scheduler and the store only ever see plain instances.
+
+mod expand;
+mod load;
+mod matrix;
+mod problem;
+mod yaml;
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+pub use load::{Override, load};
+pub use problem::Problem;
+pub use yaml::Loc;
+
+pub(crate) use problem::Problems;
+
+use crate::engine::registry::DynStage;
+use crate::engine::stage::Resources;
+
+/// A validated pipeline: its instances in dependency order (every input precedes its
+/// consumer).
+pub struct Pipeline {
+    /// The file as given on the command line.
+    pub file: PathBuf,
+    /// The folder holding it (commands and paths in params resolve against it).
+    pub dir: PathBuf,
+    /// The file's stem, e.g. `pendulum` for `pipelines/pendulum.yaml`.
+    pub name: String,
+    /// Stages in dependency order.
+    pub stages: Vec<StageDef>,
+    /// Instances in dependency order.
+    pub instances: Vec<Instance>,
+}
+
+/// One stage of the file (before sweeps expand it).
+#[derive(Clone, Debug)]
+pub struct StageDef {
+    /// The YAML key.
+    pub id: String,
+    /// Its kind.
+    pub kind: String,
+    /// Whether its outputs are copied under `reports/` after a successful run.
+    pub publish: bool,
+    /// Where it is declared.
+    pub loc: Loc,
+    /// Indices of its instances in [`Pipeline::instances`].
+    pub instances: Vec<usize>,
+}
+
+/// One schedulable unit: a stage with one set of matrix values.
+pub struct Instance {
+    /// `train[alpha=0.2,lambda=1]`, or the stage id when it has no matrix values.
+    pub name: String,
+    /// Index into [`Pipeline::stages`].
+    pub stage: usize,
+    /// Its kind.
+    pub kind: String,
+    /// The kind's code version.
+    pub version: u32,
+    /// Its matrix values, own and inherited.
+    pub axes: BTreeMap<String, serde_json::Value>,
+    /// The fully resolved params (what is hashed).
+    pub params: serde_json::Value,
+    /// What it reserves from the scheduler.
+    pub resources: Resources,
+    /// Input name → the instances bound to it.
+    pub inputs: BTreeMap<String, Binding>,
+    pub(crate) stage_impl: Arc<dyn DynStage>,
+}
+
+impl Instance {
+    /// Every instance this one reads, without repeats.
+    pub fn deps(&self) -> Vec<usize> {
+        let mut deps: Vec<usize> = self
+            .inputs
+            .values()
+            .flat_map(|b| b.instances.iter().copied())
+            .collect();
+        deps.sort_unstable();
+        deps.dedup();
+        deps
+    }
+}
+
+/// The instances bound to one input.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Binding {
+    /// Whether the input gathers (a list) rather than takes one result.
+    pub many: bool,
+    /// Indices into [`Pipeline::instances`], ordered by their matrix values.
+    pub instances: Vec<usize>,
+}
+
+impl Pipeline {
+    /// The instance called `name`.
+    pub fn instance(&self, name: &str) -> Option<usize> {
+        self.instances.iter().position(|i| i.name == name)
+    }
+
+    /// Every instance that (transitively) reads instance `root`, in dependency order.
+    pub fn descendants(&self, root: usize) -> Vec<usize> {
+        let mut hit = vec![false; self.instances.len()];
+        hit[root] = true;
+        let mut out = Vec::new();
+        for (i, inst) in self.instances.iter().enumerate().skip(root + 1) {
+            if inst.deps().iter().any(|&d| hit[d]) {
+                hit[i] = true;
+                out.push(i);
+            }
+        }
+        out
+    }
+}
+
+/// A pipeline file that could not be read or is not valid.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// The file could not be read.
+    #[error("failed to read pipeline `{}`", file.display())]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file has mistakes; every one found is listed.
+    #[error("{}", Problems { file: &file.display().to_string(), problems })]
+    Invalid {
+        /// The file.
+        file: PathBuf,
+        /// Every problem, in file order.
+        problems: Vec<Problem>,
+    },
+}

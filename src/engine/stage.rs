@@ -1,0 +1,189 @@
+//! The seam between the engine and the domain: the [`Stage`] trait stage authors implement,
+//! and the [`StageContext`] through which a running stage reads its inputs, writes its
+//! outputs and reports progress.
+//!
+//! A stage never touches the store, the terminal or another stage's files: it reads the
+//! folders `ctx.input(..)` hands it and writes under `ctx.out_dir()`. The engine publishes
+//! what it wrote only if `run` returns `Ok`.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, bail};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+/// A kind of work a pipeline can schedule, such as `risk.solve` or `command`.
+///
+/// The implementing type *is* the parameter block: the engine deserializes a stage's
+/// `params:` (unknown fields are errors, so mark the struct `deny_unknown_fields`) into
+/// `Self` and hashes `Self`'s serialization into the fingerprint. So everything that changes
+/// the outputs must be a field, or a bump of `VERSION`: never the environment, the clock or
+/// an unseeded RNG.
+pub trait Stage: Serialize + DeserializeOwned + Send + Sync + 'static {
+    /// The `kind:` name used in pipeline files: `<area>.<file>`.
+    const KIND: &'static str;
+    /// Bump when the code changes what this stage writes for the same params and inputs.
+    const VERSION: u32;
+    /// One line for `pipe stages`.
+    const DOC: &'static str;
+    /// The inputs this kind reads; pipeline files bind each under `inputs:`.
+    const INPUTS: &'static [InputDecl] = &[];
+    /// Kinds such as `command` take whatever inputs a pipeline binds.
+    const ANY_INPUTS: bool = false;
+    /// Report kinds set this: their outputs are copied under `reports/` after a run.
+    const PUBLISH: bool = false;
+
+    /// Checks param values beyond their types (ranges, ordering, finiteness). Each issue
+    /// names the param's path, e.g. `grid.theta`.
+    fn validate(&self) -> Vec<ParamIssue> {
+        Vec::new()
+    }
+
+    /// Thread slots and exclusive resources this stage needs; a pipeline's `resources:`
+    /// block overrides it.
+    fn resources(&self) -> Resources {
+        Resources::default()
+    }
+
+    /// Reads `ctx.input(..)`, writes under `ctx.out_dir()`.
+    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()>;
+}
+
+/// One input a kind declares.
+#[derive(Clone, Copy, Debug)]
+pub struct InputDecl {
+    /// The name bound under `inputs:`.
+    pub name: &'static str,
+    /// `true` when the stage gathers every instance of the bound stage (an aggregating
+    /// input); `false` when it takes exactly one and fans out with a matrixed upstream.
+    pub many: bool,
+    /// One line for `pipe stages`.
+    pub doc: &'static str,
+}
+
+/// A param value that fits its type but not its meaning.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParamIssue {
+    /// Dotted path below `params`, e.g. `alpha` or `grid.theta`.
+    pub path: String,
+    /// What is wrong, e.g. "must be in [-1, 1], got 1.5".
+    pub message: String,
+}
+
+impl ParamIssue {
+    /// An issue with the param at `path`.
+    pub fn new(path: impl Into<String>, message: impl Into<String>) -> Self {
+        ParamIssue {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// What a stage instance reserves from the scheduler.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Resources {
+    /// CPU slots (of `--jobs`); a stage that needs more than `--jobs` gets all of them.
+    pub threads: usize,
+    /// Whether it needs the one `gpu` slot.
+    pub gpu: bool,
+}
+
+impl Default for Resources {
+    fn default() -> Self {
+        Resources {
+            threads: 1,
+            gpu: false,
+        }
+    }
+}
+
+/// One upstream result a stage reads: a read-only folder of files.
+#[derive(Clone, Debug)]
+pub struct InputArtifact {
+    /// The upstream instance's name, e.g. `train[alpha=0.2]`.
+    pub instance: String,
+    /// Its matrix values.
+    pub axes: BTreeMap<String, serde_json::Value>,
+    /// The folder holding its outputs. Never write into it.
+    pub dir: PathBuf,
+}
+
+/// Everything a running stage may touch.
+pub struct StageContext<'a> {
+    pub(crate) instance: &'a str,
+    pub(crate) axes: &'a BTreeMap<String, serde_json::Value>,
+    pub(crate) inputs: &'a BTreeMap<String, Vec<InputArtifact>>,
+    pub(crate) out_dir: &'a Path,
+    pub(crate) pipeline_dir: &'a Path,
+    pub(crate) threads: usize,
+    pub(crate) log: &'a mut File,
+    pub(crate) progress: &'a (dyn Fn(u64, u64) + Sync),
+}
+
+impl StageContext<'_> {
+    /// The instance's name, e.g. `train[alpha=0.2]`.
+    pub fn instance(&self) -> &str {
+        self.instance
+    }
+
+    /// The instance's matrix values (its own and those it inherited from upstream).
+    pub fn axes(&self) -> &BTreeMap<String, serde_json::Value> {
+        self.axes
+    }
+
+    /// The folder of the single upstream result bound to `name`.
+    pub fn input(&self, name: &str) -> anyhow::Result<&Path> {
+        match self.inputs(name)? {
+            [one] => Ok(&one.dir),
+            many => bail!("input `{name}` holds {} results, expected one", many.len()),
+        }
+    }
+
+    /// Every upstream result bound to `name` (one for a plain input, all gathered instances,
+    /// ordered by their matrix values, for a gathering one).
+    pub fn inputs(&self, name: &str) -> anyhow::Result<&[InputArtifact]> {
+        self.inputs
+            .get(name)
+            .map(Vec::as_slice)
+            .with_context(|| format!("stage has no input named `{name}`"))
+    }
+
+    /// Names of the bound inputs.
+    pub fn input_names(&self) -> impl Iterator<Item = &str> {
+        self.inputs.keys().map(String::as_str)
+    }
+
+    /// Where the stage writes its outputs. Everything under it is published.
+    pub fn out_dir(&self) -> &Path {
+        self.out_dir
+    }
+
+    /// The folder of the pipeline file, for stages that resolve paths relative to it.
+    pub fn pipeline_dir(&self) -> &Path {
+        self.pipeline_dir
+    }
+
+    /// The thread slots this instance holds: size thread pools (and libtorch) with it.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Reports progress (e.g. epochs done of total) to whoever is watching.
+    pub fn progress(&self, done: u64, total: u64) {
+        (self.progress)(done, total);
+    }
+
+    /// Appends a line to the instance's log, kept in the store beside its outputs.
+    pub fn log(&mut self, line: &str) -> anyhow::Result<()> {
+        writeln!(self.log, "{line}").context("failed to write the stage log")
+    }
+
+    /// The log file itself, for stages that stream a child process into it.
+    pub fn log_file(&self) -> anyhow::Result<File> {
+        self.log.try_clone().context("failed to open the stage log")
+    }
+}

@@ -1,0 +1,5 @@
+//! Everything that touches libtorch (through `tch`): models, training loops, thread
+//! control. Nothing else in the crate names `tch`.
+
+pub mod mlp;
+pub mod threads;

@@ -1,0 +1,58 @@
+//! Stage kind `demo.summary`: gathers every `demo.fit` into `summary.csv` (one row per fit:
+//! its matrix values, final training and true MSE) and `summary.md`.
+
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+
+use anyhow::Context as _;
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{InputDecl, Stage, StageContext};
+
+/// Params of `demo.summary` (none).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Summary {}
+
+impl Stage for Summary {
+    const KIND: &'static str = "demo.summary";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "tabulates every gathered demo.fit (summary.csv, summary.md)";
+    const INPUTS: &'static [InputDecl] = &[InputDecl {
+        name: "fits",
+        many: true,
+        doc: "every `demo.fit` instance",
+    }];
+    const PUBLISH: bool = true;
+
+    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+        let fits = ctx.inputs("fits")?;
+        let axes: BTreeSet<&String> = fits.iter().flat_map(|f| f.axes.keys()).collect();
+        let mut header: Vec<String> = axes.iter().map(|a| (*a).clone()).collect();
+        header.extend(["train_mse".into(), "true_mse".into()]);
+        let mut csv = header.join(",") + "\n";
+        let mut md = format!(
+            "| {} |\n|{}\n",
+            header.join(" | "),
+            "---|".repeat(header.len())
+        );
+        for f in fits {
+            let path = f.dir.join("metrics.json");
+            let m: serde_json::Value = serde_json::from_slice(
+                &std::fs::read(&path)
+                    .with_context(|| format!("failed to read {}", path.display()))?,
+            )?;
+            let mut row: Vec<String> = axes
+                .iter()
+                .map(|a| f.axes.get(*a).map_or_else(String::new, ToString::to_string))
+                .collect();
+            row.push(m["train_mse"].to_string());
+            row.push(m["true_mse"].to_string());
+            writeln!(csv, "{}", row.join(",")).expect("writing to a string");
+            writeln!(md, "| {} |", row.join(" | ")).expect("writing to a string");
+        }
+        std::fs::write(ctx.out_dir().join("summary.csv"), csv)
+            .context("failed to write summary.csv")?;
+        std::fs::write(ctx.out_dir().join("summary.md"), md).context("failed to write summary.md")
+    }
+}
