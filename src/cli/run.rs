@@ -110,8 +110,8 @@ fn report(s: &RunSummary) {
         ));
     }
     if c.failed > 0 && !s.instances.is_empty() {
-        err_line(&format!(
-            "\nhint: fix the failure and run again: finished results are kept, so only the failed and skipped instances rerun"
-        ));
+        err_line(
+            "\nhint: fix the failure and run again: finished results are kept, so only the failed and skipped instances rerun",
+        );
     }
 }

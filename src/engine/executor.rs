@@ -45,7 +45,7 @@ fn chain(e: &anyhow::Error) -> String {
 pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
     let name = job.instance.name.as_str();
     let reservation = match store.reserve(&job.fingerprint) {
-        Ok(Lookup::Hit(a)) => return Outcome::Cached(a),
+        Ok(Lookup::Hit(a)) => return Outcome::Cached(*a),
         Ok(Lookup::Miss(r)) => r,
         Err(e) => return Outcome::Failed(format!("failed to reserve a cache entry: {e}")),
     };

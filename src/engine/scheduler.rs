@@ -113,7 +113,7 @@ impl Run<'_> {
         match self.store.check(&fp) {
             Ok(Check::Hit(a)) => {
                 self.observer.on_event(&Event::Cached { instance: name });
-                self.complete(i, a, Status::Cached, None);
+                self.complete(i, *a, Status::Cached, None);
             }
             Ok(Check::Miss) => {
                 self.state[i] = State::Queued;

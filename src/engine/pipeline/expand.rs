@@ -47,6 +47,28 @@ fn project(row: &Row, keys: &BTreeSet<String>) -> String {
     serde_json::to_string(&parts).expect("rows serialize")
 }
 
+/// Orders rows by their values, axis by axis (numbers numerically), so that a gathered
+/// list does not depend on the order values are written in the file.
+fn compare_axes(a: &Row, b: &Row) -> std::cmp::Ordering {
+    use serde_json::Value as J;
+    fn value(a: &J, b: &J) -> std::cmp::Ordering {
+        match (a, b) {
+            (J::Number(x), J::Number(y)) => {
+                let (x, y) = (x.as_f64().unwrap_or(0.0), y.as_f64().unwrap_or(0.0));
+                x.total_cmp(&y)
+            }
+            (J::String(x), J::String(y)) => x.cmp(y),
+            (J::Bool(x), J::Bool(y)) => x.cmp(y),
+            _ => a.to_string().cmp(&b.to_string()),
+        }
+    }
+    a.iter()
+        .zip(b.iter())
+        .map(|((ka, va), (kb, vb))| ka.cmp(kb).then_with(|| value(va, vb)))
+        .find(|o| o.is_ne())
+        .unwrap_or(std::cmp::Ordering::Equal)
+}
+
 /// `train[alpha=0.2,lambda=1]`.
 pub(crate) fn instance_name(id: &str, axes: &Row) -> String {
     if axes.is_empty() {
@@ -61,6 +83,9 @@ pub(crate) fn instance_name(id: &str, axes: &Row) -> String {
         .collect();
     format!("{id}[{}]", parts.join(","))
 }
+
+/// Upstream instance indices by the join key of their kept axes.
+type UpstreamIndex = HashMap<String, Vec<usize>>;
 
 struct Expanded {
     keys: BTreeSet<String>,
@@ -93,8 +118,7 @@ pub(crate) fn expand(
 
         // Join with each input's instances.
         // Per input: the axes it keeps, and its upstream instances by their kept values.
-        let mut bind_index: BTreeMap<&str, (BTreeSet<String>, HashMap<String, Vec<usize>>)> =
-            BTreeMap::new();
+        let mut bind_index: BTreeMap<&str, (BTreeSet<String>, UpstreamIndex)> = BTreeMap::new();
         for input in &stage.inputs {
             let Some((_, up)) = done.get(input.upstream.as_str()) else {
                 ok = false;
@@ -236,10 +260,11 @@ pub(crate) fn expand(
             let mut bindings = BTreeMap::new();
             for input in &stage.inputs {
                 let (kept, by_kept) = &bind_index[input.name.as_str()];
-                let bound = by_kept
+                let mut bound = by_kept
                     .get(&project(&row, kept))
                     .cloned()
                     .unwrap_or_default();
+                bound.sort_by(|&a, &b| compare_axes(&instances[a].axes, &instances[b].axes));
                 bindings.insert(
                     input.name.clone(),
                     Binding {

@@ -68,22 +68,21 @@ pub fn load(
         problems,
     };
     let root = yaml::parse(&text).map_err(|e| {
+        let hint = if e.message.contains("budget") {
+            "the file exceeds pipe's limits on YAML size, nesting and alias expansion; write it out without alias chains"
+        } else {
+            "fix the syntax; every other check waits for a file that parses"
+        };
         invalid(vec![
-            Problem::new(e.loc, format!("invalid YAML: {}", e.message))
-                .hint("fix the syntax; every other check waits for a file that parses"),
+            Problem::new(e.loc, format!("invalid YAML: {}", e.message)).hint(hint),
         ])
     })?;
 
     let mut problems = Vec::new();
     let stages = read_stages(&root, registry, overrides, &mut problems);
-    if problems.is_empty() {
-        check_cycles(&stages, &mut problems);
-    }
-    if !problems.is_empty() {
-        problems.sort();
-        problems.dedup();
-        return Err(invalid(problems));
-    }
+    check_cycles(&stages, &mut problems);
+    // Params are checked even when the structure has problems, so that one pass reports
+    // everything: stages on a cycle, and those reading a broken stage, are left out.
     let order = topo_order(&stages);
     let (stage_defs, instances) = expand(&stages, &order, registry, &mut problems);
     if !problems.is_empty() {
@@ -308,8 +307,12 @@ fn read_stage<'n>(
         ));
     }
     let bound = read_inputs(&key.name, inputs, info, ids, problems);
+    let written: BTreeSet<&str> = inputs
+        .and_then(Node::as_map)
+        .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
+        .unwrap_or_default();
     for decl in info.inputs {
-        if !bound.iter().any(|b| b.name == decl.name) {
+        if !written.contains(decl.name) {
             problems.push(
                 Problem::new(
                     inputs.map_or(key.loc, |n| n.loc),
@@ -542,6 +545,10 @@ fn read_resources(node: &Node, problems: &mut Vec<Problem>) -> Option<ResourcesO
             ("threads", Value::Int(n)) if *n >= 1 => {
                 out.threads = Some(usize::try_from(*n).unwrap_or(usize::MAX));
             }
+            ("threads", Value::Int(n)) => problems.push(Problem::new(
+                v.loc,
+                format!("`threads` must be a positive integer, found {n}"),
+            )),
             ("threads", _) => problems.push(Problem::new(
                 v.loc,
                 format!(

@@ -158,7 +158,12 @@ pub(crate) fn parse_scalar(text: &str) -> Result<serde_json::Value, String> {
 fn first_line(message: &str) -> String {
     // serde-saphyr renders a source snippet after the first line; we print our own location.
     let line = message.lines().next().unwrap_or(message).trim();
-    line.strip_prefix("error: ").unwrap_or(line).to_string()
+    let line = line.strip_prefix("error: ").unwrap_or(line);
+    // Drop serde-saphyr's own "line N column M: " prefix; the caller prints the location.
+    match line.strip_prefix("line ").and_then(|r| r.split_once(": ")) {
+        Some((pos, rest)) if pos.contains("column") => rest.to_string(),
+        _ => line.to_string(),
+    }
 }
 
 /// The unlocated shape serde sees; each child is `Spanned` so it learns its location.

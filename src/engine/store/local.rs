@@ -14,7 +14,7 @@
 use std::collections::BTreeSet;
 use std::fs::{self, File};
 use std::io::{ErrorKind, Read as _};
-use std::os::unix::fs::PermissionsExt as _;
+use std::os::unix::fs::{MetadataExt as _, PermissionsExt as _};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -46,6 +46,9 @@ fn unique() -> String {
         NONCE.fetch_add(1, Ordering::Relaxed)
     )
 }
+
+/// A record as read back: parsed, or why it could not be.
+pub type RecordRead = Result<Record, String>;
 
 /// Holds the cache open for a run: gc waits until no run holds one.
 pub struct RunGuard {
@@ -221,7 +224,7 @@ impl LocalStore {
     }
 
     /// Every record in the store (unreadable ones as errors).
-    pub fn records(&self) -> Result<Vec<(Fingerprint, Result<Record, String>)>, StoreError> {
+    pub fn records(&self) -> Result<Vec<(Fingerprint, RecordRead)>, StoreError> {
         let dir = self.root.join("ac");
         let mut out = Vec::new();
         for entry in fs::read_dir(&dir).map_err(io_err("list", &dir))? {
@@ -481,7 +484,7 @@ impl Store for LocalStore {
             Some(Ok(r)) => r,
         };
         match self.check_artifact(&record) {
-            Ok(manifest) => Ok(Check::Hit(Artifact { record, manifest })),
+            Ok(manifest) => Ok(Check::Hit(Box::new(Artifact { record, manifest }))),
             Err(e) => Ok(Check::Corrupt(e)),
         }
     }
@@ -581,7 +584,26 @@ impl Store for LocalStore {
     fn view(&self, outputs: &Digest, manifest: &Manifest) -> Result<PathBuf, StoreError> {
         let dest = self.root.join("views").join(outputs.to_hex());
         if dest.is_dir() {
-            return Ok(dest);
+            // A view is hard links into cas/; trust it only while every link is still the
+            // blob (a blob replaced after corruption leaves old views pointing elsewhere).
+            let current = manifest.files.iter().all(|(rel, f)| {
+                match (
+                    fs::metadata(dest.join(rel)),
+                    fs::metadata(self.blob_path(&f.digest)),
+                ) {
+                    (Ok(a), Ok(b)) => a.ino() == b.ino() && a.dev() == b.dev(),
+                    _ => false,
+                }
+            });
+            if current {
+                return Ok(dest);
+            }
+            let stale = self
+                .root
+                .join("tmp")
+                .join(format!("stale-view-{}", unique()));
+            fs::rename(&dest, &stale).map_err(io_err("replace", &dest))?;
+            let _ = fs::remove_dir_all(&stale);
         }
         let tmp = self.root.join("tmp").join(format!("view-{}", unique()));
         for (rel, f) in &manifest.files {

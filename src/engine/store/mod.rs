@@ -18,7 +18,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use local::{GcReport, Journal, JournalEntry, LocalStore, RunGuard, Usage, VerifyReport};
+pub use local::{
+    GcReport, Journal, JournalEntry, LocalStore, RecordRead, RunGuard, Usage, VerifyReport,
+};
 pub use read_only::ReadOnly;
 
 use crate::engine::fingerprint::{Digest, Fingerprint, KeyComponents};
@@ -85,7 +87,7 @@ pub struct Artifact {
 #[derive(Debug)]
 pub enum Check {
     /// A complete, verified result.
-    Hit(Artifact),
+    Hit(Box<Artifact>),
     /// Nothing.
     Miss,
     /// A record whose blobs are missing or do not match their digests; it is recomputed
@@ -96,7 +98,7 @@ pub enum Check {
 /// What a reservation found.
 pub enum Lookup {
     /// Someone committed the key while we waited for its lock.
-    Hit(Artifact),
+    Hit(Box<Artifact>),
     /// The key is ours to compute.
     Miss(Reservation),
 }

@@ -1,0 +1,213 @@
+//! Commands and exit codes as a user meets them.
+
+use crate::support::{TestProject, sh};
+
+fn two_stage() -> String {
+    format!(
+        r#"version: 1
+stages:
+  gen:
+    kind: command
+    matrix: {{ vars.n: [1, 2] }}
+    params:
+      argv: {}
+  use:
+    kind: command
+    inputs: {{ g: gen }}
+    params:
+      argv: {}
+"#,
+        sh("seq 1 {vars.n} > {out}/n.txt; echo generated {vars.n}"),
+        sh("wc -l < {inputs.g}/n.txt > {out}/count.txt"),
+    )
+}
+
+#[test]
+fn help_and_version_exit_ok_and_bad_usage_exits_2() {
+    let p = TestProject::new();
+    assert_eq!(p.pipe(&["--help"]).code, 0);
+    assert_eq!(p.pipe(&["--version"]).code, 0);
+    assert_eq!(p.pipe(&["frobnicate"]).code, 2);
+    let r = p.pipe(&["run", "pipelines/none.yaml"]);
+    assert_eq!(r.code, 3, "a missing file is an invalid pipeline");
+    assert!(r.stderr.contains("failed to read pipeline"), "{}", r.stderr);
+}
+
+#[test]
+fn a_failure_skips_only_its_descendants_and_exits_4() {
+    let p = TestProject::new();
+    p.pipeline(
+        "f",
+        &format!(
+            r#"version: 1
+stages:
+  bad:
+    kind: command
+    params: {{ argv: {} }}
+  child:
+    kind: command
+    inputs: {{ b: bad }}
+    params: {{ argv: ['true'] }}
+  good:
+    kind: command
+    params: {{ argv: {} }}
+"#,
+            sh("echo boom >&2; exit 3"),
+            sh("sleep 0.2; echo ok > {out}/ok.txt"),
+        ),
+    );
+    let r = p.run("f", &["--keep-going"]);
+    assert_eq!(r.code, 4, "{}", r.stderr);
+    assert_eq!(r.with_status("failed"), ["bad"]);
+    assert_eq!(r.with_status("skipped"), ["child"]);
+    assert_eq!(r.ran(), ["good"]);
+    assert!(r.stderr.contains("exited with"), "{}", r.stderr);
+    // Fix nothing, rerun: `good` is kept.
+    let r = p.run("f", &["--keep-going"]);
+    assert_eq!(r.with_status("cached"), ["good"]);
+}
+
+#[test]
+fn plan_why_show_and_dag_explain_the_pipeline() {
+    let p = TestProject::new();
+    p.pipeline("t", &two_stage());
+    let plan = p.pipe(&["plan", "pipelines/t.yaml"]).success();
+    assert!(
+        plan.stdout.contains("will run  gen[vars.n=1]"),
+        "{}",
+        plan.stdout
+    );
+    assert!(
+        plan.stdout.contains("waiting  use[vars.n=2]"),
+        "{}",
+        plan.stdout
+    );
+    p.run("t", &[]).success();
+    let plan = p.pipe(&["plan", "pipelines/t.yaml"]).success();
+    assert!(
+        plan.stdout.contains("4 cached, 0 will run"),
+        "{}",
+        plan.stdout
+    );
+
+    let why = p
+        .pipe(&[
+            "why",
+            "pipelines/t.yaml",
+            "gen[vars.n=1]",
+            "--set",
+            "gen.argv=[echo]",
+        ])
+        .success();
+    assert!(
+        why.stdout.contains("`params.argv` changed"),
+        "{}",
+        why.stdout
+    );
+    let why = p
+        .pipe(&[
+            "why",
+            "pipelines/t.yaml",
+            "use[vars.n=1]",
+            "--set",
+            "gen.argv=[echo]",
+        ])
+        .success();
+    assert!(
+        why.stdout.contains("waits for `gen[vars.n=1]`"),
+        "{}",
+        why.stdout
+    );
+
+    let show = p
+        .pipe(&["show", "pipelines/t.yaml", "gen[vars.n=2]"])
+        .success();
+    assert!(show.stdout.contains("n.txt"), "{}", show.stdout);
+    assert!(
+        show.stdout.contains("generated 2"),
+        "the log is kept: {}",
+        show.stdout
+    );
+    assert_eq!(p.pipe(&["show", "pipelines/t.yaml", "nope"]).code, 2);
+
+    let dot = p.pipe(&["dag", "pipelines/t.yaml"]).success();
+    assert!(dot.stdout.starts_with("digraph"), "{}", dot.stdout);
+    assert_eq!(dot.stdout.matches("->").count(), 2);
+    let mermaid = p
+        .pipe(&["dag", "pipelines/t.yaml", "--format", "mermaid", "--stages"])
+        .success();
+    assert!(
+        mermaid.stdout.contains("flowchart LR"),
+        "{}",
+        mermaid.stdout
+    );
+    assert_eq!(mermaid.stdout.matches("-->").count(), 1);
+}
+
+#[test]
+fn stages_lists_every_kind_with_its_params() {
+    let p = TestProject::new();
+    let r = p.pipe(&["stages"]).success();
+    assert!(r.stdout.contains("command (v1)"), "{}", r.stdout);
+    assert!(r.stdout.contains("params: n, noise, seed"), "{}", r.stdout);
+    let json: serde_json::Value =
+        serde_json::from_str(&p.pipe(&["stages", "--json"]).success().stdout).unwrap();
+    assert!(
+        json.as_array()
+            .unwrap()
+            .iter()
+            .any(|k| k["kind"] == "demo.fit")
+    );
+}
+
+#[test]
+fn cache_ls_du_gc_keep_what_the_latest_run_uses() {
+    let p = TestProject::new();
+    p.pipeline("t", &two_stage());
+    p.run("t", &[]).success();
+    p.run("t", &["--set", "use.argv=[echo]"]).success();
+    let ls = p.pipe(&["cache", "ls"]).success();
+    assert_eq!(ls.stdout.lines().count(), 6, "{}", ls.stdout);
+    assert!(
+        p.pipe(&["cache", "du"])
+            .success()
+            .stdout
+            .contains("6 records")
+    );
+    let dry = p.pipe(&["cache", "gc", "--dry-run"]).success();
+    assert!(
+        dry.stdout.contains("would remove 2 records"),
+        "{}",
+        dry.stdout
+    );
+    p.pipe(&["cache", "gc"]).success();
+    assert_eq!(p.pipe(&["cache", "ls"]).success().stdout.lines().count(), 4);
+    // What the latest run used is still cached.
+    let r = p.run("t", &["--set", "use.argv=[echo]"]).success();
+    assert!(r.ran().is_empty(), "{:?}", r.ran());
+    assert_eq!(p.pipe(&["cache", "verify"]).code, 0);
+}
+
+#[test]
+fn reports_are_published_and_summary_file_written() {
+    let p = TestProject::new();
+    p.pipeline(
+        "r",
+        &format!(
+            "version: 1\nstages:\n  report:\n    kind: command\n    publish: true\n    params: {{ argv: {} }}\n",
+            sh("echo '# hello' > {out}/index.md")
+        ),
+    );
+    let summary = p.path().join("summary.json");
+    p.pipe(&[
+        "run",
+        "pipelines/r.yaml",
+        "--summary",
+        summary.to_str().unwrap(),
+    ])
+    .success();
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&summary).unwrap()).unwrap();
+    assert_eq!(s["counts"]["ran"], 1);
+    let page = std::fs::read_to_string(p.path().join("reports/r/report/index.md")).unwrap();
+    assert_eq!(page, "# hello\n");
+}

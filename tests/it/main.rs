@@ -1,0 +1,9 @@
+//! The integration tests: one binary (one link against libtorch), one module per concern.
+
+mod caching; // reruns: cached, param edits, renames, early cutoff, --jobs
+mod cli; // commands, exit codes, plan/why/show/dag/stages/cache
+mod fingerprints; // snapshot of the committed pipelines' keys
+mod invalid_pipelines; // one fixture per mistake → message with file:line:column
+mod matrix; // sweeps: expansion, fan-out, gathering, adding values
+mod robustness; // SIGKILL, concurrent runs, corrupt blobs
+mod support;

@@ -1,0 +1,119 @@
+//! `TestProject`: a temporary project folder with pipelines, run through the real binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+/// A temporary project: `pipelines/`, `cache/`, `reports/`.
+pub(crate) struct TestProject {
+    dir: tempfile::TempDir,
+}
+
+/// What one `pipe` invocation did.
+pub(crate) struct Ran {
+    pub(crate) code: i32,
+    pub(crate) stdout: String,
+    pub(crate) stderr: String,
+}
+
+impl Ran {
+    /// The JSON run summary (`--json`).
+    pub(crate) fn summary(&self) -> Value {
+        serde_json::from_str(&self.stdout)
+            .unwrap_or_else(|e| panic!("no JSON summary ({e}):\n{}\n{}", self.stdout, self.stderr))
+    }
+
+    /// Names of instances with `status`, sorted.
+    pub(crate) fn with_status(&self, status: &str) -> Vec<String> {
+        let mut names: Vec<String> = self.summary()["instances"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|i| i["status"] == status)
+            .map(|i| i["name"].as_str().unwrap().to_string())
+            .collect();
+        names.sort();
+        names
+    }
+
+    pub(crate) fn ran(&self) -> Vec<String> {
+        self.with_status("ran")
+    }
+
+    pub(crate) fn success(self) -> Self {
+        assert_eq!(
+            self.code, 0,
+            "pipe failed:\n{}\n{}",
+            self.stdout, self.stderr
+        );
+        self
+    }
+}
+
+impl TestProject {
+    pub(crate) fn new() -> Self {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(dir.path().join("pipelines")).unwrap();
+        std::fs::create_dir_all(dir.path().join("cache")).unwrap();
+        TestProject { dir }
+    }
+
+    pub(crate) fn path(&self) -> &Path {
+        self.dir.path()
+    }
+
+    /// Writes `pipelines/<name>.yaml`.
+    pub(crate) fn pipeline(&self, name: &str, text: &str) -> &Self {
+        std::fs::write(self.pipeline_path(name), text).unwrap();
+        self
+    }
+
+    pub(crate) fn pipeline_path(&self, name: &str) -> PathBuf {
+        self.path().join("pipelines").join(format!("{name}.yaml"))
+    }
+
+    pub(crate) fn command(&self, args: &[&str]) -> Command {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_pipe"));
+        c.args(args)
+            .current_dir(self.path())
+            .env_remove("PIPE_CACHE");
+        c
+    }
+
+    pub(crate) fn pipe(&self, args: &[&str]) -> Ran {
+        finish(self.command(args).output().unwrap())
+    }
+
+    /// `pipe run pipelines/<name>.yaml --json` plus `extra`.
+    pub(crate) fn run(&self, name: &str, extra: &[&str]) -> Ran {
+        let file = format!("pipelines/{name}.yaml");
+        let mut args = vec!["run", file.as_str(), "--json"];
+        args.extend_from_slice(extra);
+        self.pipe(&args)
+    }
+
+    /// Files under `cache/v1/<sub>`.
+    pub(crate) fn cache_entries(&self, sub: &str) -> Vec<PathBuf> {
+        let dir = self.path().join("cache/v1").join(sub);
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return Vec::new();
+        };
+        let mut v: Vec<PathBuf> = rd.map(|e| e.unwrap().path()).collect();
+        v.sort();
+        v
+    }
+}
+
+pub(crate) fn finish(out: Output) -> Ran {
+    Ran {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+/// A `command` stage writing `text` (a shell expression) into `{out}/<file>`.
+pub(crate) fn sh(script: &str) -> String {
+    format!("[sh, -c, {}]", serde_json::to_string(script).unwrap())
+}
