@@ -4,6 +4,8 @@
 //! an upstream that will run, since their keys depend on what it writes. Reasons compare
 //! each key component with the same instance in the pipeline's latest run.
 
+use std::collections::HashMap;
+
 use serde::Serialize;
 
 use crate::engine::fingerprint::{Digest, InputKey, KeyComponents};
@@ -60,9 +62,13 @@ pub fn plan(
 ) -> Result<Plan, StoreError> {
     let mut outputs: Vec<Option<Digest>> = vec![None; pipeline.instances.len()];
     let mut entries = Vec::with_capacity(pipeline.instances.len());
+    let previous: HashMap<&str, &KeyComponents> = last
+        .iter()
+        .flat_map(|j| &j.instances)
+        .filter_map(|e| Some((e.name.as_str(), e.key.as_ref()?)))
+        .collect();
     for (i, inst) in pipeline.instances.iter().enumerate() {
-        let previous = last.and_then(|j| j.instances.iter().find(|e| e.name == inst.name));
-        let previous_key = previous.and_then(|e| e.key.as_ref());
+        let previous_key = previous.get(inst.name.as_str()).copied();
         let (status, fingerprint, mut reasons) = match instance_key(pipeline, i, &outputs) {
             Err(u) => {
                 let mut reasons = vec![format!(

@@ -1,1 +1,128 @@
-fn main() {}
+//! Engine overhead on a generated pipeline of 10,000 instances (a 100×50 matrix and a stage
+//! fanning out over it), with a trivial stage kind so only the engine is measured:
+//! - `load`: parse, validate and expand the file;
+//! - `plan`: key and check every instance against a fully populated cache;
+//! - `cached rerun`: a whole `run` in which nothing executes.
+//!
+//! Run: `cargo bench --bench engine` (prints wall and CPU seconds; set `PIPE_BENCH_N` to
+//! change the size, e.g. 1000 for the comparison with DVC and Snakemake in
+//! `tests/benches/compare.sh`).
+
+use std::fmt::Write as _;
+use std::time::Instant;
+
+use pipe::engine::{
+    InputDecl, LocalStore, RunOptions, Silent, Stage, StageContext, StageRegistry, load, plan, run,
+};
+use serde::{Deserialize, Serialize};
+
+/// Writes one small file.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Touch {
+    i: u64,
+    j: u64,
+}
+
+impl Stage for Touch {
+    const KIND: &'static str = "bench.touch";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "writes i*j";
+    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+        std::fs::write(ctx.out_dir().join("v"), (self.i * self.j).to_string())?;
+        Ok(())
+    }
+}
+
+/// Copies its input.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Copy {}
+
+impl Stage for Copy {
+    const KIND: &'static str = "bench.copy";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "copies v";
+    const INPUTS: &'static [InputDecl] = &[InputDecl {
+        name: "x",
+        many: false,
+        doc: "a touch",
+    }];
+    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+        std::fs::copy(ctx.input("x")?.join("v"), ctx.out_dir().join("v"))?;
+        Ok(())
+    }
+}
+
+/// CPU seconds (user + system) of this process so far.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let after = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<f64> = after
+        .split_whitespace()
+        .map(|x| x.parse().unwrap_or(0.0))
+        .collect();
+    // Fields 14 and 15 (utime, stime) are at 11 and 12 after the command name; 100 ticks/s.
+    (f.get(11).unwrap_or(&0.0) + f.get(12).unwrap_or(&0.0)) / 100.0
+}
+
+fn timed<T>(label: &str, per: usize, f: impl FnOnce() -> T) -> T {
+    let (w, c) = (Instant::now(), cpu_seconds());
+    let out = f();
+    let wall = w.elapsed().as_secs_f64();
+    let cpu = cpu_seconds() - c;
+    #[expect(clippy::cast_precision_loss, reason = "instance counts are small")]
+    let per_ms = wall * 1e3 / per as f64;
+    #[expect(clippy::print_stdout, reason = "a benchmark reports on stdout")]
+    {
+        println!("{label:<28} {wall:>8.3} s wall {cpu:>8.3} s CPU   {per_ms:.4} ms/instance");
+    }
+    out
+}
+
+fn main() {
+    let n: usize = std::env::var("PIPE_BENCH_N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10_000);
+    let cols = 50.min(n / 2).max(1);
+    let rows = (n / 2 / cols).max(1);
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let file = dir.path().join("gen.yaml");
+    let mut text = String::from("version: 1\nstages:\n  a:\n    kind: bench.touch\n    matrix:\n");
+    let list = |k: usize| (0..k).map(|v| v.to_string()).collect::<Vec<_>>().join(", ");
+    let _ = writeln!(text, "      i: [{}]\n      j: [{}]", list(rows), list(cols));
+    text.push_str("  b:\n    kind: bench.copy\n    inputs: { x: a }\n");
+    std::fs::write(&file, text).expect("write the pipeline");
+    let mut registry = StageRegistry::new();
+    registry.register::<Touch>();
+    registry.register::<Copy>();
+    let store = LocalStore::open(&dir.path().join("cache")).expect("a store");
+    let total = 2 * rows * cols;
+    #[expect(clippy::print_stdout, reason = "a benchmark reports on stdout")]
+    {
+        println!("generated pipeline: {total} instances ({rows}×{cols} matrix + fan-out)");
+    }
+    let options = RunOptions {
+        jobs: 2,
+        keep_going: false,
+    };
+    let p = timed("load (parse+validate+expand)", total, || {
+        load(&file, &registry, &[]).expect("valid")
+    });
+    let first = timed("first run (executes all)", total, || {
+        run(&p, &store, &Silent, options, None).expect("runs")
+    });
+    // Instances of `b` whose inputs hold the same bytes share one key: computed once.
+    assert_eq!(first.counts.ran + first.counts.cached, total);
+    let journal = store.journal(&file).expect("journal");
+    let planned = timed("plan (all cached)", total, || {
+        plan(&p, &store, journal.as_ref()).expect("plans")
+    });
+    assert_eq!(planned.count(pipe::engine::PlanStatus::Cached), total);
+    let again = timed("cached rerun (load + run)", total, || {
+        let p = load(&file, &registry, &[]).expect("valid");
+        run(&p, &store, &Silent, options, None).expect("runs")
+    });
+    assert_eq!(again.counts.cached, total);
+}
