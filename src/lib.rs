@@ -14,4 +14,6 @@
 pub mod cli;
 pub mod engine;
 pub mod learn;
+pub mod risk;
 pub mod stages;
+pub mod systems;

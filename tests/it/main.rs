@@ -5,5 +5,6 @@ mod cli; // commands, exit codes, plan/why/show/dag/stages/cache
 mod fingerprints; // snapshot of the committed pipelines' keys
 mod invalid_pipelines; // one fixture per mistake → message with file:line:column
 mod matrix; // sweeps: expansion, fan-out, gathering, adding values
+mod risk; // the distributional DP against Monte Carlo
 mod robustness; // SIGKILL, concurrent runs, corrupt blobs
 mod support;

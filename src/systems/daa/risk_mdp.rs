@@ -1,0 +1,158 @@
+//! The DAA risk MDP (§3.5–3.6): errors are the detection flag x ∈ {0 = missed,
+//! 1 = detected} (the code's convention), with π_e(x = 1 | s) = p_detect(|h|, τ). The
+//! design controller sees the true state; T(s, a, x) moves it. A state at τ = 0 ends with
+//! cost 150 − |h|, projected (negative costs land on atom 0). Layers are τ = 0..40 over
+//! the (h, ḣ, a_prev) grid.
+
+use crate::risk::dp::{RiskMdp, Successor};
+use crate::risk::grid::RectangleGrid;
+use crate::systems::daa::controller::{Policy, TAU_MAX};
+use crate::systems::daa::detection::p_detect;
+use crate::systems::daa::mdp::transition;
+
+/// The DAA's risk MDP under a solved controller.
+pub struct DaaRiskMdp<'a> {
+    /// The controller (its grid's h range is the risk grid's).
+    pub policy: &'a Policy,
+    layer_grid: RectangleGrid,
+}
+
+impl<'a> DaaRiskMdp<'a> {
+    /// The risk MDP on `policy`'s grid.
+    pub fn new(policy: &'a Policy) -> DaaRiskMdp<'a> {
+        let g = &policy.grid;
+        let layer_grid = RectangleGrid::new(vec![
+            g.cuts(0).to_vec(),
+            g.cuts(1).to_vec(),
+            g.cuts(2).to_vec(),
+        ])
+        .expect("valid grid");
+        DaaRiskMdp { policy, layer_grid }
+    }
+
+    /// The error grid: x ∈ [0, 1].
+    pub fn error_grid() -> RectangleGrid {
+        RectangleGrid::new(vec![vec![0.0, 1.0]]).expect("valid grid")
+    }
+}
+
+#[expect(clippy::cast_precision_loss, reason = "layers are small")]
+fn tau_of(layer: usize) -> f64 {
+    layer as f64
+}
+
+impl RiskMdp for DaaRiskMdp<'_> {
+    fn grid(&self) -> &RectangleGrid {
+        &self.layer_grid
+    }
+
+    fn layers(&self) -> usize {
+        TAU_MAX + 1
+    }
+
+    fn errors(&self) -> usize {
+        2
+    }
+
+    fn error_probs(&self, layer: usize, state: &[f64], out: &mut [f64]) {
+        let p = p_detect(state[0], tau_of(layer));
+        out[0] = 1.0 - p;
+        out[1] = p;
+    }
+
+    fn successors(&self, layer: usize, state: &[f64], error: usize, out: &mut Vec<Successor>) {
+        let s = [state[0], state[1], state[2], tau_of(layer)];
+        if layer == 0 {
+            out.push(Successor::Terminal {
+                prob: 1.0,
+                cost: 150.0 - s[0].abs(),
+            });
+            return;
+        }
+        let a = self.policy.action(s);
+        for (s2, p) in transition(s, a, error == 1) {
+            out.push(Successor::Next {
+                prob: p,
+                point: [s2[0], s2[1], s2[2], 0.0],
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::risk::atoms::CostAtoms;
+    use crate::risk::dp::{Keep, solve};
+    use crate::risk::tables::rho_across_layers;
+    use crate::risk::weight::WeightRule;
+    use crate::systems::daa::marginal::{MarginalRisk, latent_weights};
+
+    /// Golden values of spec §3.13 (independent numpy reproduction, hmax = 300).
+    #[test]
+    fn daa_golden_values() {
+        let policy = Policy::solve(300.0);
+        let mdp = DaaRiskMdp::new(&policy);
+        let sol = solve(&mdp, &CostAtoms::daa(), Keep::All);
+        for layer in &sol.q {
+            for chunk in layer.chunks(sol.atoms.len()) {
+                let total: f64 = chunk.iter().sum();
+                assert!((total - 1.0).abs() < 1e-9, "a distribution sums to {total}");
+            }
+        }
+        let errors = DaaRiskMdp::error_grid();
+        for (s, missed, detected) in [
+            ([0.0, 0.0, 0.0, 20.0], 116.4647, 114.3546),
+            ([0.0, 0.0, 0.0, 10.0], 140.9643, 134.8108),
+            ([0.0, 0.0, 0.0, 30.0], 113.5672, 112.5674),
+            ([-50.0, 0.0, 0.0, 12.0], 78.9029, 77.0669),
+            ([100.0, 0.0, 0.0, 15.0], 50.0, 50.0),
+        ] {
+            let m = rho_across_layers(&sol, &policy.grid, &errors, &s, &[0.0], 0.0);
+            let d = rho_across_layers(&sol, &policy.grid, &errors, &s, &[1.0], 0.0);
+            assert!((m - missed).abs() < 1e-4, "{s:?} missed {m}, want {missed}");
+            assert!(
+                (d - detected).abs() < 1e-4,
+                "{s:?} detected {d}, want {detected}"
+            );
+        }
+        let latent = latent_weights(&policy, 10_000, 1);
+        assert!((latent.dh[10] - 0.720).abs() < 0.02, "{:?}", latent.dh);
+        assert!(
+            (latent.a_prev[1] - 0.935).abs() < 0.02,
+            "{:?}",
+            latent.a_prev
+        );
+        let marginal = MarginalRisk {
+            solution: &sol,
+            policy: &policy,
+            latent: &latent,
+        };
+        for (h, tau, missed, detected, weight) in [
+            (0.0, 40.0, 110.867, 110.788, 0.078),
+            (0.0, 30.0, 111.688, 110.574, 1.114),
+            (0.0, 20.0, 113.706, 110.457, 3.248),
+            (0.0, 9.0, 142.301, 130.005, 12.296),
+            (50.0, 5.0, 95.474, 91.807, 3.668),
+            (-50.0, 5.0, 95.771, 92.696, 3.076),
+        ] {
+            let m = marginal.rho(h, tau, 0.0, 0.0);
+            let d = marginal.rho(h, tau, 1.0, 0.0);
+            let w = marginal.weight(h, tau, 0.0, WeightRule::MaxMinusMin);
+            assert!(
+                ((m - missed) / missed).abs() < 0.05,
+                "({h}, {tau}) missed {m}, want {missed}"
+            );
+            assert!(
+                ((d - detected) / detected).abs() < 0.05,
+                "({h}, {tau}) detected {d}"
+            );
+            assert!(
+                ((w - weight) / weight).abs() < 0.05,
+                "({h}, {tau}) weight {w}, want {weight}"
+            );
+        }
+        // The spec gives 0 / 0 to three decimals.
+        assert!(marginal.weight(300.0, 10.0, 0.0, WeightRule::MaxMinusMin) < 1e-3);
+    }
+}

@@ -1,0 +1,7 @@
+//! The inverted pendulum (spec §2): dynamics, rule-based controller, perception error
+//! model and the abstracted MDP its risk function is solved on.
+
+pub mod controller;
+pub mod dynamics;
+pub mod error_model;
+pub mod risk_mdp;
