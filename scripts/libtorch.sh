@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
-# Install libtorch for `tch` from the PyPI `torch` wheel into `.libtorch/` (git-ignored).
+# Install libtorch for `tch` from the PyPI `torch` wheel, and point `.libtorch` (git-ignored)
+# at it.
 #
-# Idempotent: a stamp file records what was installed, and a second call with the same
-# version and mode returns at once. Atomic: everything is installed into a temporary folder
-# beside the target and renamed into place only when it is complete, so a killed install
-# never leaves a half-written `.libtorch/`.
+# The install lives in a per-user cache (`$PIPE_LIBTORCH_CACHE`, default ~/.cache/pipe), one
+# folder per version and mode, so fresh clones on the same machine share it; `.libtorch` is a
+# link to it. Idempotent: a stamp file records what was installed, and a second call with the
+# same version and mode returns at once. Atomic: everything is installed into a temporary
+# folder beside the target and renamed into place only when complete, so a killed install
+# never leaves a half-written one.
 #
 # Usage: scripts/libtorch.sh [cpu|cuda]
 #   cpu  (default) the "trimmed wheel": torch without its CUDA-only libraries, ~0.7 GB
@@ -17,15 +20,31 @@ TORCH_VERSION=2.11.0
 CUDA_TOOLKIT_VERSION=13.0.2   # what torch 2.11.0's METADATA pins for `cuda-toolkit`
 MODE=${1:-cpu}
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-DEST="$ROOT/.libtorch"
+CACHE=${PIPE_LIBTORCH_CACHE:-${HOME:-/tmp}/.cache/pipe}
+DEST="$CACHE/libtorch-$TORCH_VERSION-$MODE"
+LINK="$ROOT/.libtorch"
 STAMP_TEXT="torch==$TORCH_VERSION mode=$MODE"
 
 case "$MODE" in cpu|cuda) ;; *) echo "error: unknown mode \`$MODE\` (expected cpu or cuda)" >&2; exit 2 ;; esac
 
+# Points .libtorch at $DEST; torch-sys reruns only when the LIBTORCH *value* changes, so a
+# new target forces it.
+link() {
+  if [ "$(readlink "$LINK" 2>/dev/null)" != "$DEST" ]; then
+    rm -rf "$LINK"
+    ln -s "$DEST" "$LINK"
+    if [ -f "$ROOT/Cargo.toml" ] && command -v cargo >/dev/null; then
+      (cd "$ROOT" && cargo clean -p torch-sys >/dev/null 2>&1 && cargo clean --release -p torch-sys >/dev/null 2>&1) || true
+    fi
+  fi
+}
+
 if [ -f "$DEST/.stamp" ] && [ "$(cat "$DEST/.stamp")" = "$STAMP_TEXT" ]; then
+  link
   echo "libtorch: $STAMP_TEXT already in $DEST"
   exit 0
 fi
+mkdir -p "$CACHE"
 
 PY=${PYTHON:-python3}
 if ! "$PY" -m pip --version >/dev/null 2>&1; then
@@ -33,7 +52,7 @@ if ! "$PY" -m pip --version >/dev/null 2>&1; then
   exit 1
 fi
 
-TMP=$(mktemp -d "$ROOT/.libtorch.tmp.XXXXXX")
+TMP=$(mktemp -d "$DEST.tmp.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
 PIP=("$PY" -m pip install --quiet --disable-pip-version-check --root-user-action=ignore --no-cache-dir --only-binary=:all: --target "$TMP")
 
@@ -62,12 +81,14 @@ fi
 echo "$STAMP_TEXT" > "$TMP/.stamp"
 
 rm -rf "$DEST.old"
-[ -e "$DEST" ] && mv "$DEST" "$DEST.old"
+if [ -e "$DEST" ]; then mv "$DEST" "$DEST.old"; fi
 mv "$TMP" "$DEST"
 trap - EXIT
 rm -rf "$DEST.old"
-# torch-sys reruns its build script only when the LIBTORCH value changes: force it.
+rm -f "$LINK.stale" 2>/dev/null || true
+# A freshly installed folder: force torch-sys to look again, then link.
 if [ -f "$ROOT/Cargo.toml" ] && command -v cargo >/dev/null; then
   (cd "$ROOT" && cargo clean -p torch-sys >/dev/null 2>&1 && cargo clean --release -p torch-sys >/dev/null 2>&1) || true
 fi
+link
 echo "libtorch: installed into $DEST"

@@ -14,6 +14,7 @@
 pub mod cli;
 pub mod engine;
 pub mod learn;
+pub mod report;
 pub mod risk;
 pub mod stages;
 pub mod systems;

@@ -9,5 +9,6 @@ pub mod dp;
 pub mod grid;
 pub mod monte_carlo;
 pub mod rejection;
+pub mod solution_io;
 pub mod tables;
 pub mod weight;

@@ -2,7 +2,10 @@
 //! `Stage` impl over the pure modules. [`register_all`] is the one list of kinds.
 
 pub mod command;
+pub mod daa;
 pub mod demo;
+mod params;
+pub mod pendulum;
 
 use crate::engine::StageRegistry;
 
@@ -12,6 +15,12 @@ pub fn register_all(registry: &mut StageRegistry) {
     registry.register::<demo::samples::Samples>();
     registry.register::<demo::fit::Fit>();
     registry.register::<demo::summary::Summary>();
+    registry.register::<pendulum::risk_solve::RiskSolve>();
+    registry.register::<pendulum::risk_maps::RiskMaps>();
+    registry.register::<daa::controller::Controller>();
+    registry.register::<daa::risk_solve::RiskSolve>();
+    registry.register::<daa::detection_map::DetectionMap>();
+    registry.register::<daa::risk_weights::RiskWeights>();
 }
 
 /// A registry with every kind.

@@ -200,6 +200,26 @@ pub(crate) fn expand(
             continue;
         }
 
+        if let Some(params) = stage.params {
+            let mut bad = Vec::new();
+            params.non_finite("", &mut bad);
+            for (path, loc, value) in bad {
+                problems.push(
+                    Problem::new(
+                        loc,
+                        format!(
+                            "param `{path}` of stage `{}` must be a finite number, found {value}",
+                            stage.id
+                        ),
+                    )
+                    .hint("NaN and infinities cannot be hashed or compared; give a finite value"),
+                );
+                ok = false;
+            }
+            if !ok {
+                continue;
+            }
+        }
         let base = stage.params.map_or_else(
             || serde_json::Value::Object(serde_json::Map::new()),
             Node::to_json,

@@ -284,6 +284,13 @@ fn read_axis(
             ));
             return None;
         }
+        if matches!(item.value, Value::Float(f) if !f.is_finite()) {
+            problems.push(Problem::new(
+                item.loc,
+                format!("matrix axis `{name}` lists a non-finite number; values must be finite"),
+            ));
+            return None;
+        }
         let v = item.to_json();
         if values.contains(&v) {
             problems.push(Problem::new(

@@ -9,7 +9,7 @@
 use std::fmt;
 
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
-use serde_saphyr::{Budget, DuplicateKeyPolicy, Options, Spanned};
+use serde_saphyr::{Budget, DuplicateKeyPolicy, NonFiniteFloatPolicy, Options, Spanned};
 
 /// A line and column in a pipeline file (both 1-based; 0 when unknown).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord)]
@@ -90,6 +90,29 @@ impl Node {
         }
     }
 
+    /// Every non-finite number in this node: its path below the node and location.
+    pub(crate) fn non_finite(&self, path: &str, out: &mut Vec<(String, Loc, f64)>) {
+        match &self.value {
+            Value::Float(f) if !f.is_finite() => out.push((path.to_string(), self.loc, *f)),
+            Value::Seq(items) => {
+                for (i, item) in items.iter().enumerate() {
+                    item.non_finite(&format!("{path}[{i}]"), out);
+                }
+            }
+            Value::Map(entries) => {
+                for (k, v) in entries {
+                    let p = if path.is_empty() {
+                        k.name.clone()
+                    } else {
+                        format!("{path}.{}", k.name)
+                    };
+                    v.non_finite(&p, out);
+                }
+            }
+            _ => {}
+        }
+    }
+
     /// The JSON form of this node (the form params are deserialized and hashed from). Of
     /// duplicate keys the last wins; validation has already reported them.
     pub(crate) fn to_json(&self) -> serde_json::Value {
@@ -133,6 +156,8 @@ fn options() -> Options {
     options.duplicate_keys = DuplicateKeyPolicy::PassThrough;
     // YAML 1.2 booleans only: `n`, `y`, `on`, `off` stay strings.
     options.strict_booleans = true;
+    // `.nan` and `.inf` reach validation, which names the param they were given for.
+    options.non_finite_float_policy = NonFiniteFloatPolicy::PassThrough;
     options
 }
 
@@ -152,7 +177,14 @@ pub(crate) fn parse(text: &str) -> Result<Node, SyntaxError> {
 
 /// Parses a single scalar given on the command line (`--set train.alpha=0.5`).
 pub(crate) fn parse_scalar(text: &str) -> Result<serde_json::Value, String> {
-    parse(text).map(|n| n.to_json()).map_err(|e| e.message)
+    let node = parse(text).map_err(|e| e.message)?;
+    let mut bad = Vec::new();
+    node.non_finite("", &mut bad);
+    if bad.is_empty() {
+        Ok(node.to_json())
+    } else {
+        Err("values must be finite numbers".to_string())
+    }
 }
 
 fn first_line(message: &str) -> String {

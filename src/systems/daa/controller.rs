@@ -80,6 +80,14 @@ impl Policy {
         Policy { grid, q }
     }
 
+    /// A policy from saved Q tables (one per action, in grid order).
+    pub fn from_tables(hmax: f64, q: [Vec<f64>; 3]) -> Option<Policy> {
+        let grid = grid(hmax);
+        q.iter()
+            .all(|t| t.len() == grid.len())
+            .then_some(Policy { grid, q })
+    }
+
     /// The action at a continuous state: argmax of interpolated Q, ties to the first.
     pub fn action(&self, s: State) -> f64 {
         let ip = self.grid.interpolants(&s);

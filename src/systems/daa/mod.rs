@@ -3,6 +3,8 @@
 
 pub mod controller;
 pub mod detection;
+pub mod geometry;
 pub mod marginal;
 pub mod mdp;
 pub mod risk_mdp;
+pub mod risk_sampler;

@@ -152,6 +152,32 @@ mod tests {
                 "({h}, {tau}) weight {w}, want {weight}"
             );
         }
+        // Tabulated weights agree with the direct marginal (exact at α = 0).
+        let map =
+            crate::systems::daa::risk_sampler::WeightMap::new(&marginal, WeightRule::MaxMinusMin);
+        for (h, tau) in [(0.0, 9.0), (37.5, 12.3), (-120.0, 4.5), (10.0, 55.0)] {
+            let direct = marginal.weight(h, tau, 0.0, WeightRule::MaxMinusMin);
+            assert!((map.weight(h, tau) - direct).abs() < 1e-9, "({h}, {tau})");
+        }
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(2);
+        let acc = crate::systems::daa::risk_sampler::sample_risk_states(&mut rng, 500, &map);
+        assert_eq!(acc.samples.len(), 500);
+        // Acceptance favours risky states: accepted ones weigh more than proposals do.
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / f64::from(u32::try_from(v.len()).unwrap());
+        let accepted: Vec<f64> = acc.samples.iter().map(|s| map.weight(s.h, s.tau)).collect();
+        let proposed: Vec<f64> = (0..2000)
+            .map(|_| {
+                let g = crate::systems::daa::geometry::sample_fov(&mut rng);
+                let (h, tau) = crate::systems::daa::geometry::h_tau(&g, &mut rng);
+                map.weight(h, tau)
+            })
+            .collect();
+        assert!(
+            mean(&accepted) > 2.0 * mean(&proposed),
+            "{} vs {}",
+            mean(&accepted),
+            mean(&proposed)
+        );
         // The spec gives 0 / 0 to three decimals.
         assert!(marginal.weight(300.0, 10.0, 0.0, WeightRule::MaxMinusMin) < 1e-3);
     }

@@ -52,6 +52,16 @@ impl ErrorModel {
             ErrorGrid::Default => (mirrored_log(0.04, 0.4, 5), mirrored_log(0.1, 1.0, 10)),
             ErrorGrid::Nominal => (mirrored_log(0.04, 0.8, 8), mirrored_log(0.1, 2.0, 8)),
         };
+        ErrorModel::from_points(th, om, sigma_theta, sigma_omega)
+    }
+
+    /// The model on explicit εθ and εω points.
+    pub fn from_points(
+        th: Vec<f64>,
+        om: Vec<f64>,
+        sigma_theta: f64,
+        sigma_omega: f64,
+    ) -> Result<ErrorModel, GridError> {
         let mut probs = Vec::with_capacity(th.len() * om.len());
         for &w in &om {
             for &t in &th {

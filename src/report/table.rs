@@ -1,0 +1,30 @@
+//! Tables: named f64 columns written as `<name>.csv` and `<name>.parquet` with polars.
+
+use std::fs::File;
+use std::path::Path;
+
+use anyhow::Context as _;
+use polars::prelude::{Column, CsvWriter, DataFrame, ParquetWriter, SerWriter as _};
+
+/// Writes `columns` (equal lengths) to `dir/<name>.csv` and `dir/<name>.parquet`.
+pub fn write_table(dir: &Path, name: &str, columns: Vec<(&str, Vec<f64>)>) -> anyhow::Result<()> {
+    let cols: Vec<Column> = columns
+        .into_iter()
+        .map(|(n, v)| Column::new(n.into(), v))
+        .collect();
+    let mut df = DataFrame::new_infer_height(cols)
+        .with_context(|| format!("failed to build table `{name}`"))?;
+    let csv = dir.join(format!("{name}.csv"));
+    CsvWriter::new(
+        File::create(&csv).with_context(|| format!("failed to create {}", csv.display()))?,
+    )
+    .finish(&mut df)
+    .with_context(|| format!("failed to write {}", csv.display()))?;
+    let pq = dir.join(format!("{name}.parquet"));
+    ParquetWriter::new(
+        File::create(&pq).with_context(|| format!("failed to create {}", pq.display()))?,
+    )
+    .finish(&mut df)
+    .with_context(|| format!("failed to write {}", pq.display()))?;
+    Ok(())
+}

@@ -1,0 +1,42 @@
+//! Detect-and-avoid stage kinds. Stage files: `controller.rs` (`daa.controller`),
+//! `risk_solve.rs` (`daa.risk_solve`), `detection_map.rs` (`daa.detection_map`),
+//! `risk_weights.rs` (`daa.risk_weights`).
+
+pub mod controller;
+pub mod detection_map;
+pub mod risk_solve;
+pub mod risk_weights;
+
+use std::path::Path;
+
+use anyhow::Context as _;
+
+use crate::risk::solution_io::{read_f64s, write_f64s};
+use crate::systems::daa::controller::Policy;
+
+/// Saves a policy as `policy.json` (its hmax) and `policy.f64` (Q, one table per action).
+pub(crate) fn save_policy(dir: &Path, hmax: f64, policy: &Policy) -> anyhow::Result<()> {
+    std::fs::write(
+        dir.join("policy.json"),
+        serde_json::to_vec(&serde_json::json!({ "hmax": hmax }))?,
+    )
+    .context("failed to write policy.json")?;
+    let all: Vec<f64> = policy.q.iter().flatten().copied().collect();
+    write_f64s(&dir.join("policy.f64"), &all)
+}
+
+/// Loads what [`save_policy`] wrote.
+pub(crate) fn load_policy(dir: &Path) -> anyhow::Result<Policy> {
+    let meta: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(dir.join("policy.json")).context("failed to read policy.json")?,
+    )?;
+    let hmax = meta["hmax"].as_f64().context("policy.json has no hmax")?;
+    let all = read_f64s(&dir.join("policy.f64"))?;
+    let n = all.len() / 3;
+    let q = [
+        all[..n].to_vec(),
+        all[n..2 * n].to_vec(),
+        all[2 * n..].to_vec(),
+    ];
+    Policy::from_tables(hmax, q).context("policy.f64 does not fit the grid of its hmax")
+}

@@ -1,0 +1,73 @@
+//! Stage kind `daa.risk_solve`: the distributional DP of the DAA risk MDP (§3.5–3.6) under
+//! a solved controller. Writes the distributions of every τ layer (`tables.json` +
+//! `tables.f64`) and the expected cost given missed / detected at every grid state.
+
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{InputDecl, Stage, StageContext};
+use crate::report::table::write_table;
+use crate::risk::atoms::CostAtoms;
+use crate::risk::cvar::expectation;
+use crate::risk::dp::{Keep, RiskMdp as _, solve};
+use crate::risk::solution_io::save;
+use crate::stages::daa::load_policy;
+use crate::systems::daa::risk_mdp::DaaRiskMdp;
+
+/// Params of `daa.risk_solve` (none: the grid is the controller's).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RiskSolve {}
+
+impl Stage for RiskSolve {
+    const KIND: &'static str = "daa.risk_solve";
+    const VERSION: u32 = 1;
+    const DOC: &'static str =
+        "solves the DAA risk MDP for detection errors (tables.f64, expected_cost)";
+    const INPUTS: &'static [InputDecl] = &[InputDecl {
+        name: "controller",
+        many: false,
+        doc: "a `daa.controller` result",
+    }];
+
+    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+        let policy = load_policy(ctx.input("controller")?)?;
+        let mdp = DaaRiskMdp::new(&policy);
+        let solution = solve(&mdp, &CostAtoms::daa(), Keep::All);
+        let g = mdp.grid();
+        let cuts = (0..g.dims()).map(|d| g.cuts(d).to_vec()).collect();
+        save(
+            ctx.out_dir(),
+            "tables",
+            &solution,
+            cuts,
+            vec![vec![0.0, 1.0]],
+        )?;
+        let mut cols: [Vec<f64>; 6] = Default::default();
+        let mut s = [0.0; 4];
+        for layer in 0..mdp.layers() {
+            for v in 0..g.len() {
+                g.vertex(v, &mut s);
+                #[expect(clippy::cast_precision_loss, reason = "small layer index")]
+                let tau = layer as f64;
+                for (c, x) in cols.iter_mut().zip([s[0], s[1], s[2], tau]) {
+                    c.push(x);
+                }
+                cols[4].push(expectation(&solution.atoms, solution.dist(layer, v, 0)));
+                cols[5].push(expectation(&solution.atoms, solution.dist(layer, v, 1)));
+            }
+        }
+        let [h, dh, a, tau, missed, detected] = cols;
+        write_table(
+            ctx.out_dir(),
+            "expected_cost",
+            vec![
+                ("h", h),
+                ("dh", dh),
+                ("a_prev", a),
+                ("tau", tau),
+                ("missed", missed),
+                ("detected", detected),
+            ],
+        )
+    }
+}
