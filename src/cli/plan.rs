@@ -8,7 +8,7 @@ use clap::Args;
 use crate::cli::error::CliError;
 use crate::cli::out;
 use crate::cli::project::open;
-use crate::engine::{PlanStatus, ReadOnly, plan};
+use crate::engine::PlanStatus;
 
 #[derive(Debug, Args)]
 pub(crate) struct PlanArgs {
@@ -24,12 +24,7 @@ pub(crate) struct PlanArgs {
 
 pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError> {
     let project = open(&args.pipeline, cache, &args.sets)?;
-    let journal = project.store.journal(&project.pipeline.file)?;
-    let p = plan(
-        &project.pipeline,
-        &ReadOnly(project.store.clone()),
-        journal.as_ref(),
-    )?;
+    let p = project.plan()?;
     if args.json {
         out(&(serde_json::to_string_pretty(&p).expect("plans serialize") + "\n"));
         return Ok(());

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::cli::error::CliError;
-use crate::engine::{LocalStore, Override, Pipeline, load};
+use crate::engine::{LocalStore, Override, Pipeline, Plan, ReadOnly, load, plan};
 use crate::stages::registry;
 
 /// The cache folder: `--cache`/`PIPE_CACHE` if given; else the nearest `cache/` folder in
@@ -29,6 +29,18 @@ pub(crate) struct Project {
     pub(crate) pipeline: Pipeline,
     pub(crate) store: LocalStore,
     pub(crate) reports: PathBuf,
+}
+
+impl Project {
+    /// What a run would do now, with reasons against the pipeline's last run (read-only).
+    pub(crate) fn plan(&self) -> Result<Plan, CliError> {
+        let journal = self.store.journal(&self.pipeline.file)?;
+        Ok(plan(
+            &self.pipeline,
+            &ReadOnly(self.store.clone()),
+            journal.as_ref(),
+        )?)
+    }
 }
 
 /// Loads `file` (with `--set` overrides) and opens its cache.

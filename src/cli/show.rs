@@ -9,7 +9,7 @@ use clap::Args;
 use crate::cli::error::CliError;
 use crate::cli::out;
 use crate::cli::project::open;
-use crate::engine::{PlanStatus, ReadOnly, Store, plan, store::Manifest};
+use crate::engine::{PlanStatus, ReadOnly, Store, store::Manifest};
 
 #[derive(Debug, Args)]
 pub(crate) struct ShowArgs {
@@ -33,8 +33,7 @@ pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError>
         )));
     };
     let store = ReadOnly(project.store.clone());
-    let journal = project.store.journal(&project.pipeline.file)?;
-    let p = plan(&project.pipeline, &store, journal.as_ref())?;
+    let p = project.plan()?;
     let entry = &p.entries[index];
     let mut text = format!("instance  {}\nstage     {}\n", entry.name, entry.stage);
     let inst = &project.pipeline.instances[index];

@@ -8,7 +8,7 @@ use clap::Args;
 use crate::cli::error::CliError;
 use crate::cli::out;
 use crate::cli::project::open;
-use crate::engine::{PlanStatus, ReadOnly, plan};
+use crate::engine::PlanStatus;
 
 #[derive(Debug, Args)]
 pub(crate) struct WhyArgs {
@@ -43,12 +43,7 @@ pub(crate) fn run(args: &WhyArgs, cache: Option<&Path>) -> Result<(), CliError> 
             }
         )));
     };
-    let journal = project.store.journal(&project.pipeline.file)?;
-    let p = plan(
-        &project.pipeline,
-        &ReadOnly(project.store.clone()),
-        journal.as_ref(),
-    )?;
+    let p = project.plan()?;
     let mut text = String::new();
     let mut at = index;
     loop {

@@ -14,6 +14,12 @@ pub(crate) fn positive(path: &str, x: f64) -> Option<ParamIssue> {
         .then(|| ParamIssue::new(path, format!("must be a finite number > 0, got {x}")))
 }
 
+/// A finite number ≥ 0.
+pub(crate) fn non_negative(path: &str, x: f64) -> Option<ParamIssue> {
+    (!(x.is_finite() && x >= 0.0))
+        .then(|| ParamIssue::new(path, format!("must be a finite number ≥ 0, got {x}")))
+}
+
 /// At least `min`.
 pub(crate) fn at_least(path: &str, n: usize, min: usize) -> Option<ParamIssue> {
     (n < min).then(|| ParamIssue::new(path, format!("must be at least {min}, got {n}")))

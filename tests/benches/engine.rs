@@ -11,6 +11,10 @@
 use std::fmt::Write as _;
 use std::time::Instant;
 
+#[path = "clock.rs"]
+mod clock;
+use clock::cpu_seconds;
+
 use pipe::engine::{
     InputDecl, LocalStore, RunOptions, Silent, Stage, StageContext, StageRegistry, load, plan, run,
 };
@@ -52,18 +56,6 @@ impl Stage for Copy {
         std::fs::copy(ctx.input("x")?.join("v"), ctx.out_dir().join("v"))?;
         Ok(())
     }
-}
-
-/// CPU seconds (user + system) of this process so far.
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit_once(')').map_or("", |(_, r)| r);
-    let f: Vec<f64> = after
-        .split_whitespace()
-        .map(|x| x.parse().unwrap_or(0.0))
-        .collect();
-    // Fields 14 and 15 (utime, stime) are at 11 and 12 after the command name; 100 ticks/s.
-    (f.get(11).unwrap_or(&0.0) + f.get(12).unwrap_or(&0.0)) / 100.0
 }
 
 fn timed<T>(label: &str, per: usize, f: impl FnOnce() -> T) -> T {

@@ -6,31 +6,16 @@
 
 use std::time::Instant;
 
+#[path = "clock.rs"]
+mod clock;
+use clock::{cpu_seconds, peak_rss_mb};
+
 use pipe::risk::atoms::CostAtoms;
 use pipe::risk::dp::{Keep, solve};
 use pipe::systems::daa::controller::Policy;
 use pipe::systems::daa::risk_mdp::DaaRiskMdp;
 use pipe::systems::pendulum::error_model::{ErrorGrid, ErrorModel};
 use pipe::systems::pendulum::risk_mdp::PendulumRiskMdp;
-
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit_once(')').map_or("", |(_, r)| r);
-    let f: Vec<f64> = after
-        .split_whitespace()
-        .map(|x| x.parse().unwrap_or(0.0))
-        .collect();
-    (f.get(11).unwrap_or(&0.0) + f.get(12).unwrap_or(&0.0)) / 100.0
-}
-
-fn peak_rss_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .unwrap_or_default()
-        .lines()
-        .find_map(|l| l.strip_prefix("VmHWM:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
-        .map_or(0.0, |kb| kb / 1024.0)
-}
 
 fn bench<T>(label: &str, runs: usize, mut f: impl FnMut() -> T) {
     let mut walls = Vec::new();

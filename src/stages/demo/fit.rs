@@ -6,9 +6,10 @@ use std::fmt::Write as _;
 use anyhow::{Context as _, ensure};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, ParamIssue, Resources, Stage, StageContext};
+use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
 use crate::learn::mlp::{FitOptions, fit};
 use crate::learn::threads::use_threads;
+use crate::stages::params;
 
 /// Params of `demo.fit`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -35,24 +36,14 @@ impl Stage for Fit {
     }];
 
     fn validate(&self) -> Vec<ParamIssue> {
-        let mut issues = Vec::new();
-        if self.hidden == 0 {
-            issues.push(ParamIssue::new("hidden", "must be at least 1"));
-        }
-        if self.epochs == 0 {
-            issues.push(ParamIssue::new("epochs", "must be at least 1"));
-        }
-        if !(self.lr.is_finite() && self.lr > 0.0) {
-            issues.push(ParamIssue::new(
-                "lr",
-                format!("must be a finite number > 0, got {}", self.lr),
-            ));
-        }
-        issues
-    }
-
-    fn resources(&self) -> Resources {
-        Resources::default()
+        [
+            params::at_least("hidden", self.hidden, 1),
+            params::at_least("epochs", self.epochs, 1),
+            params::positive("lr", self.lr),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

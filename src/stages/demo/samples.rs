@@ -10,6 +10,7 @@ use rand_distr::{Distribution as _, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{ParamIssue, Stage, StageContext};
+use crate::stages::params;
 
 /// Params of `demo.samples`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -30,17 +31,13 @@ impl Stage for Samples {
     const DOC: &'static str = "noisy samples of sin(x) on [-π, π] (samples.csv)";
 
     fn validate(&self) -> Vec<ParamIssue> {
-        let mut issues = Vec::new();
-        if self.n == 0 {
-            issues.push(ParamIssue::new("n", "must be at least 1"));
-        }
-        if !(self.noise.is_finite() && self.noise >= 0.0) {
-            issues.push(ParamIssue::new(
-                "noise",
-                format!("must be a finite number ≥ 0, got {}", self.noise),
-            ));
-        }
-        issues
+        [
+            params::at_least("n", self.n, 1),
+            params::non_negative("noise", self.noise),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

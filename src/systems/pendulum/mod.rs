@@ -3,5 +3,7 @@
 
 pub mod controller;
 pub mod dynamics;
+pub mod episode;
 pub mod error_model;
+pub mod render;
 pub mod risk_mdp;
