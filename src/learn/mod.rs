@@ -2,4 +2,5 @@
 //! control. Nothing else in the crate names `tch`.
 
 pub mod mlp;
+pub mod perception;
 pub mod threads;

@@ -90,7 +90,9 @@ mod tests {
         });
         assert_eq!(mean_time_to_failure(&perfect), 500.0);
         // Always perceiving the upright rest state gives no torque: gravity wins.
-        let blind = run_episodes(&starts, 500, 0.0, &mut rng, |obs| vec![(0.0, 0.0); obs.len()]);
+        let blind = run_episodes(&starts, 500, 0.0, &mut rng, |obs| {
+            vec![(0.0, 0.0); obs.len()]
+        });
         assert!(mean_time_to_failure(&blind) < 100.0, "{blind:?}");
         assert!(blind.iter().all(|&r| r < 500));
     }
