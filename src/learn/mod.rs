@@ -3,4 +3,5 @@
 
 pub mod mlp;
 pub mod perception;
+pub mod risk_lookup;
 pub mod threads;
