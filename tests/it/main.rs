@@ -1,5 +1,6 @@
 //! The integration tests: one binary (one link against libtorch), one module per concern.
 
+mod architecture; // which modules may name which
 mod caching; // reruns: cached, param edits, renames, early cutoff, --jobs
 mod cli; // commands, exit codes, plan/why/show/dag/stages/cache
 mod fingerprints; // snapshot of the committed pipelines' keys
