@@ -3,6 +3,7 @@
 use std::fmt;
 
 use crate::cli::exit_code;
+use crate::engine::pipeline::Problems;
 use crate::engine::{PipelineError, StoreError};
 
 /// A failed command.
@@ -42,12 +43,13 @@ impl fmt::Display for CliError {
                 write!(f, "error: {m}")
             }
             CliError::Pipeline(PipelineError::Invalid { file, problems }) => {
+                let name = file.display().to_string();
                 writeln!(
                     f,
                     "{}",
-                    PipelineError::Invalid {
-                        file: file.clone(),
-                        problems: problems.clone()
+                    Problems {
+                        file: &name,
+                        problems
                     }
                 )?;
                 let n = problems.len();

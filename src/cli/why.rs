@@ -71,9 +71,9 @@ pub(crate) fn run(args: &WhyArgs, cache: Option<&Path>) -> Result<(), CliError> 
                     let _ = writeln!(text, "  - {r}");
                 }
                 // Follow the upstream that blocks it.
-                let up = e.reasons[0]
-                    .split('`')
-                    .nth(1)
+                let up = e
+                    .waits_for
+                    .as_deref()
                     .and_then(|n| project.pipeline.instance(n));
                 match up {
                     Some(u) if u != at => at = u,

@@ -38,6 +38,8 @@ pub struct PlanEntry {
     pub fingerprint: Option<Digest>,
     /// Why it would run (empty when cached).
     pub reasons: Vec<String>,
+    /// The upstream instance it waits for, when waiting.
+    pub waits_for: Option<String>,
 }
 
 /// A whole plan.
@@ -69,8 +71,10 @@ pub fn plan(
         .collect();
     for (i, inst) in pipeline.instances.iter().enumerate() {
         let previous_key = previous.get(inst.name.as_str()).copied();
+        let mut waits_for = None;
         let (status, fingerprint, mut reasons) = match instance_key(pipeline, i, &outputs) {
             Err(u) => {
+                waits_for = Some(pipeline.instances[u].name.clone());
                 let mut reasons = vec![format!(
                     "waits for `{}`, which will run",
                     pipeline.instances[u].name
@@ -119,6 +123,7 @@ pub fn plan(
             status,
             fingerprint,
             reasons,
+            waits_for,
         });
     }
     Ok(Plan { entries })

@@ -241,44 +241,49 @@ pub(crate) fn execute_pipeline(
 
     pool.in_place_scope(|scope| {
         loop {
-            // Start what fits, in dependency order.
-            if !run.stopping {
-                let startable: Vec<usize> = run.queue.iter().copied().collect();
-                for i in startable {
-                    let res = pipeline.instances[i].resources;
-                    let need = res.threads.clamp(1, jobs);
-                    if need > free_slots || (res.gpu && !gpu_free) {
+            // Start what fits, in dependency order. Every instance needs a slot, so the scan
+            // ends when none is free: a completion costs what it starts, not the queue length.
+            let mut after = None;
+            while !run.stopping && free_slots > 0 {
+                let next = match after {
+                    None => run.queue.first().copied(),
+                    Some(a) => run.queue.range(a + 1..).next().copied(),
+                };
+                let Some(i) = next else { break };
+                after = Some(i);
+                let res = pipeline.instances[i].resources;
+                let need = res.threads.clamp(1, jobs);
+                if need > free_slots || (res.gpu && !gpu_free) {
+                    continue;
+                }
+                run.queue.remove(&i);
+                let inputs = match run.inputs_of(i) {
+                    Ok(inputs) => inputs,
+                    Err(e) => {
+                        run.fail(i, &format!("failed to lay out the inputs: {e}"));
                         continue;
                     }
-                    run.queue.remove(&i);
-                    let inputs = match run.inputs_of(i) {
-                        Ok(inputs) => inputs,
-                        Err(e) => {
-                            run.fail(i, &format!("failed to lay out the inputs: {e}"));
-                            continue;
-                        }
-                    };
-                    free_slots -= need;
-                    if res.gpu {
-                        gpu_free = false;
-                    }
-                    held.insert(i, (need, res.gpu));
-                    running += 1;
-                    run.state[i] = State::Running;
-                    let job = Job {
-                        instance: &pipeline.instances[i],
-                        key: run.keys[i].clone().expect("keyed when ready"),
-                        fingerprint: run.fingerprints[i].expect("keyed when ready"),
-                        inputs,
-                        threads: need,
-                        pipeline_dir: &pipeline.dir,
-                    };
-                    let tx = tx.clone();
-                    scope.spawn(move |_| {
-                        let outcome = execute(job, store, observer);
-                        let _ = tx.send((i, outcome));
-                    });
+                };
+                free_slots -= need;
+                if res.gpu {
+                    gpu_free = false;
                 }
+                held.insert(i, (need, res.gpu));
+                running += 1;
+                run.state[i] = State::Running;
+                let job = Job {
+                    instance: &pipeline.instances[i],
+                    key: run.keys[i].clone().expect("keyed when ready"),
+                    fingerprint: run.fingerprints[i].expect("keyed when ready"),
+                    inputs,
+                    threads: need,
+                    pipeline_dir: &pipeline.dir,
+                };
+                let tx = tx.clone();
+                scope.spawn(move |_| {
+                    let outcome = execute(job, store, observer);
+                    let _ = tx.send((i, outcome));
+                });
             }
             if running == 0 {
                 break;
