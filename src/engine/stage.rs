@@ -172,6 +172,16 @@ impl StageContext<'_> {
         self.threads
     }
 
+    /// Runs `f` on a rayon pool of exactly this instance's thread slots, so the parallel
+    /// kernels inside it use what the scheduler reserved and no more.
+    pub fn parallel<T: Send>(&self, f: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads)
+            .build()
+            .context("failed to start the stage's threads")?;
+        Ok(pool.install(f))
+    }
+
     /// Reports progress (e.g. epochs done of total) to whoever is watching.
     pub fn progress(&self, done: u64, total: u64) {
         (self.progress)(done, total);

@@ -31,7 +31,7 @@ impl Stage for Controller {
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let policy = Policy::solve(self.hmax);
+        let policy = ctx.parallel(|| Policy::solve(self.hmax))?;
         save_policy(ctx.out_dir(), self.hmax, &policy)?;
         let taus: Vec<f64> = (0..=40).map(|t| t as f64).collect();
         let hs = linspace(-200.0, 200.0, 81);

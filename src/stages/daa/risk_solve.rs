@@ -32,7 +32,7 @@ impl Stage for RiskSolve {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let policy = load_policy(ctx.input("controller")?)?;
         let mdp = DaaRiskMdp::new(&policy);
-        let solution = solve(&mdp, &CostAtoms::daa(), Keep::All);
+        let solution = ctx.parallel(|| solve(&mdp, &CostAtoms::daa(), Keep::All))?;
         let g = mdp.grid();
         let cuts = (0..g.dims()).map(|d| g.cuts(d).to_vec()).collect();
         save(

@@ -105,10 +105,7 @@ impl Stage for RiskSolve {
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let mdp = PendulumRiskMdp::with_grid(self.error_model()?, self.half_points);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(ctx.threads())
-            .build()?;
-        let solution = pool.install(|| solve(&mdp, &CostAtoms::pendulum(), Keep::Top));
+        let solution = ctx.parallel(|| solve(&mdp, &CostAtoms::pendulum(), Keep::Top))?;
         let cuts = |g: &RectangleGrid| {
             (0..g.dims())
                 .map(|d| g.cuts(d).to_vec())
