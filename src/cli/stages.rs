@@ -26,7 +26,7 @@ pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
                     "version": k.version,
                     "doc": k.doc,
                     "params": k.fields,
-                    "inputs": k.inputs.iter().map(|i| serde_json::json!({"name": i.name, "many": i.many, "doc": i.doc})).collect::<Vec<_>>(),
+                    "inputs": k.inputs.iter().map(|i| serde_json::json!({"name": i.name, "many": i.many, "optional": i.optional, "doc": i.doc})).collect::<Vec<_>>(),
                     "any_inputs": k.any_inputs,
                     "publish": k.publish,
                 })
@@ -43,7 +43,8 @@ pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
         }
         for i in k.inputs {
             let how = if i.many { "gathers" } else { "reads" };
-            let _ = writeln!(text, "  input `{}` ({how}): {}", i.name, i.doc);
+            let opt = if i.optional { ", optional" } else { "" };
+            let _ = writeln!(text, "  input `{}` ({how}{opt}): {}", i.name, i.doc);
         }
         if k.any_inputs {
             let _ = writeln!(text, "  inputs: any names");

@@ -164,6 +164,7 @@ impl Run<'_> {
                 list.push(InputArtifact {
                     instance: self.pipeline.instances[u].name.clone(),
                     axes: self.pipeline.instances[u].axes.clone(),
+                    fingerprint: a.record.fingerprint.to_string(),
                     dir: self.store.view(&a.record.outputs, &a.manifest)?,
                 });
             }

@@ -60,8 +60,38 @@ pub struct InputDecl {
     /// `true` when the stage gathers every instance of the bound stage (an aggregating
     /// input); `false` when it takes exactly one and fans out with a matrixed upstream.
     pub many: bool,
+    /// `true` when a pipeline may leave it unbound.
+    pub optional: bool,
     /// One line for `pipe stages`.
     pub doc: &'static str,
+}
+
+impl InputDecl {
+    /// A required input bound to exactly one upstream result.
+    pub const fn one(name: &'static str, doc: &'static str) -> InputDecl {
+        InputDecl {
+            name,
+            many: false,
+            optional: false,
+            doc,
+        }
+    }
+
+    /// A required input gathering every instance of the bound stage.
+    pub const fn many(name: &'static str, doc: &'static str) -> InputDecl {
+        InputDecl {
+            many: true,
+            ..InputDecl::one(name, doc)
+        }
+    }
+
+    /// The same input, allowed to stay unbound.
+    pub const fn optional(self) -> InputDecl {
+        InputDecl {
+            optional: true,
+            ..self
+        }
+    }
 }
 
 /// A param value that fits its type but not its meaning.
@@ -108,6 +138,8 @@ pub struct InputArtifact {
     pub instance: String,
     /// Its matrix values.
     pub axes: BTreeMap<String, serde_json::Value>,
+    /// Its fingerprint (hex): `pipe show` takes it, and reports cite it.
+    pub fingerprint: String,
     /// The folder holding its outputs. Never write into it.
     pub dir: PathBuf,
 }
@@ -140,6 +172,16 @@ impl StageContext<'_> {
         match self.inputs(name)? {
             [one] => Ok(&one.dir),
             many => bail!("input `{name}` holds {} results, expected one", many.len()),
+        }
+    }
+
+    /// The folder of the single upstream result bound to `name`, or `None` when the
+    /// pipeline left this optional input unbound.
+    pub fn optional_input(&self, name: &str) -> anyhow::Result<Option<&Path>> {
+        if self.inputs.contains_key(name) {
+            self.input(name).map(Some)
+        } else {
+            Ok(None)
         }
     }
 

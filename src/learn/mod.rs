@@ -1,7 +1,10 @@
 //! Everything that touches libtorch (through `tch`): models, training loops, thread
 //! control. Nothing else in the crate names `tch`.
 
+mod glorot;
 pub mod mlp;
 pub mod perception;
 pub mod risk_lookup;
+pub mod risk_surrogate;
+pub mod risk_term;
 pub mod threads;

@@ -1,10 +1,17 @@
 //! The pendulum's perception network (§2.6): 360 → 64 → 64 → 2 with ReLU, a tanh output
 //! scaled to physical units (θ̂ in ±π/4, ω̂ in ±1), Glorot-uniform weights and zero biases,
-//! trained by Adam on the MSE in physical units over unshuffled batches.
+//! trained by Adam over unshuffled batches on the MSE in physical units, optionally plus
+//! λ·ρ_α(s, ŝ − s) (the risk-sensitive loss, §2.13).
 
 use anyhow::{Context as _, ensure};
+use rand::SeedableRng as _;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
 use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Tensor};
+
+use crate::learn::glorot;
+use crate::learn::risk_term::RiskTerm;
 
 /// Observation length (18 × 10 × 2).
 pub const INPUTS: i64 = 360;
@@ -16,35 +23,46 @@ pub struct Perception {
     layers: [nn::Linear; 3],
 }
 
-fn glorot(vs: &nn::Path<'_>, name: &str, fan_in: i64, fan_out: i64) -> nn::Linear {
-    #[expect(clippy::cast_precision_loss, reason = "layer sizes are small")]
-    let a = (6.0 / (fan_in + fan_out) as f64).sqrt();
-    nn::linear(
-        vs / name,
-        fan_in,
-        fan_out,
-        nn::LinearConfig {
-            ws_init: nn::Init::Uniform { lo: -a, up: a },
-            bs_init: Some(nn::Init::Const(0.0)),
-            bias: true,
-        },
-    )
+/// How to train.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    /// Passes over the data.
+    pub epochs: usize,
+    /// Batch size; the last batch of an epoch may be partial.
+    pub batch_size: usize,
+    /// Adam's learning rate (1e-3; β = (0.9, 0.999), ε = 1e-8).
+    pub lr: f64,
+}
+
+/// The risk term of the loss: `lambda`·mean ρ(θ, ω, θ̂ − θ, ω̂ − ω).
+pub struct RiskLoss<'a> {
+    /// The differentiable risk function.
+    pub term: &'a dyn RiskTerm,
+    /// Its weight λ.
+    pub lambda: f64,
+}
+
+/// One epoch's mean losses.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct EpochLoss {
+    /// The minimised loss, MSE + λ·risk.
+    pub loss: f64,
+    /// The MSE part.
+    pub mse: f64,
+    /// The mean risk term (before λ); 0 without one.
+    pub risk: f64,
 }
 
 impl Perception {
     /// A freshly initialised network (seeded).
     pub fn new(seed: u64) -> Perception {
-        #[expect(
-            clippy::cast_possible_wrap,
-            reason = "seeds are reinterpreted, not compared"
-        )]
-        tch::manual_seed(seed as i64);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let vs = nn::VarStore::new(Device::Cpu);
         let root = vs.root();
         let layers = [
-            glorot(&root, "l1", INPUTS, HIDDEN),
-            glorot(&root, "l2", HIDDEN, HIDDEN),
-            glorot(&root, "l3", HIDDEN, 2),
+            glorot::linear(&root, "l1", INPUTS, HIDDEN, &mut rng),
+            glorot::linear(&root, "l2", HIDDEN, HIDDEN, &mut rng),
+            glorot::linear(&root, "l3", HIDDEN, 2, &mut rng),
         ];
         Perception { vs, layers }
     }
@@ -70,23 +88,22 @@ impl Perception {
             .collect())
     }
 
-    /// Trains on (observation, state) pairs with MSE for `epochs` passes of unshuffled
-    /// batches of `batch_size` (the last one partial); returns the mean loss of each epoch.
-    pub fn train_mse(
+    /// Trains on (observation, state) pairs for `options.epochs` passes of unshuffled
+    /// batches, on the MSE plus `risk` when given; returns each epoch's mean losses.
+    pub fn train(
         &mut self,
         obs: &[Vec<f32>],
         states: &[[f64; 2]],
-        epochs: usize,
-        batch_size: usize,
-        lr: f64,
-        mut on_epoch: impl FnMut(usize, f64),
-    ) -> anyhow::Result<Vec<f64>> {
+        options: &TrainOptions,
+        risk: Option<&RiskLoss<'_>>,
+        mut on_epoch: impl FnMut(usize, &EpochLoss),
+    ) -> anyhow::Result<Vec<EpochLoss>> {
         ensure!(
             obs.len() == states.len() && !obs.is_empty(),
             "need one state per observation"
         );
         let mut opt = nn::Adam::default()
-            .build(&self.vs, lr)
+            .build(&self.vs, options.lr)
             .context("failed to build Adam")?;
         let x = batch(obs)?;
         #[expect(
@@ -96,28 +113,43 @@ impl Perception {
         let y: Vec<f32> = states.iter().flatten().map(|&v| v as f32).collect();
         let y = Tensor::from_slice(&y).reshape([-1, 2]);
         let n = i64::try_from(obs.len()).expect("sizes fit");
-        let b = i64::try_from(batch_size.max(1)).expect("sizes fit");
-        let mut losses = Vec::with_capacity(epochs);
-        for e in 0..epochs {
-            let mut total = 0.0;
+        let b = i64::try_from(options.batch_size.max(1)).expect("sizes fit");
+        let mut epochs = Vec::with_capacity(options.epochs);
+        for e in 0..options.epochs {
+            let (mut total, mut mse_sum, mut risk_sum) = (0.0, 0.0, 0.0);
             let mut start = 0;
             while start < n {
                 let len = b.min(n - start);
-                let loss = (self.forward(&x.narrow(0, start, len)) - y.narrow(0, start, len))
-                    .square()
-                    .mean(Kind::Float);
+                let yb = y.narrow(0, start, len);
+                let pred = self.forward(&x.narrow(0, start, len));
+                let mse = (&pred - &yb).square().mean(Kind::Float);
+                let (loss, r) = match risk {
+                    Some(rl) => {
+                        let q = Tensor::cat(&[&yb, &(&pred - &yb)], 1);
+                        let r = rl.term.risk(&q).mean(Kind::Float);
+                        (&mse + &r * rl.lambda, r.double_value(&[]))
+                    }
+                    None => (mse.shallow_clone(), 0.0),
+                };
                 opt.backward_step(&loss);
                 #[expect(clippy::cast_precision_loss, reason = "batch sizes are small")]
                 let w = len as f64;
                 total += loss.double_value(&[]) * w;
+                mse_sum += mse.double_value(&[]) * w;
+                risk_sum += r * w;
                 start += len;
             }
             #[expect(clippy::cast_precision_loss, reason = "sizes are small")]
-            let mean = total / n as f64;
-            losses.push(mean);
-            on_epoch(e + 1, mean);
+            let n = n as f64;
+            let epoch = EpochLoss {
+                loss: total / n,
+                mse: mse_sum / n,
+                risk: risk_sum / n,
+            };
+            on_epoch(e + 1, &epoch);
+            epochs.push(epoch);
         }
-        Ok(losses)
+        Ok(epochs)
     }
 
     /// Saves the weights (safetensors).
@@ -216,13 +248,51 @@ mod tests {
             .iter()
             .map(|s| crate::systems::pendulum::render::observe(s[0], s[1], 0.0, &mut rng))
             .collect();
+        let options = TrainOptions {
+            epochs: 60,
+            batch_size: 32,
+            lr: 1e-3,
+        };
         let mut p = Perception::new(2);
-        let losses = p.train_mse(&obs, &states, 60, 32, 1e-3, |_, _| {}).unwrap();
+        let losses = p.train(&obs, &states, &options, None, |_, _| {}).unwrap();
+        let (first, last) = (losses[0].mse, losses.last().unwrap().mse);
+        assert!(last < first / 3.0, "{first} → {last}");
+        let mut again = Perception::new(2);
+        let same = again
+            .train(&obs, &states, &options, None, |_, _| {})
+            .unwrap();
+        assert_eq!(losses, same, "seeded training is deterministic");
+
+        // A risk term that charges positive θ errors pulls predictions of θ down.
+        struct Tilt;
+        impl RiskTerm for Tilt {
+            fn risk(&self, q: &Tensor) -> Tensor {
+                q.select(1, 2)
+            }
+        }
+        let risk = RiskLoss {
+            term: &Tilt,
+            lambda: 0.5,
+        };
+        let mut tilted = Perception::new(2);
+        let with_risk = tilted
+            .train(&obs, &states, &options, Some(&risk), |_, _| {})
+            .unwrap();
+        let bias = |p: &Perception| {
+            let pred = p.predict(&obs).unwrap();
+            pred.iter()
+                .zip(&states)
+                .map(|(h, s)| h.0 - s[0])
+                .sum::<f64>()
+                / 200.0
+        };
         assert!(
-            losses.last().unwrap() < &(losses[0] / 3.0),
-            "{} → {}",
-            losses[0],
-            losses.last().unwrap()
+            bias(&tilted) < bias(&p) - 0.05,
+            "{} vs {}",
+            bias(&tilted),
+            bias(&p)
         );
+        let last = with_risk.last().unwrap();
+        assert!((last.loss - (last.mse + 0.5 * last.risk)).abs() < 1e-6 + last.loss.abs() * 1e-3);
     }
 }

@@ -47,11 +47,7 @@ impl Stage for Copy {
     const KIND: &'static str = "bench.copy";
     const VERSION: u32 = 1;
     const DOC: &'static str = "copies v";
-    const INPUTS: &'static [InputDecl] = &[InputDecl {
-        name: "x",
-        many: false,
-        doc: "a touch",
-    }];
+    const INPUTS: &'static [InputDecl] = &[InputDecl::one("x", "a touch")];
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         std::fs::copy(ctx.input("x")?.join("v"), ctx.out_dir().join("v"))?;
         Ok(())

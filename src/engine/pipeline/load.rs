@@ -312,7 +312,7 @@ fn read_stage<'n>(
         .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
         .unwrap_or_default();
     for decl in info.inputs {
-        if !written.contains(decl.name) {
+        if !decl.optional && !written.contains(decl.name) {
             problems.push(
                 Problem::new(
                     inputs.map_or(key.loc, |n| n.loc),

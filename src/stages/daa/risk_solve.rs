@@ -23,11 +23,8 @@ impl Stage for RiskSolve {
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "solves the DAA risk MDP for detection errors (tables.f64, expected_cost)";
-    const INPUTS: &'static [InputDecl] = &[InputDecl {
-        name: "controller",
-        many: false,
-        doc: "a `daa.controller` result",
-    }];
+    const INPUTS: &'static [InputDecl] =
+        &[InputDecl::one("controller", "a `daa.controller` result")];
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let policy = load_policy(ctx.input("controller")?)?;

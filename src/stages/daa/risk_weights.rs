@@ -40,16 +40,11 @@ impl Stage for RiskWeights {
     const VERSION: u32 = 1;
     const DOC: &'static str = "latent ḣ/a_prev weights, marginal risk and the DAA weight map";
     const INPUTS: &'static [InputDecl] = &[
-        InputDecl {
-            name: "controller",
-            many: false,
-            doc: "the `daa.controller` the tables were solved with",
-        },
-        InputDecl {
-            name: "tables",
-            many: false,
-            doc: "a `daa.risk_solve` result",
-        },
+        InputDecl::one(
+            "controller",
+            "the `daa.controller` the tables were solved with",
+        ),
+        InputDecl::one("tables", "a `daa.risk_solve` result"),
     ];
     const PUBLISH: bool = true;
 

@@ -29,11 +29,7 @@ impl Stage for Fit {
     const KIND: &'static str = "demo.fit";
     const VERSION: u32 = 1;
     const DOC: &'static str = "fits a tanh MLP to samples.csv with Adam (loss.csv, metrics.json)";
-    const INPUTS: &'static [InputDecl] = &[InputDecl {
-        name: "samples",
-        many: false,
-        doc: "a `demo.samples` result",
-    }];
+    const INPUTS: &'static [InputDecl] = &[InputDecl::one("samples", "a `demo.samples` result")];
 
     fn validate(&self) -> Vec<ParamIssue> {
         [

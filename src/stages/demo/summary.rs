@@ -18,11 +18,7 @@ impl Stage for Summary {
     const KIND: &'static str = "demo.summary";
     const VERSION: u32 = 1;
     const DOC: &'static str = "tabulates every gathered demo.fit (summary.csv, summary.md)";
-    const INPUTS: &'static [InputDecl] = &[InputDecl {
-        name: "fits",
-        many: true,
-        doc: "every `demo.fit` instance",
-    }];
+    const INPUTS: &'static [InputDecl] = &[InputDecl::many("fits", "every `demo.fit` instance")];
     const PUBLISH: bool = true;
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

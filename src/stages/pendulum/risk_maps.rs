@@ -41,11 +41,8 @@ impl Stage for RiskMaps {
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "ρ_α slices, max-risk, zero-error risk and weight maps from pendulum tables";
-    const INPUTS: &'static [InputDecl] = &[InputDecl {
-        name: "tables",
-        many: false,
-        doc: "a `pendulum.risk_solve` result",
-    }];
+    const INPUTS: &'static [InputDecl] =
+        &[InputDecl::one("tables", "a `pendulum.risk_solve` result")];
     const PUBLISH: bool = true;
 
     fn validate(&self) -> Vec<ParamIssue> {
