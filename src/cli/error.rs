@@ -19,6 +19,8 @@ pub enum CliError {
     StageFailed(String),
     /// The cache has corrupt entries (`pipe cache verify`).
     CacheCorrupt(String),
+    /// Results a command needs are not in the cache (`pipe report`).
+    NotCached(String),
     /// Anything else.
     Internal(anyhow::Error),
 }
@@ -29,7 +31,9 @@ impl CliError {
         match self {
             CliError::Usage(_) => exit_code::USAGE,
             CliError::Pipeline(_) => exit_code::INVALID_PIPELINE,
-            CliError::Store(_) | CliError::CacheCorrupt(_) => exit_code::CACHE,
+            CliError::Store(_) | CliError::CacheCorrupt(_) | CliError::NotCached(_) => {
+                exit_code::CACHE
+            }
             CliError::StageFailed(_) => exit_code::STAGE_FAILED,
             CliError::Internal(_) => exit_code::INTERNAL,
         }
@@ -39,7 +43,10 @@ impl CliError {
 impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CliError::Usage(m) | CliError::StageFailed(m) | CliError::CacheCorrupt(m) => {
+            CliError::Usage(m)
+            | CliError::StageFailed(m)
+            | CliError::CacheCorrupt(m)
+            | CliError::NotCached(m) => {
                 write!(f, "error: {m}")
             }
             CliError::Pipeline(PipelineError::Invalid { file, problems }) => {

@@ -10,5 +10,6 @@ pub const USAGE: u8 = 2;
 pub const INVALID_PIPELINE: u8 = 3;
 /// At least one instance failed (independent instances still ran with `--keep-going`).
 pub const STAGE_FAILED: u8 = 4;
-/// The cache is unreadable, busy (gc during a run) or corrupt (`pipe cache verify`).
+/// The cache is unreadable, busy (gc during a run) or corrupt (`pipe cache verify`), or
+/// lacks results a command needs from it alone (`pipe report`).
 pub const CACHE: u8 = 5;

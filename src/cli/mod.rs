@@ -8,6 +8,7 @@ pub mod exit_code;
 mod plan;
 mod progress;
 mod project;
+mod report;
 mod run;
 mod show;
 mod stages;
@@ -37,6 +38,8 @@ pub struct Cli {
 enum Command {
     /// Run a pipeline: compute every instance that is not cached.
     Run(run::RunArgs),
+    /// Rebuild a pipeline's reports from the cache alone (nothing else may need to run).
+    Report(report::ReportArgs),
     /// Show what a run would do with each instance, and why.
     Plan(plan::PlanArgs),
     /// Explain why one instance would run (its key components against the last run).
@@ -57,6 +60,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     let cache = cli.cache.as_deref();
     match cli.command {
         Command::Run(a) => run::run(&a, cache),
+        Command::Report(a) => report::run(&a, cache),
         Command::Plan(a) => plan::run(&a, cache),
         Command::Why(a) => why::run(&a, cache),
         Command::Dag(a) => dag::run(&a),

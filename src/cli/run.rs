@@ -7,7 +7,7 @@ use clap::Args;
 
 use crate::cli::error::CliError;
 use crate::cli::progress::{Bars, Lines};
-use crate::cli::project::open;
+use crate::cli::project::{Project, open};
 use crate::cli::{err_line, out};
 use crate::engine::{Observer, RunOptions, RunSummary, run as run_pipeline};
 
@@ -41,7 +41,33 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
         jobs: args.jobs.unwrap_or(RunOptions::default().jobs).max(1),
         keep_going: args.keep_going,
     };
-    let tty = std::io::stderr().is_terminal() && !args.verbose;
+    let summary = execute(&project, options, args.verbose)?;
+    let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
+    if let Some(path) = &args.summary {
+        std::fs::write(path, &json)?;
+    }
+    if args.json {
+        out(&(json + "\n"));
+    }
+    print_summary(&summary);
+    if summary.ok {
+        Ok(())
+    } else {
+        Err(CliError::StageFailed(format!(
+            "{} of {} instances failed",
+            summary.counts.failed, summary.counts.total
+        )))
+    }
+}
+
+/// Runs the project's pipeline with progress bars on a terminal (plain lines otherwise, or
+/// with `verbose`), publishing its reports.
+pub(crate) fn execute(
+    project: &Project,
+    options: RunOptions,
+    verbose: bool,
+) -> Result<RunSummary, CliError> {
+    let tty = std::io::stderr().is_terminal() && !verbose;
     let summary = if tty {
         let bars = Bars::new();
         let s = run_pipeline(
@@ -54,9 +80,7 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
         bars.finish();
         s?
     } else {
-        let lines = Lines {
-            verbose: args.verbose,
-        };
+        let lines = Lines { verbose };
         run_pipeline(
             &project.pipeline,
             &project.store,
@@ -65,25 +89,11 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
             Some(&project.reports),
         )?
     };
-    let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
-    if let Some(path) = &args.summary {
-        std::fs::write(path, &json)?;
-    }
-    if args.json {
-        out(&(json + "\n"));
-    }
-    report(&summary);
-    if summary.ok {
-        Ok(())
-    } else {
-        Err(CliError::StageFailed(format!(
-            "{} of {} instances failed",
-            summary.counts.failed, summary.counts.total
-        )))
-    }
+    Ok(summary)
 }
 
-fn report(s: &RunSummary) {
+/// Prints the one-line outcome of a run and each failure.
+pub(crate) fn print_summary(s: &RunSummary) {
     let c = s.counts;
     let mut parts = vec![format!("{} cached", c.cached), format!("{} ran", c.ran)];
     if c.failed > 0 {

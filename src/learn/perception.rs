@@ -6,7 +6,7 @@
 use anyhow::{Context as _, ensure};
 use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Tensor};
 
@@ -43,7 +43,7 @@ pub struct RiskLoss<'a> {
 }
 
 /// One epoch's mean losses.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpochLoss {
     /// The minimised loss, MSE + λ·risk.
     pub loss: f64,

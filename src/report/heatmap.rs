@@ -1,36 +1,14 @@
 //! Heatmaps (PNG and SVG) with a colour bar, for the paper's risk, weight, policy and
-//! detection maps. Text uses DejaVu Sans from the system (Debian's `fonts-dejavu-core`,
-//! which `scripts/setup.sh` installs).
+//! detection maps.
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use anyhow::{Context as _, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 
-const FONT_PATHS: &[&str] = &[
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-];
-
-fn register_font() -> anyhow::Result<()> {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
-    DONE.get_or_init(|| {
-        let bytes = FONT_PATHS
-            .iter()
-            .find_map(|p| std::fs::read(p).ok())
-            .ok_or_else(|| {
-                "no DejaVu Sans font found; install Debian's fonts-dejavu-core".to_string()
-            })?;
-        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-            .map_err(|_| "failed to load DejaVu Sans".to_string())
-    })
-    .clone()
-    .map_err(anyhow::Error::msg)
-}
+use crate::report::font::register_font;
 
 /// A heatmap of `values[j·xs.len() + i]` at (xs[i], ys[j]) (cell centres, increasing).
 pub struct Heatmap<'a> {

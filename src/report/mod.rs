@@ -1,5 +1,9 @@
-//! Report outputs: tables (polars → CSV + Parquet) and figures (plotters → PNG + SVG).
-//! Stages call these; nothing here knows a pipeline.
+//! Report outputs: tables (polars → CSV + Parquet), figures (plotters → PNG + SVG) and
+//! documents (Markdown + HTML). Stages call these; nothing here knows a pipeline.
 
+pub mod bars;
+pub mod document;
+mod font;
 pub mod heatmap;
+pub mod image;
 pub mod table;

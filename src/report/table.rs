@@ -1,4 +1,5 @@
-//! Tables: named f64 columns written as `<name>.csv` and `<name>.parquet` with polars.
+//! Tables: named columns of numbers or text, written as `<name>.csv` and `<name>.parquet`
+//! with polars.
 
 use std::fs::File;
 use std::path::Path;
@@ -6,11 +7,34 @@ use std::path::Path;
 use anyhow::Context as _;
 use polars::prelude::{Column, CsvWriter, DataFrame, ParquetWriter, SerWriter as _};
 
-/// Writes `columns` (equal lengths) to `dir/<name>.csv` and `dir/<name>.parquet`.
+/// One column's values.
+pub enum Values {
+    /// Numbers (NaN for a missing value).
+    Num(Vec<f64>),
+    /// Text.
+    Text(Vec<String>),
+}
+
+/// Writes numeric `columns` (equal lengths) to `dir/<name>.csv` and `dir/<name>.parquet`.
 pub fn write_table(dir: &Path, name: &str, columns: Vec<(&str, Vec<f64>)>) -> anyhow::Result<()> {
+    write_columns(
+        dir,
+        name,
+        columns
+            .into_iter()
+            .map(|(n, v)| (n, Values::Num(v)))
+            .collect(),
+    )
+}
+
+/// Writes `columns` of numbers or text (equal lengths) to `dir/<name>.{csv,parquet}`.
+pub fn write_columns(dir: &Path, name: &str, columns: Vec<(&str, Values)>) -> anyhow::Result<()> {
     let cols: Vec<Column> = columns
         .into_iter()
-        .map(|(n, v)| Column::new(n.into(), v))
+        .map(|(n, v)| match v {
+            Values::Num(v) => Column::new(n.into(), v),
+            Values::Text(v) => Column::new(n.into(), v),
+        })
         .collect();
     let mut df = DataFrame::new_infer_height(cols)
         .with_context(|| format!("failed to build table `{name}`"))?;

@@ -4,6 +4,7 @@
 pub mod command;
 pub mod daa;
 pub mod demo;
+mod json_file;
 mod params;
 pub mod pendulum;
 
@@ -17,6 +18,13 @@ pub fn register_all(registry: &mut StageRegistry) {
     registry.register::<demo::summary::Summary>();
     registry.register::<pendulum::risk_solve::RiskSolve>();
     registry.register::<pendulum::risk_maps::RiskMaps>();
+    registry.register::<pendulum::dataset::Dataset>();
+    registry.register::<pendulum::dataset::RiskDataset>();
+    registry.register::<pendulum::risk_function::RiskFunction>();
+    registry.register::<pendulum::risk_function::RiskSurrogate>();
+    registry.register::<pendulum::train::Train>();
+    registry.register::<pendulum::evaluate::Evaluate>();
+    registry.register::<pendulum::report::Report>();
     registry.register::<daa::controller::Controller>();
     registry.register::<daa::risk_solve::RiskSolve>();
     registry.register::<daa::detection_map::DetectionMap>();

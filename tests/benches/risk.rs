@@ -4,11 +4,9 @@
 //!
 //! Run: `cargo bench --bench risk`.
 
-use std::time::Instant;
-
 #[path = "clock.rs"]
 mod clock;
-use clock::{cpu_seconds, peak_rss_mb};
+use clock::bench;
 
 use pipe::risk::atoms::CostAtoms;
 use pipe::risk::dp::{Keep, solve};
@@ -16,28 +14,6 @@ use pipe::systems::daa::controller::Policy;
 use pipe::systems::daa::risk_mdp::DaaRiskMdp;
 use pipe::systems::pendulum::error_model::{ErrorGrid, ErrorModel};
 use pipe::systems::pendulum::risk_mdp::PendulumRiskMdp;
-
-fn bench<T>(label: &str, runs: usize, mut f: impl FnMut() -> T) {
-    let mut walls = Vec::new();
-    let mut cpus = Vec::new();
-    for _ in 0..runs {
-        let (w, c) = (Instant::now(), cpu_seconds());
-        std::hint::black_box(f());
-        walls.push(w.elapsed().as_secs_f64());
-        cpus.push(cpu_seconds() - c);
-    }
-    walls.sort_by(f64::total_cmp);
-    cpus.sort_by(f64::total_cmp);
-    #[expect(clippy::print_stdout, reason = "a benchmark reports on stdout")]
-    {
-        println!(
-            "{label:<34} median {:>7.3} s wall {:>7.3} s CPU  (peak RSS so far {:.0} MB)",
-            walls[runs / 2],
-            cpus[runs / 2],
-            peak_rss_mb()
-        );
-    }
-}
 
 fn main() {
     #[expect(clippy::print_stdout, reason = "a benchmark reports on stdout")]

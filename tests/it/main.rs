@@ -6,6 +6,7 @@ mod cli; // commands, exit codes, plan/why/show/dag/stages/cache
 mod fingerprints; // snapshot of the committed pipelines' keys
 mod invalid_pipelines; // one fixture per mistake → message with file:line:column
 mod matrix; // sweeps: expansion, fan-out, gathering, adding values
+mod pendulum; // pipelines/pendulum-quick.yaml end to end, pipe report
 mod risk; // the distributional DP against Monte Carlo
 mod risk_tables; // pipelines/risk-tables.yaml end to end
 mod robustness; // SIGKILL, concurrent runs, corrupt blobs

@@ -1,0 +1,78 @@
+//! `pipe report <pipeline>`: rebuilds a pipeline's reports from the cache alone. Every
+//! instance but the report stages' must already be cached; the report stages run (or are
+//! served from the cache) and their outputs are published again under `reports/`.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use crate::cli::err_line;
+use crate::cli::error::CliError;
+use crate::cli::project::open;
+use crate::cli::run::{execute, print_summary};
+use crate::engine::{PlanStatus, RunOptions};
+
+#[derive(Debug, Args)]
+pub(crate) struct ReportArgs {
+    /// The pipeline file.
+    pipeline: PathBuf,
+    /// Override a param: `--set stage.param=value` (repeatable).
+    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
+    sets: Vec<String>,
+    /// Plain lines instead of progress bars.
+    #[arg(long, short)]
+    verbose: bool,
+}
+
+pub(crate) fn run(args: &ReportArgs, cache: Option<&Path>) -> Result<(), CliError> {
+    let project = open(&args.pipeline, cache, &args.sets)?;
+    let pipeline = &project.pipeline;
+    let publishing: Vec<usize> = pipeline
+        .stages
+        .iter()
+        .filter(|s| s.publish)
+        .flat_map(|s| s.instances.iter().copied())
+        .collect();
+    if publishing.is_empty() {
+        return Err(CliError::Usage(format!(
+            "`{}` has no report stages (kinds that publish, or stages with `publish: true`)",
+            args.pipeline.display()
+        )));
+    }
+    let plan = project.plan()?;
+    let missing: Vec<&str> = plan
+        .entries
+        .iter()
+        .enumerate()
+        .filter(|(i, e)| !publishing.contains(i) && e.status != PlanStatus::Cached)
+        .map(|(_, e)| e.name.as_str())
+        .collect();
+    if !missing.is_empty() {
+        let shown: Vec<String> = missing.iter().take(5).map(|n| format!("`{n}`")).collect();
+        let more = if missing.len() > 5 {
+            format!(" and {} more", missing.len() - 5)
+        } else {
+            String::new()
+        };
+        return Err(CliError::NotCached(format!(
+            "{} of {} instances are not in the cache, so the reports cannot be rebuilt from it alone: {}{more}\nhint: run `pipe run {}` first (or `pipe plan` to see why)",
+            missing.len(),
+            plan.entries.len(),
+            shown.join(", "),
+            args.pipeline.display()
+        )));
+    }
+    let summary = execute(&project, RunOptions::default(), args.verbose)?;
+    print_summary(&summary);
+    if !summary.ok {
+        return Err(CliError::StageFailed("a report stage failed".into()));
+    }
+    for s in pipeline.stages.iter().filter(|s| s.publish) {
+        err_line(&format!(
+            "report `{}` → {}",
+            s.id,
+            project.reports.join(&pipeline.name).join(&s.id).display()
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,149 @@
+//! Grouped bar charts (PNG and SVG): per category, our mean ± standard error beside a
+//! reference value ± its error (e.g. the paper's), one panel per experiment.
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::report::font::register_font;
+
+/// A value and its standard error; `mean` is NaN where there is none.
+#[derive(Clone, Copy, Debug)]
+pub struct Bar {
+    /// The bar's height.
+    pub mean: f64,
+    /// Half the error bar.
+    pub se: f64,
+}
+
+/// One panel: categories along x, two bars each.
+pub struct BarPanel<'a> {
+    /// Panel title.
+    pub title: &'a str,
+    /// Category labels.
+    pub labels: &'a [String],
+    /// Our values, one per label.
+    pub ours: &'a [Bar],
+    /// Reference values, one per label.
+    pub reference: &'a [Bar],
+}
+
+/// A figure of panels side by side.
+pub struct BarFigure<'a> {
+    /// y-axis label.
+    pub y_label: &'a str,
+    /// y range.
+    pub y_range: (f64, f64),
+    /// Legend names of the two series.
+    pub series: (&'a str, &'a str),
+    /// The panels.
+    pub panels: &'a [BarPanel<'a>],
+}
+
+const OURS: RGBColor = RGBColor(31, 119, 180);
+const REFERENCE: RGBColor = RGBColor(190, 190, 190);
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &BarFigure<'_>) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let areas = root.split_evenly((1, f.panels.len().max(1)));
+    for (area, p) in areas.iter().zip(f.panels) {
+        #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
+        let n = p.labels.len() as f64;
+        let mut chart = ChartBuilder::on(area)
+            .caption(p.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(-0.5..n - 0.5, f.y_range.0..f.y_range.1)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let labels = p.labels.to_vec();
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(labels.len() * 2 + 1)
+            .x_label_formatter(&move |x: &f64| {
+                let i = x.round();
+                if (x - i).abs() > 1e-6 || i < 0.0 {
+                    return String::new();
+                }
+                #[expect(
+                    clippy::cast_possible_truncation,
+                    clippy::cast_sign_loss,
+                    reason = "checked ≥ 0"
+                )]
+                labels.get(i as usize).cloned().unwrap_or_default()
+            })
+            .y_desc(f.y_label)
+            .y_label_formatter(&|y: &f64| format!("{y:.0}"))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        for (series, values, offset, color) in [
+            (f.series.0, p.ours, -0.2, OURS),
+            (f.series.1, p.reference, 0.2, REFERENCE),
+        ] {
+            let bars: Vec<(f64, Bar)> = values
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| b.mean.is_finite())
+                .map(|(i, b)| {
+                    #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
+                    let x = i as f64 + offset;
+                    (x, *b)
+                })
+                .collect();
+            chart
+                .draw_series(bars.iter().map(|(x, b)| {
+                    Rectangle::new([(x - 0.18, 0.0), (x + 0.18, b.mean)], color.filled())
+                }))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?
+                .label(series)
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled())
+                });
+            // Error bars: a vertical stroke with caps.
+            chart
+                .draw_series(bars.iter().filter(|(_, b)| b.se > 0.0).flat_map(|(x, b)| {
+                    let (lo, hi) = (b.mean - b.se, b.mean + b.se);
+                    [
+                        PathElement::new(vec![(*x, lo), (*x, hi)], BLACK),
+                        PathElement::new(vec![(x - 0.06, lo), (x + 0.06, lo)], BLACK),
+                        PathElement::new(vec![(x - 0.06, hi), (x + 0.06, hi)], BLACK),
+                    ]
+                }))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    }
+    root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    Ok(())
+}
+
+/// Writes `dir/<stem>.png` and `dir/<stem>.svg`.
+pub fn write_bars(dir: &Path, stem: &str, f: &BarFigure<'_>) -> anyhow::Result<()> {
+    register_font()?;
+    let size = (480 * u32::try_from(f.panels.len().max(1)).unwrap_or(1), 420);
+    let png = dir.join(format!("{stem}.png"));
+    {
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        draw(&root, f).with_context(|| format!("failed to draw {}", png.display()))?;
+    }
+    let svg = dir.join(format!("{stem}.svg"));
+    {
+        let root = SVGBackend::new(&svg, size).into_drawing_area();
+        draw(&root, f).with_context(|| format!("failed to draw {}", svg.display()))?;
+    }
+    Ok(())
+}

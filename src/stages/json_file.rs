@@ -1,0 +1,25 @@
+//! The small JSON files stages leave beside their data (what was made and how) and read
+//! back from their inputs.
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+/// Writes `value` as pretty JSON to `dir/name`.
+pub(crate) fn write_json(dir: &Path, name: &str, value: &impl Serialize) -> anyhow::Result<()> {
+    let path = dir.join(name);
+    let text =
+        serde_json::to_vec_pretty(value).with_context(|| format!("failed to encode {name}"))?;
+    std::fs::write(&path, text).with_context(|| format!("failed to write {}", path.display()))
+}
+
+/// Reads `dir/name` as JSON.
+pub(crate) fn read_json<T: DeserializeOwned>(dir: &Path, name: &str) -> anyhow::Result<T> {
+    let path = dir.join(name);
+    let bytes =
+        std::fs::read(&path).with_context(|| format!("failed to read {}", path.display()))?;
+    serde_json::from_slice(&bytes)
+        .with_context(|| format!("{} is not a valid {name}", path.display()))
+}
