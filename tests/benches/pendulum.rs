@@ -16,10 +16,9 @@ use pipe::learn::perception::{Perception, RiskLoss, TrainOptions};
 use pipe::learn::risk_lookup::RiskLookup;
 use pipe::learn::risk_surrogate::Surrogate;
 use pipe::learn::threads::use_threads;
-use pipe::risk::atoms::CostAtoms;
-use pipe::risk::dp::{Keep, solve};
-use pipe::risk::solution_io::{load, save};
+use pipe::systems::pendulum::controller::control;
 use pipe::systems::pendulum::dataset::{render, uniform_state};
+use pipe::systems::pendulum::dynamics::{Step, step};
 use pipe::systems::pendulum::episode::{episode_rngs, initial_states, run_episodes};
 use pipe::systems::pendulum::error_model::{ErrorGrid, ErrorModel};
 use pipe::systems::pendulum::risk_function::PendulumRisk;
@@ -35,20 +34,9 @@ fn main() {
     });
     let data = render(states, 0.5, &mut rng);
 
-    let mdp = PendulumRiskMdp::new(ErrorModel::new(ErrorGrid::Nominal, 0.2, 0.5).unwrap());
-    let solution = solve(&mdp, &CostAtoms::pendulum(), Keep::Top);
-    let cuts = |g: &pipe::risk::grid::RectangleGrid| (0..2).map(|d| g.cuts(d).to_vec()).collect();
-    let dir = tempfile::tempdir().unwrap();
-    save(
-        dir.path(),
-        "t",
-        &solution,
-        cuts(&mdp.grid),
-        cuts(&mdp.errors.grid),
-    )
-    .unwrap();
-    let (meta, solution) = load(dir.path(), "t").unwrap();
-    let risk = PendulumRisk::new(&meta, solution).unwrap();
+    let risk = PendulumRisk::solve(&PendulumRiskMdp::new(
+        ErrorModel::new(ErrorGrid::Nominal, 0.2, 0.5).unwrap(),
+    ));
     let lookup = RiskLookup::new(&risk.vertex_cuts(), &risk.vertex_table(0.0)).unwrap();
     let surrogate = Surrogate::new(1);
 
@@ -99,12 +87,7 @@ fn main() {
             }
             let out = truth.iter().map(|s| (s[0], s[1])).collect();
             for s in &mut truth {
-                if let pipe::systems::pendulum::dynamics::Step::Next(n) =
-                    pipe::systems::pendulum::dynamics::step(
-                        *s,
-                        pipe::systems::pendulum::controller::control(s[0], s[1]),
-                    )
-                {
+                if let Step::Next(n) = step(*s, control(s[0], s[1])) {
                     *s = n;
                 }
             }

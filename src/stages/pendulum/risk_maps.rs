@@ -8,12 +8,11 @@ use serde::{Deserialize, Serialize};
 use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
 use crate::report::heatmap::{Heatmap, write_heatmap};
 use crate::report::table::write_table;
-use crate::risk::grid::{RectangleGrid, linspace};
+use crate::risk::grid::linspace;
 use crate::risk::solution_io::load;
-use crate::risk::tables::RiskTable;
 use crate::risk::weight::{WeightRule, risk_weight};
 use crate::stages::params;
-use crate::systems::pendulum::risk_mdp::HORIZON;
+use crate::systems::pendulum::risk_function::PendulumRisk;
 
 fn default_rule() -> WeightRule {
     WeightRule::MaxMinusZero
@@ -57,14 +56,7 @@ impl Stage for RiskMaps {
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let (meta, solution) = load(ctx.input("tables")?, "tables")?;
-        let states = RectangleGrid::new(meta.state_cuts.clone())?;
-        let errors = RectangleGrid::new(meta.error_cuts.clone())?;
-        let table = RiskTable {
-            solution: &solution,
-            layer: HORIZON,
-            states: &states,
-            errors: &errors,
-        };
+        let risk = PendulumRisk::new(&meta, solution)?;
         let out = ctx.out_dir().to_path_buf();
         let n = self.resolution;
         let a = self.alpha;
@@ -76,7 +68,7 @@ impl Stage for RiskMaps {
             for &t in &et {
                 xs.push(t);
                 ys.push(w);
-                slice.push(table.rho(&[0.2, 0.0], &[t, w], a));
+                slice.push(risk.rho([0.2, 0.0], [t, w], a));
             }
         }
         write_table(
@@ -100,22 +92,12 @@ impl Stage for RiskMaps {
 
         let th = linspace(-std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_4, n);
         let om = linspace(-2.0, 2.0, n);
-        let mut e = [0.0; 4];
-        let error_points: Vec<[f64; 2]> = (0..errors.len())
-            .map(|m| {
-                errors.vertex(m, &mut e);
-                [e[0], e[1]]
-            })
-            .collect();
         let (mut ct, mut co, mut maxes, mut zeros, mut weights) =
             (vec![], vec![], vec![], vec![], vec![]);
         for &w in &om {
             for &t in &th {
-                let rhos: Vec<f64> = error_points
-                    .iter()
-                    .map(|p| table.rho(&[t, w], p, a))
-                    .collect();
-                let zero = table.rho(&[t, w], &[0.0, 0.0], a);
+                let rhos = risk.rho_at_error_points([t, w], a);
+                let zero = risk.rho([t, w], [0.0, 0.0], a);
                 ct.push(t);
                 co.push(w);
                 maxes.push(rhos.iter().copied().fold(f64::NEG_INFINITY, f64::max));

@@ -2,14 +2,15 @@
 //! read from solved tables: point queries, the risk weight w_α(s) of §2.14, and the table of
 //! ρ_α at every (θ, ω, εθ, εω) grid vertex that the risk-sensitive loss looks up (§2.12).
 
+use crate::risk::atoms::CostAtoms;
 use crate::risk::cvar::cvar;
-use crate::risk::dp::Solution;
+use crate::risk::dp::{Keep, Solution, solve};
 use crate::risk::grid::RectangleGrid;
 use crate::risk::solution_io::SavedTables;
 use crate::risk::tables::RiskTable;
 use crate::risk::weight::{WeightRule, risk_weight};
 use crate::systems::pendulum::dynamics::State;
-use crate::systems::pendulum::risk_mdp::HORIZON;
+use crate::systems::pendulum::risk_mdp::{HORIZON, PendulumRiskMdp};
 
 /// Solved pendulum tables and their grids.
 pub struct PendulumRisk {
@@ -24,6 +25,21 @@ impl PendulumRisk {
     pub fn new(meta: &SavedTables, solution: Solution) -> anyhow::Result<PendulumRisk> {
         let states = RectangleGrid::new(meta.state_cuts.clone())?;
         let errors = RectangleGrid::new(meta.error_cuts.clone())?;
+        PendulumRisk::from_parts(solution, states, errors)
+    }
+
+    /// Solves `mdp` (keeping its top layer).
+    pub fn solve(mdp: &PendulumRiskMdp) -> PendulumRisk {
+        let solution = solve(mdp, &CostAtoms::pendulum(), Keep::Top);
+        PendulumRisk::from_parts(solution, mdp.grid.clone(), mdp.errors.grid.clone())
+            .expect("the MDP's grids are 2-D")
+    }
+
+    fn from_parts(
+        solution: Solution,
+        states: RectangleGrid,
+        errors: RectangleGrid,
+    ) -> anyhow::Result<PendulumRisk> {
         anyhow::ensure!(
             states.dims() == 2 && errors.dims() == 2,
             "pendulum tables have 2-D state and error grids"
@@ -103,31 +119,14 @@ impl PendulumRisk {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::risk::atoms::CostAtoms;
-    use crate::risk::dp::{Keep, solve};
-    use crate::risk::solution_io::{load, save};
     use crate::systems::pendulum::error_model::ErrorModel;
-    use crate::systems::pendulum::risk_mdp::PendulumRiskMdp;
 
     /// A coarse solve (7 × 7 states) keeps the test fast; the properties do not need the
     /// authors' grid.
     fn coarse() -> PendulumRisk {
         let errors =
             ErrorModel::from_points(vec![-0.4, 0.0, 0.4], vec![-1.0, 0.0, 1.0], 0.2, 0.5).unwrap();
-        let mdp = PendulumRiskMdp::with_grid(errors, 4);
-        let solution = solve(&mdp, &CostAtoms::pendulum(), Keep::Top);
-        let cuts = |g: &RectangleGrid| (0..2).map(|d| g.cuts(d).to_vec()).collect();
-        let dir = tempfile::tempdir().unwrap();
-        save(
-            dir.path(),
-            "t",
-            &solution,
-            cuts(&mdp.grid),
-            cuts(&mdp.errors.grid),
-        )
-        .unwrap();
-        let (meta, solution) = load(dir.path(), "t").unwrap();
-        PendulumRisk::new(&meta, solution).unwrap()
+        PendulumRisk::solve(&PendulumRiskMdp::with_grid(errors, 4))
     }
 
     #[test]
