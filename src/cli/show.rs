@@ -60,24 +60,16 @@ pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError>
         return Ok(());
     };
     let _ = writeln!(text, "fingerprint {}", r.fingerprint);
-    let _ = writeln!(
-        text,
-        "outputs   {} ({})",
-        r.outputs,
-        project
-            .store
-            .root()
-            .join("views")
-            .join(r.outputs.to_hex())
-            .display()
-    );
+    let manifest: Manifest = serde_json::from_slice(&store.read_blob(&r.outputs)?)
+        .map_err(|e| CliError::Internal(e.into()))?;
+    // The read-only folder of the outputs (made now if no consumer has made it yet).
+    let view = project.store.view(&r.outputs, &manifest)?;
+    let _ = writeln!(text, "outputs   {} ({})", r.outputs, view.display());
     let _ = writeln!(
         text,
         "ran       on {} with pipe {}, {:.2}s, started at unix time {}",
         r.host, r.pipe_version, r.duration_s, r.started_unix
     );
-    let manifest: Manifest = serde_json::from_slice(&store.read_blob(&r.outputs)?)
-        .map_err(|e| CliError::Internal(e.into()))?;
     let _ = writeln!(text, "\nfiles:");
     for (path, f) in &manifest.files {
         let _ = writeln!(text, "  {path}  {} bytes  {}", f.size, f.digest.short());

@@ -139,3 +139,65 @@ fn report_needs_the_cache_to_hold_every_result() {
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("has no report stages"), "{}", r.stderr);
 }
+
+/// The paper's surrogate path: a table → a fitted `pendulum.risk_surrogate` → training with
+/// it as the risk term, which the model and evaluation record.
+#[test]
+fn training_takes_the_nn_surrogate_as_its_risk_term() {
+    let p = TestProject::new();
+    p.pipeline(
+        "surrogate",
+        "version: 1
+stages:
+  tables:
+    kind: pendulum.risk_solve
+    params: { half_points: 4, theta_errors: [-0.4, 0, 0.4], omega_errors: [-1, 0, 1] }
+  rho:
+    kind: pendulum.risk_function
+    inputs: { tables: tables }
+    params: { alpha: 0.5 }
+  surrogate:
+    kind: pendulum.risk_surrogate
+    inputs: { risk: rho }
+    params: { epochs: 20, batch_size: 64, seed: 3 }
+  data:
+    kind: pendulum.dataset
+    params: { samples: 64, pixel_noise: 0.2, seed: 1 }
+  train:
+    kind: pendulum.train
+    inputs: { data: data, risk: surrogate }
+    params: { epochs: 3, batch_size: 32, lambda: 0.5, seed: 1 }
+  eval:
+    kind: pendulum.evaluate
+    inputs: { model: train }
+    params: { episodes: 4, max_steps: 30, episode_seed: 1 }
+    publish: true
+",
+    );
+    let r = p.run("surrogate", &["--jobs", "2"]).success();
+    assert_eq!(r.ran().len(), 6, "{:?}", r.ran());
+    let eval: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(p.path().join("reports/surrogate/eval/evaluation.json")).unwrap(),
+    )
+    .unwrap();
+    let risk = &eval["model"]["risk"];
+    assert_eq!(risk["source"], "surrogate", "{eval}");
+    assert_eq!(risk["alpha"], 0.5);
+    assert!(risk["surrogate_mse"].as_f64().unwrap().is_finite());
+    assert_eq!(eval["model"]["lambda"], 0.5);
+    let returns = eval["returns"].as_array().unwrap();
+    assert_eq!(returns.len(), 4);
+    // `pipe show` names a folder that holds the outputs, even of an unread instance.
+    let show = p
+        .pipe(&["show", "pipelines/surrogate.yaml", "train"])
+        .success();
+    let dir = show
+        .stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("outputs"))
+        .and_then(|l| l.trim_end().strip_suffix(')')?.rsplit_once('('))
+        .map(|(_, d)| p.path().join(d))
+        .expect("an outputs line");
+    assert!(dir.join("model.safetensors").is_file(), "{}", show.stdout);
+    assert!(returns.iter().all(|r| r.as_u64().unwrap() <= 30));
+}
