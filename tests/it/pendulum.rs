@@ -201,3 +201,47 @@ stages:
     assert!(dir.join("model.safetensors").is_file(), "{}", show.stdout);
     assert!(returns.iter().all(|r| r.as_u64().unwrap() <= 30));
 }
+
+/// A report input that gathers the wrong family of designs fails the report stage with a
+/// message naming the input and the instance; the results upstream are kept.
+#[test]
+fn a_misbound_report_input_fails_naming_it() {
+    let p = TestProject::new();
+    p.pipeline(
+        "misbound",
+        "version: 1
+stages:
+  tables:
+    kind: pendulum.risk_solve
+    params: { half_points: 4, theta_errors: [-0.4, 0, 0.4], omega_errors: [-1, 0, 1] }
+  rho:
+    kind: pendulum.risk_function
+    inputs: { tables: tables }
+    params: { alpha: 0 }
+  data:
+    kind: pendulum.dataset
+    params: { samples: 16, seed: 1 }
+  train:
+    kind: pendulum.train
+    inputs: { data: data, risk: rho }
+    params: { epochs: 1, batch_size: 8, seed: 1 }
+  eval:
+    kind: pendulum.evaluate
+    inputs: { model: train }
+    params: { episodes: 2, max_steps: 10, episode_seed: 1 }
+  report:
+    kind: pendulum.report
+    inputs: { risk_loss_baseline: eval }
+",
+    );
+    let r = p.run("misbound", &[]);
+    assert_eq!(r.code, 4, "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("input `risk_loss_baseline` gathers `eval`, which is a risk-driven design"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(r.with_status("failed"), ["report"]);
+    assert_eq!(r.ran().len(), 5);
+}

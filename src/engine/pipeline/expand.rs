@@ -189,8 +189,15 @@ pub(crate) fn expand(
                 .collect();
             keys.extend(kept);
         }
-        if !ok {
-            continue;
+        // With an upstream that did not expand, this stage gets no instances, but its own
+        // params are still checked so that a file's problems all show at once.
+        let upstream_failed = !ok;
+        if upstream_failed {
+            rows = stage
+                .matrix
+                .as_ref()
+                .map_or_else(|| vec![Row::new()], Matrix::rows);
+            ok = true;
         }
         if rows.is_empty() {
             problems.push(
@@ -276,6 +283,9 @@ pub(crate) fn expand(
                     continue;
                 }
             };
+            if upstream_failed {
+                continue;
+            }
             let resources = stage.resources.unwrap_or_default().apply(built.resources());
             let mut bindings = BTreeMap::new();
             for input in &stage.inputs {
@@ -307,7 +317,7 @@ pub(crate) fn expand(
             });
             mine.push(index);
         }
-        if failed {
+        if failed || upstream_failed {
             // Its consumers are not expanded: their problems would only echo this one.
             continue;
         }
