@@ -152,4 +152,27 @@ mod tests {
             assert!(w >= -1e-12 && wm >= w - 1e-12, "{s:?}: {w} {wm}");
         }
     }
+
+    /// Spec §2.14 (default tables): w_0(0, 0) = 0.0271 and w_0 peaks at about 0.437 on a
+    /// 41 × 41 grid over [−π/4, π/4] × [−2, 2], so acceptance stays below about 0.49.
+    #[test]
+    fn risk_weight_golden_values() {
+        use crate::risk::grid::linspace;
+        use crate::systems::pendulum::error_model::ErrorGrid;
+        let r = PendulumRisk::solve(&PendulumRiskMdp::new(ErrorModel::paper(ErrorGrid::Default)));
+        let at_zero = r.weight([0.0, 0.0], 0.0, WeightRule::MaxMinusZero);
+        assert!((at_zero - 0.0271).abs() < 5e-4, "w_0(0, 0) = {at_zero}");
+        let th = linspace(
+            -std::f64::consts::FRAC_PI_4,
+            std::f64::consts::FRAC_PI_4,
+            41,
+        );
+        let om = linspace(-2.0, 2.0, 41);
+        let max = om
+            .iter()
+            .flat_map(|&w| th.iter().map(move |&t| [t, w]))
+            .map(|s| r.weight(s, 0.0, WeightRule::MaxMinusZero))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!((max - 0.437).abs() < 2e-3, "max w_0 = {max}");
+    }
 }
