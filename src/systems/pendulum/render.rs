@@ -71,14 +71,60 @@ pub fn downsample(f: &[[f64; FRAME_COLS]]) -> [[f64; COLS]; ROWS] {
     out
 }
 
+/// Round half to even by the 1.5·2^52 trick: exact for |x| < 2^51 in the default rounding
+/// mode, and free of the library call `round_ties_even` becomes on CPUs without SSE4.1.
+fn round_half_even(x: f64) -> f64 {
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    (x + SHIFT) - SHIFT
+}
+
+/// `downsample(frame(phi))` without building the frame: the rod's pixels are marked in a
+/// 70 × 40 mask and counted per block (a block's mean is its share of white pixels). Equal
+/// to the reference bit for bit; 3–4× faster, which is most of an evaluation's time.
+#[expect(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_precision_loss,
+    reason = "rounded pixel coordinates are small; counts are tiny"
+)]
+pub fn downsampled_frame(phi: f64) -> [[f64; COLS]; ROWS] {
+    // black[r][c] in F's coordinates (0-based): F[r, c] = P[c, 71 − r] (1-based).
+    let mut black = [[false; FRAME_COLS]; FRAME_ROWS];
+    let (s, c) = phi.sin_cos();
+    for u in -5i32..=5 {
+        for v in 0i32..=70 {
+            let (u, v) = (f64::from(u), f64::from(v));
+            let row = round_half_even(u * c - v * s) as i64 + 20;
+            let col = round_half_even(u * s + v * c) as i64;
+            if row > 1 && row <= FRAME_COLS as i64 && col > 1 && col <= FRAME_ROWS as i64 {
+                black[FRAME_ROWS - col as usize][row as usize - 1] = true;
+            }
+        }
+    }
+    let mut out = [[0.0; COLS]; ROWS];
+    for (j, out_row) in out.iter_mut().enumerate() {
+        let rows = 4 * j..(4 * j + 4).min(FRAME_ROWS);
+        for (i, cell) in out_row.iter_mut().enumerate() {
+            let cols = 4 * i..(4 * i + 4).min(FRAME_COLS);
+            let n = rows.len() * cols.len();
+            let dark = black[rows.clone()]
+                .iter()
+                .map(|r| r[cols.clone()].iter().filter(|&&b| b).count())
+                .sum::<usize>();
+            *cell = (n - dark) as f64 / n as f64;
+        }
+    }
+    out
+}
+
 /// The observation of (θ, ω): [now, one step back] frames, with pixel noise `sigma` (0 for
 /// none) clamped to [0, 1], flattened column-major (row fastest, then column, then channel)
 /// into 360 f32 values.
 #[expect(clippy::cast_possible_truncation, reason = "the network takes f32")]
 pub fn observe<R: Rng>(theta: f64, omega: f64, sigma: f64, rng: &mut R) -> Vec<f32> {
     let channels = [
-        downsample(&frame(theta)),
-        downsample(&frame(theta - omega * DT)),
+        downsampled_frame(theta),
+        downsampled_frame(theta - omega * DT),
     ];
     let noise = (sigma > 0.0).then(|| Normal::new(0.0, sigma).expect("a finite σ"));
     let mut out = Vec::with_capacity(OBSERVATION_LEN);
@@ -109,6 +155,32 @@ mod tests {
             assert!(row[..3].iter().chain(&row[7..]).all(|&v| v == 1.0));
         }
         assert_eq!(&d[17][3..7], &[0.75, 0.5, 0.5, 0.875]);
+    }
+
+    #[test]
+    fn rounding_matches_round_ties_even() {
+        for k in -2000..=2000 {
+            let x = f64::from(k) * 0.05;
+            for y in [x, x + 1e-12, x - 1e-12, x + 0.5, -(x + 0.5)] {
+                assert_eq!(round_half_even(y), y.round_ties_even(), "{y}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_fast_path_equals_the_reference_renderer() {
+        let mut angles: Vec<f64> = (0..4001).map(|k| -2.0 + f64::from(k) * 0.001).collect();
+        angles.extend([
+            0.0,
+            -0.0,
+            std::f64::consts::FRAC_PI_4,
+            -std::f64::consts::FRAC_PI_4,
+            3.0,
+            -3.1,
+        ]);
+        for phi in angles {
+            assert_eq!(downsampled_frame(phi), downsample(&frame(phi)), "φ = {phi}");
+        }
     }
 
     #[test]
