@@ -27,13 +27,13 @@ pub(crate) struct ReportArgs {
 pub(crate) fn run(args: &ReportArgs, cache: Option<&Path>) -> Result<(), CliError> {
     let project = open(&args.pipeline, cache, &args.sets)?;
     let pipeline = &project.pipeline;
-    let publishing: Vec<usize> = pipeline
-        .stages
-        .iter()
-        .filter(|s| s.publish)
-        .flat_map(|s| s.instances.iter().copied())
-        .collect();
-    if publishing.is_empty() {
+    let mut publishing = vec![false; pipeline.instances.len()];
+    for s in pipeline.stages.iter().filter(|s| s.publish) {
+        for &i in &s.instances {
+            publishing[i] = true;
+        }
+    }
+    if !publishing.contains(&true) {
         return Err(CliError::Usage(format!(
             "`{}` has no report stages (kinds that publish, or stages with `publish: true`)",
             args.pipeline.display()
@@ -44,7 +44,7 @@ pub(crate) fn run(args: &ReportArgs, cache: Option<&Path>) -> Result<(), CliErro
         .entries
         .iter()
         .enumerate()
-        .filter(|(i, e)| !publishing.contains(i) && e.status != PlanStatus::Cached)
+        .filter(|(i, e)| !publishing[*i] && e.status != PlanStatus::Cached)
         .map(|(_, e)| e.name.as_str())
         .collect();
     if !missing.is_empty() {

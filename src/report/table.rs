@@ -28,12 +28,16 @@ pub fn write_table(dir: &Path, name: &str, columns: Vec<(&str, Vec<f64>)>) -> an
 }
 
 /// Writes `columns` of numbers or text (equal lengths) to `dir/<name>.{csv,parquet}`.
-pub fn write_columns(dir: &Path, name: &str, columns: Vec<(&str, Values)>) -> anyhow::Result<()> {
+pub fn write_columns<S: AsRef<str>>(
+    dir: &Path,
+    name: &str,
+    columns: Vec<(S, Values)>,
+) -> anyhow::Result<()> {
     let cols: Vec<Column> = columns
         .into_iter()
         .map(|(n, v)| match v {
-            Values::Num(v) => Column::new(n.into(), v),
-            Values::Text(v) => Column::new(n.into(), v),
+            Values::Num(v) => Column::new(n.as_ref().into(), v),
+            Values::Text(v) => Column::new(n.as_ref().into(), v),
         })
         .collect();
     let mut df = DataFrame::new_infer_height(cols)

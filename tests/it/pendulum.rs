@@ -22,6 +22,22 @@ const COLUMNS: &[&str] = &[
     "risk_data_paper_se",
 ];
 
+/// A pipeline head with a coarse solve (7 × 7 states, 3 × 3 errors) and its ρ_α table, as
+/// stages `tables` and `rho`.
+fn tiny_risk_function(alpha: f64) -> String {
+    format!(
+        "version: 1
+stages:
+  tables:
+    kind: pendulum.risk_solve
+    params: {{ half_points: 4, theta_errors: [-0.4, 0, 0.4], omega_errors: [-1, 0, 1] }}
+  rho:
+    kind: pendulum.risk_function
+    inputs: {{ tables: tables }}
+    params: {{ alpha: {alpha} }}"
+    )
+}
+
 fn quick() -> String {
     std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -147,15 +163,8 @@ fn training_takes_the_nn_surrogate_as_its_risk_term() {
     let p = TestProject::new();
     p.pipeline(
         "surrogate",
-        "version: 1
-stages:
-  tables:
-    kind: pendulum.risk_solve
-    params: { half_points: 4, theta_errors: [-0.4, 0, 0.4], omega_errors: [-1, 0, 1] }
-  rho:
-    kind: pendulum.risk_function
-    inputs: { tables: tables }
-    params: { alpha: 0.5 }
+        &(tiny_risk_function(0.5)
+            + "
   surrogate:
     kind: pendulum.risk_surrogate
     inputs: { risk: rho }
@@ -171,25 +180,13 @@ stages:
     kind: pendulum.evaluate
     inputs: { model: train }
     params: { episodes: 4, max_steps: 30, episode_seed: 1 }
-    publish: true
-",
+"),
     );
     let r = p.run("surrogate", &["--jobs", "2"]).success();
     assert_eq!(r.ran().len(), 6, "{:?}", r.ran());
-    let eval: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(p.path().join("reports/surrogate/eval/evaluation.json")).unwrap(),
-    )
-    .unwrap();
-    let risk = &eval["model"]["risk"];
-    assert_eq!(risk["source"], "surrogate", "{eval}");
-    assert_eq!(risk["alpha"], 0.5);
-    assert!(risk["surrogate_mse"].as_f64().unwrap().is_finite());
-    assert_eq!(eval["model"]["lambda"], 0.5);
-    let returns = eval["returns"].as_array().unwrap();
-    assert_eq!(returns.len(), 4);
-    // `pipe show` names a folder that holds the outputs, even of an unread instance.
+    // `eval` is neither read nor published: `pipe show` names a folder of its outputs anyway.
     let show = p
-        .pipe(&["show", "pipelines/surrogate.yaml", "train"])
+        .pipe(&["show", "pipelines/surrogate.yaml", "eval"])
         .success();
     let dir = show
         .stdout
@@ -198,7 +195,15 @@ stages:
         .and_then(|l| l.trim_end().strip_suffix(')')?.rsplit_once('('))
         .map(|(_, d)| p.path().join(d))
         .expect("an outputs line");
-    assert!(dir.join("model.safetensors").is_file(), "{}", show.stdout);
+    let eval: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("evaluation.json")).unwrap()).unwrap();
+    let risk = &eval["model"]["risk"];
+    assert_eq!(risk["source"], "surrogate", "{eval}");
+    assert_eq!(risk["alpha"], 0.5);
+    assert!(risk["surrogate_mse"].as_f64().unwrap().is_finite());
+    assert_eq!(eval["model"]["lambda"], 0.5);
+    let returns = eval["returns"].as_array().unwrap();
+    assert_eq!(returns.len(), 4);
     assert!(returns.iter().all(|r| r.as_u64().unwrap() <= 30));
 }
 
@@ -209,15 +214,8 @@ fn a_misbound_report_input_fails_naming_it() {
     let p = TestProject::new();
     p.pipeline(
         "misbound",
-        "version: 1
-stages:
-  tables:
-    kind: pendulum.risk_solve
-    params: { half_points: 4, theta_errors: [-0.4, 0, 0.4], omega_errors: [-1, 0, 1] }
-  rho:
-    kind: pendulum.risk_function
-    inputs: { tables: tables }
-    params: { alpha: 0 }
+        &(tiny_risk_function(0.0)
+            + "
   data:
     kind: pendulum.dataset
     params: { samples: 16, seed: 1 }
@@ -232,7 +230,7 @@ stages:
   report:
     kind: pendulum.report
     inputs: { risk_loss_baseline: eval }
-",
+"),
     );
     let r = p.run("misbound", &[]);
     assert_eq!(r.code, 4, "{}", r.stderr);

@@ -86,14 +86,41 @@ const PAPER: [(Option<f64>, f64, f64, f64, f64); 6] = [
     (Some(0.99), 391.0, 59.0, 273.0, 65.0),
 ];
 
-fn paper(experiment: Experiment, alpha: Option<f64>) -> Option<Bar> {
-    PAPER
-        .iter()
-        .find(|p| same(p.0, alpha))
-        .map(|p| match experiment {
+/// The paper's value, NaN where the paper has none.
+fn paper(experiment: Experiment, alpha: Option<f64>) -> Bar {
+    PAPER.iter().find(|p| same(p.0, alpha)).map_or(
+        Bar {
+            mean: f64::NAN,
+            se: f64::NAN,
+        },
+        |p| match experiment {
             Experiment::RiskLoss => Bar { mean: p.1, se: p.2 },
             Experiment::RiskData => Bar { mean: p.3, se: p.4 },
-        })
+        },
+    )
+}
+
+/// One design in one column: our trials aggregated, and the paper's value.
+#[derive(Clone, Copy)]
+struct Cell {
+    ours: Bar,
+    trials: usize,
+    paper: Bar,
+}
+
+impl Cell {
+    fn of(trials: &[Trial], x: Experiment, alpha: Option<f64>) -> Cell {
+        let m: Vec<f64> = trials
+            .iter()
+            .filter(|t| t.experiment == x && same(t.alpha, alpha))
+            .map(|t| t.eval.mean_time_to_failure)
+            .collect();
+        Cell {
+            ours: mean_se(&m),
+            trials: m.len(),
+            paper: paper(x, alpha),
+        }
+    }
 }
 
 fn same(a: Option<f64>, b: Option<f64>) -> bool {
@@ -136,13 +163,12 @@ fn mean_se(xs: &[f64]) -> Bar {
     Bar { mean, se }
 }
 
-fn fmt_bar(b: Option<Bar>, trials: usize) -> String {
-    match b {
-        Some(b) if b.mean.is_finite() && trials > 0 => {
-            format!("{:.0} ± {:.0} (n = {trials})", b.mean, b.se)
-        }
-        Some(b) if b.mean.is_finite() => format!("{:.0} ± {:.0}", b.mean, b.se),
-        _ => "–".to_string(),
+/// `mean ± se`, with the trial count when given; "–" where there is no value.
+fn fmt_bar(b: Bar, trials: Option<usize>) -> String {
+    match trials {
+        _ if !b.mean.is_finite() => "–".to_string(),
+        Some(n) => format!("{:.0} ± {:.0} (n = {n})", b.mean, b.se),
+        None => format!("{:.0} ± {:.0}", b.mean, b.se),
     }
 }
 
@@ -188,88 +214,61 @@ impl Stage for Report {
         let designs: Vec<Option<f64>> = std::iter::once(None)
             .chain(alphas.into_iter().map(Some))
             .collect();
-        let group = |x: Experiment, a: Option<f64>| -> Vec<&Trial> {
-            trials
-                .iter()
-                .filter(|t| t.experiment == x && same(t.alpha, a))
-                .collect()
-        };
-        let ours = |x: Experiment, a: Option<f64>| {
-            let g = group(x, a);
-            let m: Vec<f64> = g.iter().map(|t| t.eval.mean_time_to_failure).collect();
-            (mean_se(&m), g.len())
-        };
+        let columns: Vec<(Experiment, Vec<Cell>)> = Experiment::ALL
+            .into_iter()
+            .map(|x| {
+                (
+                    x,
+                    designs.iter().map(|a| Cell::of(&trials, x, *a)).collect(),
+                )
+            })
+            .collect();
 
         // table1
-        let mut cols: Vec<(&str, Values)> = vec![
+        let mut cols: Vec<(String, Values)> = vec![
             (
-                "design",
+                "design".into(),
                 Values::Text(designs.iter().map(|a| design_label(*a)).collect()),
             ),
             (
-                "alpha",
+                "alpha".into(),
                 Values::Num(designs.iter().map(|a| a.unwrap_or(f64::NAN)).collect()),
             ),
         ];
-        let names: Vec<[String; 5]> = Experiment::ALL
-            .iter()
-            .map(|x| {
-                let k = x.key();
-                [
-                    format!("{k}_mean"),
-                    format!("{k}_se"),
-                    format!("{k}_trials"),
-                    format!("{k}_paper_mean"),
-                    format!("{k}_paper_se"),
-                ]
-            })
-            .collect();
-        for (x, n) in Experiment::ALL.iter().zip(&names) {
-            let stats: Vec<(Bar, usize)> = designs.iter().map(|a| ours(*x, *a)).collect();
-            let pap: Vec<Option<Bar>> = designs.iter().map(|a| paper(*x, *a)).collect();
+        for (x, cells) in &columns {
+            let k = x.key();
+            let num = |f: fn(&Cell) -> f64| Values::Num(cells.iter().map(f).collect());
             #[expect(clippy::cast_precision_loss, reason = "a handful of trials")]
-            let counts = stats.iter().map(|s| s.1 as f64).collect();
-            cols.push((&n[0], Values::Num(stats.iter().map(|s| s.0.mean).collect())));
-            cols.push((&n[1], Values::Num(stats.iter().map(|s| s.0.se).collect())));
-            cols.push((&n[2], Values::Num(counts)));
-            cols.push((
-                &n[3],
-                Values::Num(pap.iter().map(|p| p.map_or(f64::NAN, |b| b.mean)).collect()),
-            ));
-            cols.push((
-                &n[4],
-                Values::Num(pap.iter().map(|p| p.map_or(f64::NAN, |b| b.se)).collect()),
-            ));
+            let trials = num(|c| c.trials as f64);
+            cols.push((format!("{k}_mean"), num(|c| c.ours.mean)));
+            cols.push((format!("{k}_se"), num(|c| c.ours.se)));
+            cols.push((format!("{k}_trials"), trials));
+            cols.push((format!("{k}_paper_mean"), num(|c| c.paper.mean)));
+            cols.push((format!("{k}_paper_se"), num(|c| c.paper.se)));
         }
         write_columns(&out, "table1", cols)?;
         write_trials(&out, &trials)?;
 
         // The figure.
         let labels: Vec<String> = designs.iter().map(|a| design_label(*a)).collect();
-        let present: Vec<Experiment> = Experiment::ALL
-            .into_iter()
-            .filter(|x| trials.iter().any(|t| t.experiment == *x))
+        // Only the columns this report has trials for are drawn and described.
+        let present: Vec<&(Experiment, Vec<Cell>)> = columns
+            .iter()
+            .filter(|(_, c)| c.iter().any(|c| c.trials > 0))
             .collect();
         let bars: Vec<(Vec<Bar>, Vec<Bar>)> = present
             .iter()
-            .map(|x| {
-                let o = designs.iter().map(|a| ours(*x, *a).0).collect();
-                let p = designs
-                    .iter()
-                    .map(|a| {
-                        paper(*x, *a).unwrap_or(Bar {
-                            mean: f64::NAN,
-                            se: 0.0,
-                        })
-                    })
-                    .collect();
-                (o, p)
+            .map(|(_, cells)| {
+                (
+                    cells.iter().map(|c| c.ours).collect(),
+                    cells.iter().map(|c| c.paper).collect(),
+                )
             })
             .collect();
         let panels: Vec<BarPanel<'_>> = present
             .iter()
             .zip(&bars)
-            .map(|(x, (o, p))| BarPanel {
+            .map(|((x, _), (o, p))| BarPanel {
                 title: x.title(),
                 labels: &labels,
                 ours: o,
@@ -288,7 +287,7 @@ impl Stage for Report {
         )?;
         write_example(&out, self.example_noise)?;
 
-        let doc = document(&trials, &designs, &present, self.example_noise, &ours);
+        let doc = document(&trials, &designs, &present, self.example_noise);
         std::fs::write(out.join("README.md"), doc.markdown())?;
         std::fs::write(out.join("index.html"), doc.html())?;
         ctx.log(&format!(
@@ -461,23 +460,22 @@ fn describe(trials: &[&Trial]) -> String {
 fn document(
     trials: &[Trial],
     designs: &[Option<f64>],
-    present: &[Experiment],
+    present: &[&(Experiment, Vec<Cell>)],
     example_noise: f64,
-    ours: &dyn Fn(Experiment, Option<f64>) -> (Bar, usize),
 ) -> Document {
     let mut header = vec!["Design".to_string()];
-    for x in present {
+    for (x, _) in present {
         header.push(format!("{} (this run)", x.title()));
         header.push(format!("{} (paper)", x.title()));
     }
     let rows = designs
         .iter()
-        .map(|a| {
+        .enumerate()
+        .map(|(d, a)| {
             let mut r = vec![design_label(*a)];
-            for x in present {
-                let (b, n) = ours(*x, *a);
-                r.push(fmt_bar(Some(b), n));
-                r.push(fmt_bar(paper(*x, *a), 0));
+            for (_, cells) in present {
+                r.push(fmt_bar(cells[d].ours, Some(cells[d].trials)));
+                r.push(fmt_bar(cells[d].paper, None));
             }
             r
         })
@@ -490,14 +488,15 @@ fn document(
         Block::Image { path: "table1.png".into(), alt: "Mean time to failure per design".into() },
     ];
     let mut findings = Vec::new();
-    for x in present {
-        let (base, _) = ours(*x, None);
+    for (x, cells) in present {
+        // designs[0] is the baseline.
+        let base = cells[0].ours;
         let better: Vec<String> = designs
             .iter()
-            .filter_map(|a| *a)
-            .filter(|a| *x == Experiment::RiskData || *a <= 0.8 + 1e-9)
-            .map(|a| {
-                let (b, _) = ours(*x, Some(a));
+            .zip(cells)
+            .filter_map(|(a, c)| Some(((*a)?, c.ours)))
+            .filter(|(a, _)| *x == Experiment::RiskData || *a <= 0.8 + 1e-9)
+            .map(|(a, b)| {
                 format!(
                     "α = {a}: {:.0} vs {:.0} ({})",
                     b.mean,
@@ -529,7 +528,7 @@ fn document(
     blocks.push(Block::List(findings));
     blocks.push(Block::Heading("How these numbers were produced".into()));
     let mut how = Vec::new();
-    for x in present {
+    for (x, _) in present {
         for (baseline, what) in [(true, "baseline"), (false, "risk-driven designs")] {
             let g: Vec<&Trial> = trials
                 .iter()
