@@ -2,6 +2,11 @@
 
 use crate::engine::ParamIssue;
 
+/// The issues among `checks` (each `None` when its value is fine).
+pub(crate) fn issues<const N: usize>(checks: [Option<ParamIssue>; N]) -> Vec<ParamIssue> {
+    checks.into_iter().flatten().collect()
+}
+
 /// α must lie in [−1, 1].
 pub(crate) fn alpha(path: &str, alpha: f64) -> Option<ParamIssue> {
     (!(-1.0..=1.0).contains(&alpha))

@@ -27,13 +27,10 @@ impl Stage for DetectionMap {
     const PUBLISH: bool = true;
 
     fn validate(&self) -> Vec<ParamIssue> {
-        [
+        params::issues([
             params::positive("hmax", self.hmax),
             params::at_least("resolution", self.resolution, 2),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        ])
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

@@ -49,13 +49,10 @@ impl Stage for RiskWeights {
     const PUBLISH: bool = true;
 
     fn validate(&self) -> Vec<ParamIssue> {
-        [
+        params::issues([
             params::alpha("alpha", self.alpha),
             params::at_least("episodes", self.episodes, 1),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        ])
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

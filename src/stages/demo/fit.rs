@@ -32,14 +32,11 @@ impl Stage for Fit {
     const INPUTS: &'static [InputDecl] = &[InputDecl::one("samples", "a `demo.samples` result")];
 
     fn validate(&self) -> Vec<ParamIssue> {
-        [
+        params::issues([
             params::at_least("hidden", self.hidden, 1),
             params::at_least("epochs", self.epochs, 1),
             params::positive("lr", self.lr),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        ])
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

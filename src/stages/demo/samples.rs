@@ -31,13 +31,10 @@ impl Stage for Samples {
     const DOC: &'static str = "noisy samples of sin(x) on [-π, π] (samples.csv)";
 
     fn validate(&self) -> Vec<ParamIssue> {
-        [
+        params::issues([
             params::at_least("n", self.n, 1),
             params::non_negative("noise", self.noise),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        ])
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

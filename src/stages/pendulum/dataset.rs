@@ -70,14 +70,11 @@ pub struct RiskDataset {
 }
 
 fn common_issues(samples: usize, pixel_noise: f64, omega_max: f64) -> Vec<ParamIssue> {
-    [
+    params::issues([
         params::at_least("samples", samples, 1),
         params::non_negative("pixel_noise", pixel_noise),
         params::positive("omega_max", omega_max),
-    ]
-    .into_iter()
-    .flatten()
-    .collect()
+    ])
 }
 
 fn write(

@@ -50,14 +50,11 @@ impl Stage for Evaluate {
     const INPUTS: &'static [InputDecl] = &[InputDecl::one("model", "a `pendulum.train` result")];
 
     fn validate(&self) -> Vec<ParamIssue> {
-        [
+        params::issues([
             params::at_least("episodes", self.episodes, 1),
             params::at_least("max_steps", self.max_steps, 1),
             params::non_negative("pixel_noise", self.pixel_noise),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        ])
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

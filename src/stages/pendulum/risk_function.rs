@@ -105,14 +105,11 @@ impl Stage for RiskSurrogate {
         &[InputDecl::one("risk", "a `pendulum.risk_function` result")];
 
     fn validate(&self) -> Vec<ParamIssue> {
-        [
+        params::issues([
             params::at_least("epochs", self.epochs, 1),
             params::at_least("batch_size", self.batch_size, 1),
             params::positive("lr", self.lr),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        ])
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

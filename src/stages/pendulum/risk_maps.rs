@@ -45,13 +45,10 @@ impl Stage for RiskMaps {
     const PUBLISH: bool = true;
 
     fn validate(&self) -> Vec<ParamIssue> {
-        [
+        params::issues([
             params::alpha("alpha", self.alpha),
             params::at_least("resolution", self.resolution, 2),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        ])
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

@@ -80,7 +80,7 @@ impl Stage for RiskSolve {
         "solves the pendulum's risk MDP for cost distributions (tables.f64, expected_cost)";
 
     fn validate(&self) -> Vec<ParamIssue> {
-        [
+        params::issues([
             params::positive("sigma_theta", self.sigma_theta),
             params::positive("sigma_omega", self.sigma_omega),
             params::at_least("half_points", self.half_points, 2),
@@ -90,10 +90,7 @@ impl Stage for RiskSolve {
             self.omega_errors
                 .as_deref()
                 .and_then(|p| params::increasing("omega_errors", p)),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        ])
     }
 
     fn resources(&self) -> Resources {

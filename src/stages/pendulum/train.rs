@@ -59,15 +59,12 @@ impl Stage for Train {
     ];
 
     fn validate(&self) -> Vec<ParamIssue> {
-        [
+        params::issues([
             params::at_least("epochs", self.epochs, 1),
             params::at_least("batch_size", self.batch_size, 1),
             params::positive("lr", self.lr),
             params::non_negative("lambda", self.lambda),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        ])
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
