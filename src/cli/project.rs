@@ -4,14 +4,24 @@
 use std::path::{Path, PathBuf};
 
 use crate::cli::error::CliError;
-use crate::engine::{LocalStore, Override, Pipeline, Plan, ReadOnly, load, plan};
+use crate::engine::{
+    DEFAULT_MAX_INSTANCES, LocalStore, Override, Pipeline, Plan, ReadOnly, load_with, plan,
+};
 use crate::stages::registry;
 
-/// The cache folder: `--cache`/`PIPE_CACHE` if given; else the nearest `cache/` folder in
-/// `start` or above it; else `./cache`.
+/// The cache folder, always as an absolute path (stage commands run in the pipeline's
+/// folder, so a relative `{out}` would point elsewhere): `--cache`/`PIPE_CACHE` if given;
+/// else the nearest `cache/` folder in `start` or above it; else `./cache`.
 pub(crate) fn cache_dir(explicit: Option<&Path>, start: &Path) -> PathBuf {
+    let absolute = |p: &Path| {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            std::env::current_dir().map_or_else(|_| p.to_path_buf(), |cwd| cwd.join(p))
+        }
+    };
     if let Some(p) = explicit {
-        return p.to_path_buf();
+        return absolute(p);
     }
     let start = std::fs::canonicalize(start).unwrap_or_else(|_| start.to_path_buf());
     let mut dir = Some(start.as_path());
@@ -21,7 +31,7 @@ pub(crate) fn cache_dir(explicit: Option<&Path>, start: &Path) -> PathBuf {
         }
         dir = d.parent();
     }
-    PathBuf::from("cache")
+    absolute(Path::new("cache"))
 }
 
 /// A command's pipeline, store and reports folder.
@@ -53,7 +63,15 @@ pub(crate) fn open(
         .iter()
         .map(|s| Override::parse(s).map_err(CliError::Usage))
         .collect::<Result<Vec<_>, _>>()?;
-    let pipeline = load(file, &registry(), &overrides)?;
+    let max_instances = match std::env::var("PIPE_MAX_INSTANCES") {
+        Ok(v) => v.parse().map_err(|_| {
+            CliError::Usage(format!(
+                "PIPE_MAX_INSTANCES=`{v}` is not a count of instances"
+            ))
+        })?,
+        Err(_) => DEFAULT_MAX_INSTANCES,
+    };
+    let pipeline = load_with(file, &registry(), &overrides, max_instances)?;
     let start = file
         .parent()
         .filter(|p| !p.as_os_str().is_empty())

@@ -96,6 +96,7 @@ pub(crate) fn expand(
     stages: &[RawStage<'_>],
     order: &[usize],
     registry: &StageRegistry,
+    max_instances: usize,
     problems: &mut Vec<Problem>,
 ) -> (Vec<StageDef>, Vec<Instance>) {
     let mut instances: Vec<Instance> = Vec::new();
@@ -109,6 +110,14 @@ pub(crate) fn expand(
             .as_ref()
             .map(|m| m.axis_names().into_iter().map(String::from).collect())
             .unwrap_or_default();
+        let budget = max_instances.saturating_sub(instances.len());
+        if let Some(m) = &stage.matrix {
+            let count = m.max_rows();
+            if count.is_none_or(|c| c > budget) {
+                problems.push(too_many(stage, count, max_instances));
+                continue;
+            }
+        }
         let mut rows: Vec<Row> = stage
             .matrix
             .as_ref()
@@ -172,6 +181,15 @@ pub(crate) fn expand(
                         .or_default()
                         .push(projected);
                 }
+            }
+            let joined = rows.iter().try_fold(0usize, |n, r| {
+                n.checked_add(index.get(&project(r, &shared)).map_or(0, Vec::len))
+            });
+            if joined.is_none_or(|c| c > budget) {
+                problems.push(too_many(stage, joined, max_instances));
+                ok = false;
+                rows.clear();
+                break;
             }
             rows = rows
                 .iter()
@@ -261,18 +279,42 @@ pub(crate) fn expand(
                     )
                     .hint("edit the matrix in the file to change its values"),
                 );
-            } else {
-                set_path(&mut base, &o.path, o.value.clone());
+            } else if let Err(e) = set_path(&mut base, &o.path, o.value.clone()) {
+                problems.push(
+                    Problem::new(
+                        Loc::default(),
+                        format!("`--set {}.{}` cannot be applied: {e}", o.stage, o.path),
+                    )
+                    .hint("`--set` replaces a value or adds one to a mapping; it never turns a value into a mapping"),
+                );
+                ok = false;
             }
         }
 
+        if !ok {
+            continue;
+        }
         let info = registry.get(stage.kind).expect("kind checked in load");
         let mut mine = Vec::with_capacity(rows.len());
         let mut failed = false;
         for row in rows {
             let mut params = base.clone();
+            let mut unset = false;
             for axis in &own {
-                set_path(&mut params, axis, row[axis].clone());
+                if let Err(e) = set_path(&mut params, axis, row[axis].clone()) {
+                    problems.push(Problem::new(
+                        stage.matrix.as_ref().map_or(stage.loc, |m| m.loc),
+                        format!(
+                            "matrix axis `{axis}` of stage `{}` cannot be set: {e}",
+                            stage.id
+                        ),
+                    ));
+                    unset = true;
+                }
+            }
+            if unset {
+                failed = true;
+                continue;
             }
             let name = instance_name(&stage.id, &row);
             let built = match info.build(params) {
@@ -340,6 +382,18 @@ pub(crate) fn expand(
         );
     }
     (defs, instances)
+}
+
+fn too_many(stage: &RawStage<'_>, count: Option<usize>, max: usize) -> Problem {
+    let count = count.map_or_else(|| "more than 2^64".to_string(), |c| c.to_string());
+    Problem::new(
+        stage.matrix.as_ref().map_or(stage.loc, |m| m.loc),
+        format!(
+            "stage `{}` would expand to {count} instances, past the limit of {max} for the whole pipeline",
+            stage.id
+        ),
+    )
+    .hint("split the sweep, or raise the limit with `PIPE_MAX_INSTANCES` if you mean it")
 }
 
 fn params_problems(
@@ -441,22 +495,46 @@ fn get_path<'v>(value: &'v serde_json::Value, path: &str) -> Option<&'v serde_js
     path.split('.').try_fold(value, |v, seg| v.get(seg))
 }
 
-/// Sets `value` at dotted `path`, creating mappings on the way.
-fn set_path(target: &mut serde_json::Value, path: &str, value: serde_json::Value) {
+/// Sets `value` at dotted `path`, creating missing mappings on the way. A value on the way
+/// that is not a mapping is never replaced: the error names the part of the path it is at.
+fn set_path(
+    target: &mut serde_json::Value,
+    path: &str,
+    value: serde_json::Value,
+) -> Result<(), String> {
     let mut cur = target;
     let segs: Vec<&str> = path.split('.').collect();
     for (i, seg) in segs.iter().enumerate() {
-        if !cur.is_object() {
+        if cur.is_null() {
             *cur = serde_json::Value::Object(serde_json::Map::new());
         }
-        let map = cur.as_object_mut().expect("made an object");
+        if !cur.is_object() {
+            return Err(format!(
+                "`{}` is {}, not a mapping",
+                segs[..i].join("."),
+                describe_json(cur)
+            ));
+        }
+        let map = cur.as_object_mut().expect("an object");
         if i + 1 == segs.len() {
             map.insert((*seg).to_string(), value);
-            return;
+            return Ok(());
         }
         cur = map
             .entry((*seg).to_string())
             .or_insert_with(|| serde_json::Value::Object(serde_json::Map::new()));
+    }
+    Ok(())
+}
+
+fn describe_json(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "a sequence",
+        serde_json::Value::Object(_) => "a mapping",
     }
 }
 
@@ -478,7 +556,10 @@ mod tests {
     #[test]
     fn set_path_creates_nested_maps() {
         let mut v = serde_json::json!({"a": 1});
-        set_path(&mut v, "grid.theta", serde_json::json!(3));
+        set_path(&mut v, "grid.theta", serde_json::json!(3)).unwrap();
         assert_eq!(v, serde_json::json!({"a": 1, "grid": {"theta": 3}}));
+        let e = set_path(&mut v, "a.b.c", serde_json::json!(3)).unwrap_err();
+        assert_eq!(e, "`a` is a number, not a mapping");
+        assert_eq!(v["a"], 1, "the scalar is left alone");
     }
 }

@@ -3,7 +3,7 @@
 //! are built (deserialized and validated) by its kind.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use petgraph::algo::tarjan_scc;
 use petgraph::graph::{DiGraph, NodeIndex};
@@ -14,6 +14,7 @@ use crate::engine::pipeline::problem::{Problem, did_you_mean};
 use crate::engine::pipeline::yaml::{self, Key, Loc, Node, Value};
 use crate::engine::pipeline::{Pipeline, PipelineError};
 use crate::engine::registry::StageRegistry;
+use crate::engine::regular_file::read_regular;
 use crate::engine::stage::Resources;
 
 /// A `--set stage.param=value` from the command line.
@@ -53,20 +54,44 @@ const STAGE_FIELDS: &[&str] = &["kind", "params", "inputs", "matrix", "resources
 const RESOURCE_FIELDS: &[&str] = &["threads", "gpu"];
 const GATHER_FIELDS: &[&str] = &["gather", "over"];
 
-/// Reads, validates and expands the pipeline at `file`.
+/// The most instances a pipeline may expand to unless the caller allows more.
+pub const DEFAULT_MAX_INSTANCES: usize = 1_000_000;
+
+/// Reads, validates and expands the pipeline at `file` (at most
+/// [`DEFAULT_MAX_INSTANCES`] instances).
 pub fn load(
     file: &Path,
     registry: &StageRegistry,
     overrides: &[Override],
 ) -> Result<Pipeline, PipelineError> {
-    let text = std::fs::read_to_string(file).map_err(|source| PipelineError::Read {
+    load_with(file, registry, overrides, DEFAULT_MAX_INSTANCES)
+}
+
+/// [`load`] with a budget of `max_instances`: a file whose sweeps would expand to more is
+/// refused with the count before the instances are made.
+pub fn load_with(
+    file: &Path,
+    registry: &StageRegistry,
+    overrides: &[Override],
+    max_instances: usize,
+) -> Result<Pipeline, PipelineError> {
+    let read_error = |source| PipelineError::Read {
         file: file.to_path_buf(),
         source,
+    };
+    // A FIFO, a device or a huge file is refused before anything is read from it.
+    let bytes = read_regular(file, MAX_FILE_BYTES).map_err(read_error)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        read_error(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("is not UTF-8 text ({e})"),
+        ))
     })?;
     let invalid = |problems: Vec<Problem>| PipelineError::Invalid {
         file: file.to_path_buf(),
         problems,
     };
+    let name = pipeline_name(file).map_err(|p| invalid(vec![p]))?;
     let root = yaml::parse(&text).map_err(|e| {
         let hint = if e.message.contains("budget") {
             "the file exceeds pipe's limits on YAML size, nesting and alias expansion; write it out without alias chains"
@@ -84,7 +109,7 @@ pub fn load(
     // Params are checked even when the structure has problems, so that one pass reports
     // everything: stages on a cycle, and those reading a broken stage, are left out.
     let order = topo_order(&stages);
-    let (stage_defs, instances) = expand(&stages, &order, registry, &mut problems);
+    let (stage_defs, instances) = expand(&stages, &order, registry, max_instances, &mut problems);
     if !problems.is_empty() {
         problems.sort();
         problems.dedup();
@@ -92,22 +117,76 @@ pub fn load(
     }
     let dir = file
         .parent()
-        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-    let name = file.file_stem().map_or_else(
-        || "pipeline".to_string(),
-        |s| s.to_string_lossy().into_owned(),
-    );
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    // Absolute, so that commands (which run in it) and the paths handed to them agree.
+    let dir = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
     Ok(Pipeline {
         file: file.to_path_buf(),
-        dir: if dir.as_os_str().is_empty() {
-            PathBuf::from(".")
-        } else {
-            dir
-        },
+        dir,
         name,
         stages: stage_defs,
         instances,
     })
+}
+
+/// The largest pipeline file read.
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
+/// The pipeline's name, its file's stem: it names `reports/<name>/`, so it must be a plain
+/// folder name.
+fn pipeline_name(file: &Path) -> Result<String, Problem> {
+    let name = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let bad = name.is_empty()
+        || name == "."
+        || name == ".."
+        || name.contains(['/', '\\'])
+        || name.chars().any(char::is_control);
+    if bad {
+        Err(Problem::new(
+            Loc::default(),
+            format!(
+                "the file name `{}` gives the pipeline the name `{name}`, which cannot name its reports folder",
+                file.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+            ),
+        )
+        .hint("rename the file, e.g. `experiment.yaml`: its stem names `reports/<stem>/`"))
+    } else {
+        Ok(name)
+    }
+}
+
+/// Every key that appears twice in one mapping anywhere below `node`.
+fn duplicate_keys(node: &Node, what: &str, problems: &mut Vec<Problem>) {
+    match &node.value {
+        Value::Map(entries) => {
+            let mut seen: BTreeMap<&str, Loc> = BTreeMap::new();
+            for (k, v) in entries {
+                if let Some(first) = seen.get(k.name.as_str()) {
+                    problems.push(
+                        Problem::new(k.loc, format!("duplicate key `{}` in {what}", k.name)).hint(
+                            format!(
+                                "first given at line {}, column {}; keep one of them",
+                                first.line, first.column
+                            ),
+                        ),
+                    );
+                } else {
+                    seen.insert(&k.name, k.loc);
+                }
+                duplicate_keys(v, what, problems);
+            }
+        }
+        Value::Seq(items) => {
+            for item in items {
+                duplicate_keys(item, what, problems);
+            }
+        }
+        _ => {}
+    }
 }
 
 fn unknown_field(key: &Key, fields: &[&str], what: &str) -> Problem {
@@ -298,6 +377,19 @@ fn read_stage<'n>(
         );
         return None;
     };
+    for (field, node) in [
+        ("params", params),
+        ("matrix", matrix),
+        ("resources", resources),
+    ] {
+        if let Some(node) = node {
+            duplicate_keys(
+                node,
+                &format!("`{field}` of stage `{}`", key.name),
+                problems,
+            );
+        }
+    }
     if let Some(p) = params
         && !matches!(p.value, Value::Map(_) | Value::Null)
     {

@@ -47,6 +47,33 @@ impl Matrix {
         names
     }
 
+    /// How many rows the product and includes give at most (before `exclude`), or `None`
+    /// past `usize`: known before anything is allocated.
+    pub(crate) fn max_rows(&self) -> Option<usize> {
+        let product = if self.axes.is_empty() && self.zip.is_empty() {
+            0
+        } else {
+            let zip = self.zip.first().map_or(1, |(_, v)| v.len());
+            self.axes
+                .iter()
+                .try_fold(zip, |n, (_, values)| n.checked_mul(values.len()))?
+        };
+        product.checked_add(self.include.len())
+    }
+
+    /// Whether the matrix gives no row at all, decided without building the rows of a matrix
+    /// too large to expand (the budget check refuses those).
+    fn has_no_rows(&self) -> bool {
+        match self.max_rows() {
+            Some(0) => true,
+            _ if !self.include.is_empty() || self.exclude.is_empty() => false,
+            Some(n) if n <= crate::engine::pipeline::DEFAULT_MAX_INSTANCES => {
+                self.rows().is_empty()
+            }
+            _ => false,
+        }
+    }
+
     /// The rows, in order: product (first axis slowest), then includes.
     pub(crate) fn rows(&self) -> Vec<Row> {
         let mut rows: Vec<Row> = if self.axes.is_empty() && self.zip.is_empty() {
@@ -86,13 +113,21 @@ impl Matrix {
                 .iter()
                 .any(|e| e.iter().all(|(k, v)| r.get(k) == Some(v)))
         });
-        for inc in &self.include {
-            if !rows.contains(inc) {
-                rows.push(inc.clone());
+        if !self.include.is_empty() {
+            let mut have: std::collections::HashSet<String> = rows.iter().map(row_key).collect();
+            for inc in &self.include {
+                if have.insert(row_key(inc)) {
+                    rows.push(inc.clone());
+                }
             }
         }
         rows
     }
+}
+
+/// A row as one comparable string (its JSON; maps are sorted).
+fn row_key(row: &Row) -> String {
+    serde_json::to_string(row).expect("rows serialize")
 }
 
 /// Parses `node`; `fields` are the kind's params, which axes must bind.
@@ -210,7 +245,7 @@ pub(crate) fn parse_matrix(
     if problems.len() > before {
         return None;
     }
-    if m.rows().is_empty() {
+    if m.has_no_rows() {
         problems.push(
             Problem::new(node.loc, "the matrix has no rows")
                 .hint("`exclude` removed every combination, or the matrix has no axes"),
@@ -276,6 +311,7 @@ fn read_axis(
         return None;
     }
     let mut values = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for item in items {
         if !is_scalar(item) {
             problems.push(Problem::new(
@@ -292,7 +328,7 @@ fn read_axis(
             return None;
         }
         let v = item.to_json();
-        if values.contains(&v) {
+        if !seen.insert(v.to_string()) {
             problems.push(Problem::new(
                 item.loc,
                 format!("matrix axis `{name}` lists `{v}` twice"),

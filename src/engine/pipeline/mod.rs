@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-pub use load::{Override, load};
+pub use load::{DEFAULT_MAX_INSTANCES, MAX_FILE_BYTES, Override, load, load_with};
 pub use problem::Problem;
 pub use yaml::Loc;
 
