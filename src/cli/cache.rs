@@ -70,7 +70,7 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
             } else {
                 out(&text);
                 return Err(CliError::CacheCorrupt(format!(
-                    "the cache at `{}` has {} problem(s):\n  {}\n\nhint: the next `pipe run` sets corrupt entries aside and recomputes them",
+                    "the cache at `{}` has {} problem(s):\n  {}\n\nhint: the next `pipe run` sets corrupt entries aside and recomputes them; `pipe cache gc` removes corrupt blobs that no result uses",
                     store.root().display(),
                     report.problems.len(),
                     report.problems.join("\n  ")
@@ -79,6 +79,12 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
         }
         CacheCommand::Gc { dry_run } => {
             let r = store.gc(*dry_run)?;
+            if !r.unreadable_journals.is_empty() {
+                crate::cli::err_line(&format!(
+                    "warning: {} unreadable, so gc cannot tell which results its pipeline uses: every record was kept\nhint: rerun that pipeline (its journal is rewritten), or delete the file if the pipeline is gone",
+                    r.unreadable_journals.join(", ")
+                ));
+            }
             let verb = if *dry_run { "would remove" } else { "removed" };
             let _ = writeln!(
                 text,

@@ -21,6 +21,8 @@ pub enum CliError {
     CacheCorrupt(String),
     /// Results a command needs are not in the cache (`pipe report`).
     NotCached(String),
+    /// A signal stopped the run (its number); the summary was already reported.
+    Interrupted(i32),
     /// Anything else.
     Internal(anyhow::Error),
 }
@@ -35,6 +37,8 @@ impl CliError {
                 exit_code::CACHE
             }
             CliError::StageFailed(_) => exit_code::STAGE_FAILED,
+            CliError::Interrupted(sig) if *sig == libc::SIGINT => exit_code::INTERRUPTED,
+            CliError::Interrupted(_) => exit_code::TERMINATED,
             CliError::Internal(_) => exit_code::INTERNAL,
         }
     }
@@ -67,6 +71,15 @@ impl fmt::Display for CliError {
                     if n == 1 { "" } else { "s" }
                 )
             }
+            CliError::Interrupted(sig) => write!(
+                f,
+                "error: stopped by {}; finished results are kept, unfinished work was discarded",
+                if *sig == libc::SIGINT {
+                    "SIGINT"
+                } else {
+                    "SIGTERM"
+                }
+            ),
             CliError::Pipeline(e) => write_chain(f, e),
             CliError::Store(e) => write_chain(f, e),
             CliError::Internal(e) => {

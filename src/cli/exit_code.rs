@@ -13,3 +13,7 @@ pub const STAGE_FAILED: u8 = 4;
 /// The cache is unreadable, busy (gc during a run) or corrupt (`pipe cache verify`), or
 /// lacks results a command needs from it alone (`pipe report`).
 pub const CACHE: u8 = 5;
+/// The run was stopped by SIGINT (Ctrl-C): what had finished is kept.
+pub const INTERRUPTED: u8 = 130;
+/// The run was stopped by SIGTERM: what had finished is kept.
+pub const TERMINATED: u8 = 143;

@@ -9,7 +9,7 @@ use clap::Args;
 use crate::cli::err_line;
 use crate::cli::error::CliError;
 use crate::cli::project::open;
-use crate::cli::run::{execute, print_summary};
+use crate::cli::run::{execute, print_summary, stop_on_signals};
 use crate::engine::{PlanStatus, RunOptions};
 
 #[derive(Debug, Args)]
@@ -62,8 +62,12 @@ pub(crate) fn run(args: &ReportArgs, cache: Option<&Path>) -> Result<(), CliErro
             args.pipeline.display()
         )));
     }
+    stop_on_signals()?;
     let summary = execute(&project, RunOptions::default(), args.verbose)?;
     print_summary(&summary);
+    if let Some(sig) = crate::engine::interrupt::requested() {
+        return Err(CliError::Interrupted(sig));
+    }
     if !summary.ok {
         return Err(CliError::StageFailed("a report stage failed".into()));
     }

@@ -2,6 +2,7 @@
 
 use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use clap::Args;
 
@@ -9,7 +10,7 @@ use crate::cli::error::CliError;
 use crate::cli::progress::{Bars, Lines};
 use crate::cli::project::{Project, open};
 use crate::cli::{err_line, out};
-use crate::engine::{Observer, RunOptions, RunSummary, run as run_pipeline};
+use crate::engine::{Observer, RunOptions, RunSummary, interrupt, run as run_pipeline};
 
 #[derive(Debug, Args)]
 pub(crate) struct RunArgs {
@@ -37,6 +38,7 @@ pub(crate) struct RunArgs {
 
 pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> {
     let project = open(&args.pipeline, cache, &args.sets)?;
+    stop_on_signals()?;
     let options = RunOptions {
         jobs: args.jobs.unwrap_or(RunOptions::default().jobs).max(1),
         keep_going: args.keep_going,
@@ -50,6 +52,9 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
         out(&(json + "\n"));
     }
     print_summary(&summary);
+    if let Some(sig) = interrupt::requested() {
+        return Err(CliError::Interrupted(sig));
+    }
     if summary.ok {
         Ok(())
     } else {
@@ -58,6 +63,18 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
             summary.counts.failed, summary.counts.total
         )))
     }
+}
+
+/// Makes SIGINT and SIGTERM stop the run cleanly (stage processes get 5 s between SIGTERM
+/// and SIGKILL; in-process stages that have not ended 5 s after that are abandoned).
+pub(crate) fn stop_on_signals() -> Result<(), CliError> {
+    fn stuck(sig: i32) {
+        err_line(&format!(
+            "pipe: stopped by signal {sig}; stages still running in this process were abandoned (nothing of theirs is recorded)"
+        ));
+    }
+    interrupt::install(Duration::from_secs(5), stuck)
+        .map_err(|e| CliError::Internal(anyhow::Error::new(e).context("failed to handle signals")))
 }
 
 /// Runs the project's pipeline with progress bars on a terminal (plain lines otherwise, or

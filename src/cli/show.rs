@@ -56,15 +56,32 @@ pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError>
         for reason in &entry.reasons {
             let _ = writeln!(text, "  - {reason}");
         }
+        if let Some(log) = entry
+            .fingerprint
+            .and_then(|fp| project.store.failed_log(&fp))
+        {
+            let _ = writeln!(
+                text,
+                "\nlog of its last failed attempt ({} bytes):",
+                log.len()
+            );
+            text.push_str(&String::from_utf8_lossy(&log));
+        }
         out(&text);
         return Ok(());
     };
     let _ = writeln!(text, "fingerprint {}", r.fingerprint);
     let manifest: Manifest = serde_json::from_slice(&store.read_blob(&r.outputs)?)
         .map_err(|e| CliError::Internal(e.into()))?;
-    // The read-only folder of the outputs (made now if no consumer has made it yet).
-    let view = project.store.view(&r.outputs, &manifest)?;
-    let _ = writeln!(text, "outputs   {} ({})", r.outputs, view.display());
+    // The read-only folder of the outputs (made now if need be; not in a read-only cache).
+    match project.store.view(&r.outputs, &manifest) {
+        Ok(view) => {
+            let _ = writeln!(text, "outputs   {} ({})", r.outputs, view.display());
+        }
+        Err(e) => {
+            let _ = writeln!(text, "outputs   {} (no folder to show: {e})", r.outputs);
+        }
+    }
     let _ = writeln!(
         text,
         "ran       on {} with pipe {}, {:.2}s, started at unix time {}",

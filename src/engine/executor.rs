@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
+use std::io::{Read as _, Seek as _, SeekFrom};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
@@ -11,7 +12,7 @@ use crate::engine::events::{Event, Observer};
 use crate::engine::fingerprint::{Fingerprint, KeyComponents};
 use crate::engine::pipeline::Instance;
 use crate::engine::stage::{InputArtifact, StageContext};
-use crate::engine::store::{Artifact, Lookup, RecordDraft, Store};
+use crate::engine::store::{Artifact, Lookup, Manifest, RecordDraft, Reservation, Store};
 
 /// How executing one instance ended.
 pub(crate) enum Outcome {
@@ -23,12 +24,21 @@ pub(crate) enum Outcome {
     Failed(String),
 }
 
+/// One upstream result bound to an input: laid out privately for the stage once its key is
+/// reserved.
+pub(crate) struct InputSource {
+    pub(crate) instance: String,
+    pub(crate) axes: BTreeMap<String, serde_json::Value>,
+    pub(crate) fingerprint: Fingerprint,
+    pub(crate) manifest: Manifest,
+}
+
 /// Everything one execution needs.
 pub(crate) struct Job<'a> {
     pub(crate) instance: &'a Instance,
     pub(crate) key: KeyComponents,
     pub(crate) fingerprint: Fingerprint,
-    pub(crate) inputs: BTreeMap<String, Vec<InputArtifact>>,
+    pub(crate) inputs: BTreeMap<String, Vec<InputSource>>,
     pub(crate) threads: usize,
     pub(crate) pipeline_dir: &'a Path,
 }
@@ -42,12 +52,72 @@ fn chain(e: &anyhow::Error) -> String {
     s
 }
 
+/// The last lines of a stage's log, for the run's error message.
+fn log_tail(reservation: &Reservation) -> Option<String> {
+    const BYTES: u64 = 4096;
+    const LINES: usize = 20;
+    let mut f = File::open(reservation.log_path()).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(BYTES))).ok()?;
+    let mut bytes = Vec::new();
+    f.read_to_end(&mut bytes).ok()?;
+    let text = String::from_utf8_lossy(&bytes);
+    let lines: Vec<&str> = text.lines().collect();
+    // A cut first line is dropped unless it is all there is.
+    let skip = usize::from(len > BYTES && lines.len() > 1);
+    let lines = &lines[skip..];
+    let tail = &lines[lines.len().saturating_sub(LINES)..];
+    (!tail.is_empty()).then(|| tail.join("\n"))
+}
+
+/// A failure of the stage itself: its log is kept, and its tail joins the message.
+fn stage_failed(store: &dyn Store, reservation: &Reservation, error: String) -> Outcome {
+    store.keep_failed_log(reservation);
+    let message = if crate::engine::interrupt::requested().is_some() {
+        format!("interrupted: {error}")
+    } else {
+        error
+    };
+    Outcome::Failed(match log_tail(reservation) {
+        Some(tail) => format!("{message}\nlast lines of its log:\n{tail}"),
+        None => message,
+    })
+}
+
+fn lay_out_inputs(
+    store: &dyn Store,
+    reservation: &mut Reservation,
+    sources: BTreeMap<String, Vec<InputSource>>,
+) -> Result<BTreeMap<String, Vec<InputArtifact>>, String> {
+    let mut inputs = BTreeMap::new();
+    for (k, (name, list)) in sources.into_iter().enumerate() {
+        let mut laid = Vec::with_capacity(list.len());
+        for (j, src) in list.into_iter().enumerate() {
+            let dir = store
+                .lay_out(reservation, &format!("{k}/{j}"), &src.manifest)
+                .map_err(|e| format!("failed to lay out input `{name}`: {e}"))?;
+            laid.push(InputArtifact {
+                instance: src.instance,
+                axes: src.axes,
+                fingerprint: src.fingerprint.to_string(),
+                dir,
+            });
+        }
+        inputs.insert(name, laid);
+    }
+    Ok(inputs)
+}
+
 pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
     let name = job.instance.name.as_str();
-    let reservation = match store.reserve(&job.fingerprint) {
+    let mut reservation = match store.reserve(&job.fingerprint) {
         Ok(Lookup::Hit(a)) => return Outcome::Cached(*a),
         Ok(Lookup::Miss(r)) => r,
         Err(e) => return Outcome::Failed(format!("failed to reserve a cache entry: {e}")),
+    };
+    let inputs = match lay_out_inputs(store, &mut reservation, job.inputs) {
+        Ok(inputs) => inputs,
+        Err(e) => return Outcome::Failed(e),
     };
     observer.on_event(&Event::Started { instance: name });
     let started_unix = SystemTime::now()
@@ -70,7 +140,7 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
     let mut ctx = StageContext {
         instance: name,
         axes: &job.instance.axes,
-        inputs: &job.inputs,
+        inputs: &inputs,
         out_dir: &out_dir,
         pipeline_dir: job.pipeline_dir,
         threads: job.threads,
@@ -81,15 +151,24 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
     drop(log);
     match result {
         Ok(Ok(())) => {}
-        Ok(Err(e)) => return Outcome::Failed(chain(&e)),
+        Ok(Err(e)) => return stage_failed(store, &reservation, chain(&e)),
         Err(panic) => {
             let msg = panic
                 .downcast_ref::<&str>()
                 .map(ToString::to_string)
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".to_string());
-            return Outcome::Failed(format!("the stage panicked: {msg}"));
+            return stage_failed(store, &reservation, format!("the stage panicked: {msg}"));
         }
+    }
+    if let Err(e) = reservation.check_inputs() {
+        return stage_failed(
+            store,
+            &reservation,
+            format!(
+                "{e}; inputs are read-only, so nothing was recorded (write under the output folder instead)"
+            ),
+        );
     }
     let duration_s = clock.elapsed().as_secs_f64();
     let draft = RecordDraft {

@@ -11,6 +11,7 @@
 //! | the resolved params (the kind's params struct, defaults filled in, serialized) | ✓ | what the stage computes from; `--set` and matrix values land here |
 //! | each input's **output digest** (the digest of the upstream's output manifest), by input name; gathered inputs as a list of (matrix values, digest) | ✓ | an upstream rerun that writes identical bytes changes nothing downstream (early cutoff) |
 //! | the stage id (YAML key) and instance name | ✗ | renaming a stage reruns nothing |
+//! | the instance name / the pipeline folder, for a stage whose `key_context` names them (a `command` with `{instance}` / `{pipeline_dir}` in its arguments) | ✓ | they change what such a stage runs |
 //! | upstream fingerprints | ✗ | only what upstream *wrote* matters |
 //! | `--jobs`, `resources`, wall clock, host, cache path, `pipe`'s own version | ✗ | they must not change results; `VERSION` is the deliberate lever |
 //! | the pipeline file's path and other stages | ✗ | an instance depends only on its own definition and inputs |
@@ -117,6 +118,10 @@ pub struct KeyComponents {
     pub params: serde_json::Value,
     /// Input name → what it contributes.
     pub inputs: BTreeMap<String, InputKey>,
+    /// Context values the stage reads (`instance`, `pipeline_dir`; see
+    /// `Stage::key_context`); absent for stages that read none, so their keys are unchanged.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub context: BTreeMap<String, String>,
 }
 
 const KEY_SCHEMA: &str = "pipe-key-v1";
@@ -153,6 +158,7 @@ mod tests {
             version: 1,
             params,
             inputs: BTreeMap::new(),
+            context: BTreeMap::new(),
         }
     }
 
@@ -176,6 +182,9 @@ mod tests {
         other
             .inputs
             .insert("x".into(), InputKey::One(Digest::of(b"x")));
+        assert_ne!(base.fingerprint(), other.fingerprint());
+        let mut other = base.clone();
+        other.context.insert("instance".into(), "a".into());
         assert_ne!(base.fingerprint(), other.fingerprint());
         assert_ne!(
             base.fingerprint(),

@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 
 use crate::engine::fingerprint::{Digest, GatheredKey, InputKey, KeyComponents};
 use crate::engine::pipeline::Pipeline;
+use crate::engine::stage::ContextValue;
 
 /// The key components of instance `i`, or the first input whose output is not yet known.
 pub(crate) fn instance_key(
@@ -29,10 +30,23 @@ pub(crate) fn instance_key(
         };
         inputs.insert(name.clone(), key);
     }
+    let context = inst
+        .stage_impl
+        .key_context()
+        .into_iter()
+        .map(|c| match c {
+            ContextValue::Instance => ("instance".to_string(), inst.name.clone()),
+            ContextValue::PipelineDir => (
+                "pipeline_dir".to_string(),
+                pipeline.dir.display().to_string(),
+            ),
+        })
+        .collect();
     Ok(KeyComponents {
         kind: inst.kind.clone(),
         version: inst.version,
         params: inst.params.clone(),
         inputs,
+        context,
     })
 }

@@ -10,9 +10,12 @@ mod executor;
 mod field_names;
 mod fingerprint;
 mod instance_key;
+pub mod interrupt;
 pub mod pipeline;
 mod plan;
+mod publish;
 mod registry;
+mod regular_file;
 mod run;
 mod scheduler;
 mod stage;
@@ -21,11 +24,17 @@ mod summary;
 
 pub use events::{Event, Observer, Silent};
 pub use fingerprint::{Digest, Fingerprint, GatheredKey, InputKey, KeyComponents};
-pub use pipeline::{Binding, Instance, Override, Pipeline, PipelineError, StageDef, load};
+pub use pipeline::{
+    Binding, DEFAULT_MAX_INSTANCES, Instance, Override, Pipeline, PipelineError, StageDef, load,
+    load_with,
+};
 pub use plan::{Plan, PlanEntry, PlanStatus, plan};
+pub use publish::{folder_name, publish};
 pub use registry::{DynStage, KindInfo, ParamsError, StageRegistry};
-pub use run::{publish, run};
+pub use run::run;
 pub use scheduler::RunOptions;
-pub use stage::{InputArtifact, InputDecl, ParamIssue, Resources, Stage, StageContext};
+pub use stage::{
+    ContextValue, InputArtifact, InputDecl, ParamIssue, Resources, Stage, StageContext,
+};
 pub use store::{LocalStore, ReadOnly, Store, StoreError};
 pub use summary::{Counts, InstanceResult, RunSummary, Status};

@@ -137,6 +137,7 @@ fn partial_key(pipeline: &Pipeline, i: usize) -> KeyComponents {
         version: inst.version,
         params: inst.params.clone(),
         inputs: std::collections::BTreeMap::new(),
+        context: std::collections::BTreeMap::new(),
     }
 }
 

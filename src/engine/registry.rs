@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use crate::engine::field_names::field_names;
-use crate::engine::stage::{InputDecl, ParamIssue, Resources, Stage, StageContext};
+use crate::engine::stage::{ContextValue, InputDecl, ParamIssue, Resources, Stage, StageContext};
 
 /// A stage instance as the engine sees it: its params fixed, its kind erased.
 pub trait DynStage: Send + Sync {
@@ -16,6 +16,8 @@ pub trait DynStage: Send + Sync {
     fn params_json(&self) -> serde_json::Value;
     /// The stage's own resource wish (before a pipeline's `resources:` override).
     fn resources(&self) -> Resources;
+    /// The context values that join its key ([`Stage::key_context`]).
+    fn key_context(&self) -> Vec<ContextValue>;
     /// Runs it.
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()>;
 }
@@ -27,6 +29,10 @@ impl<S: Stage> DynStage for S {
 
     fn resources(&self) -> Resources {
         Stage::resources(self)
+    }
+
+    fn key_context(&self) -> Vec<ContextValue> {
+        Stage::key_context(self)
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {

@@ -12,12 +12,11 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use crate::engine::events::{Event, Observer};
-use crate::engine::executor::{Job, Outcome, execute};
+use crate::engine::executor::{InputSource, Job, Outcome, execute};
 use crate::engine::fingerprint::{Digest, Fingerprint, KeyComponents};
 use crate::engine::instance_key::instance_key;
 use crate::engine::pipeline::Pipeline;
-use crate::engine::stage::InputArtifact;
-use crate::engine::store::{Artifact, Check, Store, StoreError};
+use crate::engine::store::{Artifact, Check, Store};
 use crate::engine::summary::{InstanceResult, RunSummary, Status};
 
 /// How to run.
@@ -154,23 +153,24 @@ impl Run<'_> {
         }
     }
 
-    fn inputs_of(&self, i: usize) -> Result<BTreeMap<String, Vec<InputArtifact>>, StoreError> {
+    /// The verified results bound to `i`'s inputs (laid out privately once it runs).
+    fn inputs_of(&self, i: usize) -> BTreeMap<String, Vec<InputSource>> {
         let inst = &self.pipeline.instances[i];
         let mut inputs = BTreeMap::new();
         for (name, binding) in &inst.inputs {
             let mut list = Vec::with_capacity(binding.instances.len());
             for &u in &binding.instances {
                 let a = self.artifacts[u].as_ref().expect("input done");
-                list.push(InputArtifact {
+                list.push(InputSource {
                     instance: self.pipeline.instances[u].name.clone(),
                     axes: self.pipeline.instances[u].axes.clone(),
-                    fingerprint: a.record.fingerprint.to_string(),
-                    dir: self.store.view(&a.record.outputs, &a.manifest)?,
+                    fingerprint: a.record.fingerprint,
+                    manifest: a.manifest.clone(),
                 });
             }
             inputs.insert(name.clone(), list);
         }
-        Ok(inputs)
+        inputs
     }
 }
 
@@ -242,6 +242,9 @@ pub(crate) fn execute_pipeline(
 
     pool.in_place_scope(|scope| {
         loop {
+            if crate::engine::interrupt::requested().is_some() {
+                run.stopping = true;
+            }
             // Start what fits, in dependency order. Every instance needs a slot, so the scan
             // ends when none is free: a completion costs what it starts, not the queue length.
             let mut after = None;
@@ -258,13 +261,7 @@ pub(crate) fn execute_pipeline(
                     continue;
                 }
                 run.queue.remove(&i);
-                let inputs = match run.inputs_of(i) {
-                    Ok(inputs) => inputs,
-                    Err(e) => {
-                        run.fail(i, &format!("failed to lay out the inputs: {e}"));
-                        continue;
-                    }
-                };
+                let inputs = run.inputs_of(i);
                 free_slots -= need;
                 if res.gpu {
                     gpu_free = false;

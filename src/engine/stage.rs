@@ -48,8 +48,25 @@ pub trait Stage: Serialize + DeserializeOwned + Send + Sync + 'static {
         Resources::default()
     }
 
+    /// The values of its context beyond params and inputs that change what this stage
+    /// computes, so that they join its key: `instance` (its instance name), `pipeline_dir`
+    /// (the absolute folder of the pipeline file). Stages of the project's own kinds read
+    /// neither; a `command` does when its arguments name them.
+    fn key_context(&self) -> Vec<ContextValue> {
+        Vec::new()
+    }
+
     /// Reads `ctx.input(..)`, writes under `ctx.out_dir()`.
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()>;
+}
+
+/// A value of a stage's context that can join its key ([`Stage::key_context`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContextValue {
+    /// The instance's name (it carries the stage id, which keys otherwise never hold).
+    Instance,
+    /// The absolute folder of the pipeline file.
+    PipelineDir,
 }
 
 /// One input a kind declares.

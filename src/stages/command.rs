@@ -13,11 +13,16 @@
 //! Placeholders: `{out}` (the output folder), `{inputs.NAME}` (an input's folder; an
 //! argument that is exactly the placeholder of a gathering input becomes one argument per
 //! folder), `{vars.NAME}`, `{threads}`, `{instance}`, `{pipeline_dir}`; `{{` and `}}` are
-//! literal braces. The program runs in the pipeline file's folder with `PIPE_OUT`,
+//! literal braces. `{instance}` and `{pipeline_dir}` join the instance's key when used (they
+//! change what runs); `{out}` and `{inputs.NAME}` are private folders of this run and
+//! `{threads}` is the thread reservation, none of which may change what the program writes.
+//! The program runs in the pipeline file's folder with `PIPE_OUT`,
 //! `PIPE_THREADS` and `OMP_NUM_THREADS` set; its stdout and stderr go to the instance's log
 //! in the store. It must exit 0 and write every declared output. Only params and inputs are
 //! hashed: a script the command runs is not, unless it arrives as an input or its content
-//! is given in `vars`.
+//! is given in `vars`. Commands are not sandboxed: the program can do whatever its user
+//! can; `pipe` only guarantees what it records (outputs under `{out}`, inputs read-only and
+//! checked unchanged, every process of the stage ended with it).
 
 use std::collections::BTreeMap;
 use std::process::Stdio;
@@ -25,7 +30,8 @@ use std::process::Stdio;
 use anyhow::{Context as _, bail};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{ParamIssue, Stage, StageContext};
+use crate::engine::interrupt::run_stage_process;
+use crate::engine::{ContextValue, ParamIssue, Stage, StageContext};
 
 /// Params of `command`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -153,10 +159,47 @@ impl Stage for Command {
         "runs an external program with templated arguments and declared outputs";
     const ANY_INPUTS: bool = true;
 
+    fn key_context(&self) -> Vec<ContextValue> {
+        let fields: Vec<String> = self
+            .argv
+            .iter()
+            .filter_map(|a| parse_template(a).ok())
+            .flatten()
+            .filter_map(|p| match p {
+                Piece::Field(f) => Some(f.to_string()),
+                Piece::Text(_) => None,
+            })
+            .collect();
+        let mut used = Vec::new();
+        if fields.iter().any(|f| f == "instance") {
+            used.push(ContextValue::Instance);
+        }
+        if fields.iter().any(|f| f == "pipeline_dir") {
+            used.push(ContextValue::PipelineDir);
+        }
+        used
+    }
+
     fn validate(&self) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
         if self.argv.is_empty() {
             issues.push(ParamIssue::new("argv", "must name a program"));
+        }
+        for name in self.env.keys() {
+            if name.is_empty() || name.contains(['=', '\0']) {
+                issues.push(ParamIssue::new(
+                    format!("env.{name}"),
+                    format!("`{name}` is not an environment variable name (it must be non-empty, without `=` or NUL)"),
+                ));
+            }
+        }
+        for (name, value) in &self.env {
+            if value.contains('\0') {
+                issues.push(ParamIssue::new(
+                    format!("env.{name}"),
+                    "an environment value cannot hold a NUL character",
+                ));
+            }
         }
         for (i, arg) in self.argv.iter().enumerate() {
             match parse_template(arg) {
@@ -200,8 +243,8 @@ impl Stage for Command {
         let argv = self.expand(ctx)?;
         ctx.log(&format!("$ {}", argv.join(" ")))?;
         let log = ctx.log_file()?;
-        let status = std::process::Command::new(&argv[0])
-            .args(&argv[1..])
+        let mut cmd = std::process::Command::new(&argv[0]);
+        cmd.args(&argv[1..])
             .current_dir(ctx.pipeline_dir())
             .env("PIPE_OUT", ctx.out_dir())
             .env("PIPE_THREADS", ctx.threads().to_string())
@@ -209,8 +252,8 @@ impl Stage for Command {
             .envs(&self.env)
             .stdin(Stdio::null())
             .stdout(log.try_clone().context("failed to open the stage log")?)
-            .stderr(log)
-            .status()
+            .stderr(log);
+        let status = run_stage_process(&mut cmd)
             .with_context(|| format!("failed to start `{}`", argv[0]))?;
         if !status.success() {
             bail!("`{}` exited with {status}", argv[0]);

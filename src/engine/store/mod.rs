@@ -10,7 +10,9 @@
 //! an S3 bucket can sit behind it: none of its operations needs a conditional write, since
 //! blobs are idempotent and a record is only ever written once its blobs are in place.
 
-mod local;
+mod layout;
+pub(crate) mod local;
+mod maintenance;
 mod read_only;
 
 use std::collections::BTreeMap;
@@ -18,9 +20,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use local::{
-    GcReport, Journal, JournalEntry, LocalStore, RecordRead, RunGuard, Usage, VerifyReport,
-};
+pub use local::{LocalStore, RecordRead, RunGuard};
+pub use maintenance::{GcReport, Journal, JournalEntry, Journals, Usage, VerifyReport};
 pub use read_only::ReadOnly;
 
 use crate::engine::fingerprint::{Digest, Fingerprint, KeyComponents};
@@ -103,11 +104,13 @@ pub enum Lookup {
     Miss(Reservation),
 }
 
-/// The right to compute one key: its lock plus an empty staging folder. Committing it is
-/// the only way to create a record; dropping it leaves nothing behind in the store.
+/// The right to compute one key: its lock plus an empty staging folder, where the stage's
+/// private input layout is built too. Committing it is the only way to create a record;
+/// dropping it leaves nothing behind in the store.
 pub struct Reservation {
     pub(crate) key: Fingerprint,
     pub(crate) dir: PathBuf,
+    pub(crate) layout: layout::Layout,
     pub(crate) _lock: Box<dyn Send>,
 }
 
@@ -126,10 +129,17 @@ impl Reservation {
     pub fn log_path(&self) -> PathBuf {
         self.dir.join("log")
     }
+
+    /// Whether the inputs laid out for the stage are still exactly what was laid out: a
+    /// result is only recorded from inputs verified complete and unchanged.
+    pub fn check_inputs(&self) -> Result<(), String> {
+        self.layout.check()
+    }
 }
 
 impl Drop for Reservation {
     fn drop(&mut self) {
+        layout::make_removable(&self.dir);
         let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
@@ -215,8 +225,17 @@ pub trait Store: Send + Sync {
     /// record.
     fn commit(&self, reservation: Reservation, draft: RecordDraft) -> Result<Artifact, StoreError>;
 
-    /// A local folder holding an artifact's files, for consumers to read.
-    fn view(&self, outputs: &Digest, manifest: &Manifest) -> Result<PathBuf, StoreError>;
+    /// Lays an input artifact's files out, read-only, in the reservation's private input
+    /// folder `slot` (a name the caller makes unique per input) and returns that folder.
+    fn lay_out(
+        &self,
+        reservation: &mut Reservation,
+        slot: &str,
+        manifest: &Manifest,
+    ) -> Result<PathBuf, StoreError>;
+
+    /// Keeps the log of a failed attempt (for `pipe show`); it is never served as a result.
+    fn keep_failed_log(&self, _reservation: &Reservation) {}
 
     /// A blob's bytes, checked against its digest.
     fn read_blob(&self, digest: &Digest) -> Result<Vec<u8>, StoreError>;

@@ -35,10 +35,15 @@ impl<S: Store> Store for ReadOnly<S> {
         })
     }
 
-    fn view(&self, _outputs: &Digest, _manifest: &Manifest) -> Result<PathBuf, StoreError> {
+    fn lay_out(
+        &self,
+        _reservation: &mut Reservation,
+        _slot: &str,
+        _manifest: &Manifest,
+    ) -> Result<PathBuf, StoreError> {
         Err(StoreError::ReadOnly {
             location: self.location(),
-            action: "lay out an artifact",
+            action: "lay out inputs",
         })
     }
 

@@ -1,0 +1,130 @@
+//! Stopping a run cleanly, and stage processes that never outlive `pipe`.
+//!
+//! [`install`] turns SIGINT and SIGTERM into a request to stop: nothing new starts, every
+//! stage process (each in a process group of its own) is sent SIGTERM, then SIGKILL after a
+//! grace period; the scheduler records what finished, the reservations of what did not are
+//! dropped (their locks released, their staging removed), the summary is printed and `pipe`
+//! exits with 130 or 143. A second signal exits at once. Stage processes are started with
+//! `PR_SET_PDEATHSIG`, so even a SIGKILLed `pipe` takes them with it.
+
+use std::collections::BTreeSet;
+use std::io;
+use std::os::unix::process::CommandExt as _;
+use std::process::{Command, ExitStatus};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicI32, Ordering};
+use std::time::Duration;
+
+use rustix::process::{Pid, Signal, kill_process_group};
+
+static SIGNAL: AtomicI32 = AtomicI32::new(0);
+static GROUPS: Mutex<BTreeSet<i32>> = Mutex::new(BTreeSet::new());
+
+/// The signal that asked this process to stop, if one did.
+pub fn requested() -> Option<i32> {
+    match SIGNAL.load(Ordering::SeqCst) {
+        0 => None,
+        s => Some(s),
+    }
+}
+
+/// The conventional exit code after a stop request: 128 + the signal.
+pub fn exit_code() -> Option<i32> {
+    requested().map(|s| 128 + s)
+}
+
+fn signal_groups(sig: Signal) {
+    let groups = GROUPS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    for &g in groups.iter() {
+        if let Some(pid) = Pid::from_raw(g) {
+            let _ = kill_process_group(pid, sig);
+        }
+    }
+}
+
+/// Handles SIGINT and SIGTERM for the rest of the process (see the module doc). `grace`
+/// is how long stage processes get between SIGTERM and SIGKILL; `on_stuck` runs, and the
+/// process exits, if the run has still not wound down `grace` after that.
+pub fn install(grace: Duration, on_stuck: fn(i32)) -> io::Result<()> {
+    let mut signals = signal_hook::iterator::Signals::new([libc::SIGINT, libc::SIGTERM])?;
+    std::thread::Builder::new()
+        .name("pipe-signals".into())
+        .spawn(move || {
+            for sig in signals.forever() {
+                if SIGNAL
+                    .compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst)
+                    .is_err()
+                {
+                    signal_groups(Signal::KILL);
+                    std::process::exit(128 + sig);
+                }
+                signal_groups(Signal::TERM);
+                std::thread::spawn(move || {
+                    std::thread::sleep(grace);
+                    signal_groups(Signal::KILL);
+                    std::thread::sleep(grace);
+                    on_stuck(sig);
+                    std::process::exit(128 + sig);
+                });
+            }
+        })?;
+    Ok(())
+}
+
+/// Makes the child die with this process: `PR_SET_PDEATHSIG` set between fork and exec,
+/// and the exec refused if the parent died before that.
+#[allow(unsafe_code)]
+fn die_with_parent(cmd: &mut Command) {
+    let parent = rustix::process::getpid();
+    // SAFETY: the closure runs in the forked child before exec. It calls only `prctl` and
+    // `getppid` (both async-signal-safe system calls) and allocates nothing: the error it
+    // may return is built from a raw errno.
+    unsafe {
+        cmd.pre_exec(move || {
+            rustix::process::set_parent_process_death_signal(Some(Signal::KILL))
+                .map_err(io::Error::from)?;
+            if rustix::process::getppid() != Some(parent) {
+                return Err(io::Error::from_raw_os_error(libc::ESRCH));
+            }
+            Ok(())
+        });
+    }
+}
+
+/// Runs `cmd` to completion as a stage process: in a process group of its own (which a stop
+/// request signals as a whole), dying with `pipe`. Refused once a stop was requested.
+pub fn run_stage_process(cmd: &mut Command) -> io::Result<ExitStatus> {
+    if requested().is_some() {
+        return Err(io::Error::new(
+            io::ErrorKind::Interrupted,
+            "the run is stopping",
+        ));
+    }
+    cmd.process_group(0);
+    die_with_parent(cmd);
+    let mut child = cmd.spawn()?;
+    let pgid = i32::try_from(child.id()).unwrap_or(0);
+    GROUPS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .insert(pgid);
+    // A signal that arrived between the check above and the registration.
+    if requested().is_some()
+        && let Some(pid) = Pid::from_raw(pgid)
+    {
+        let _ = kill_process_group(pid, Signal::TERM);
+    }
+    let status = child.wait();
+    // Whatever the stage left running in its group (`cmd &`) ends with it: nothing may
+    // write into its outputs once they are being recorded.
+    if let Some(pid) = Pid::from_raw(pgid) {
+        let _ = kill_process_group(pid, Signal::KILL);
+    }
+    GROUPS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .remove(&pgid);
+    status
+}
