@@ -4,10 +4,13 @@ mod architecture; // which modules may name which
 mod caching; // reruns: cached, param edits, renames, early cutoff, --jobs
 mod cli; // commands, exit codes, plan/why/show/dag/stages/cache
 mod fingerprints; // snapshot of the committed pipelines' keys
+mod fuzz; // generated, mutated and raw pipeline files: never a panic or a hang
+mod integrity; // private inputs, immutable blobs, odd entries, paths, keys, signals
 mod invalid_pipelines; // one fixture per mistake → message with file:line:column
 mod matrix; // sweeps: expansion, fan-out, gathering, adding values
 mod pendulum; // pipelines/pendulum-quick.yaml end to end, pipe report
 mod risk; // the distributional DP against Monte Carlo
 mod risk_tables; // pipelines/risk-tables.yaml end to end
 mod robustness; // SIGKILL, concurrent runs, corrupt blobs
+mod soak; // random kills and concurrent runs against clean runs
 mod support;

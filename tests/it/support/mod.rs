@@ -74,7 +74,7 @@ impl TestProject {
     }
 
     pub(crate) fn command(&self, args: &[&str]) -> Command {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_pipe"));
+        let mut c = Command::new(pipe_bin());
         c.args(args)
             .current_dir(self.path())
             .env_remove("PIPE_CACHE");
@@ -105,6 +105,13 @@ impl TestProject {
     }
 }
 
+/// The `pipe` binary under test: this build's, or `PIPE_TEST_BIN` (to show that a test
+/// fails against an older build).
+pub(crate) fn pipe_bin() -> PathBuf {
+    std::env::var_os("PIPE_TEST_BIN")
+        .map_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_pipe")), PathBuf::from)
+}
+
 pub(crate) fn finish(out: Output) -> Ran {
     Ran {
         code: out.status.code().unwrap_or(-1),
@@ -116,4 +123,35 @@ pub(crate) fn finish(out: Output) -> Ran {
 /// A `command` stage writing `text` (a shell expression) into `{out}/<file>`.
 pub(crate) fn sh(script: &str) -> String {
     format!("[sh, -c, {}]", serde_json::to_string(script).unwrap())
+}
+
+/// Runs `cmd` to completion, failing the test if it takes longer than `secs` (a hang).
+pub(crate) fn within(mut cmd: std::process::Command, secs: u64) -> Ran {
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+    let mut child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(secs) {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "hung for {secs}s:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    finish(child.wait_with_output().unwrap())
+}
+
+/// Makes a FIFO at `path`.
+pub(crate) fn mkfifo(path: &Path) {
+    let ok = Command::new("mkfifo").arg(path).status().unwrap().success();
+    assert!(ok, "mkfifo {}", path.display());
 }
