@@ -1,6 +1,7 @@
 //! The cache under kills and concurrent runs, from outside, through the real binary: a
-//! pipeline of 40 `command` stages (a matrix, a fan-out, chains, gathers; outputs written in
-//! chunks, inputs read slowly, many stages writing identical bytes) is
+//! pipeline of 46 `command` instances (matrices, fan-outs, many readers of one result,
+//! chains, gathers; outputs written in chunks, inputs read slowly, many stages writing
+//! identical bytes, some readers that swallow a missing input as a shell would) is
 //! - SIGKILLed at random moments, `PIPE_SOAK_KILLS` times (30 here; the long form is 200),
 //!   with `pipe cache verify` clean after every kill, then run to the end: every output
 //!   must equal a clean run's in a fresh cache;
@@ -52,7 +53,14 @@ stages:
     inputs: {{ d: {{ gather: double }} }}
     params:
       vars: {{ log: '{log}' }}
-      argv: [sh, -c, 'echo sum >> "$0"; for d in "$@"; do cat "$d/data.txt" "$d/listing.txt" || exit 1; sleep 0.01; done > {{out}}/all.txt', '{{vars.log}}', '{{inputs.d}}']
+      argv: [sh, -c, 'echo sum >> "$0"; for d in "$@"; do cat "$d/data.txt" "$d/listing.txt" || exit 1; sleep 0.01; done > {{out}}/all.txt; echo same > {{out}}/common.txt', '{{vars.log}}', '{{inputs.d}}']
+  probe:
+    kind: command
+    inputs: {{ s: sum }}
+    matrix: {{ vars.k: [1, 2, 3, 4, 5, 6] }}
+    params:
+      vars: {{ log: '{log}' }}
+      argv: [sh, -c, 'echo probe >> {{vars.log}}; echo same > {{out}}/common.txt; cd {{inputs.s}}; sleep 0.0{{vars.k}}; ls > {{out}}/seen.txt; cat all.txt 2>/dev/null | wc -l > {{out}}/lines.txt; echo {{vars.k}} > {{out}}/k.txt']
   twin:
     kind: command
     matrix: {{ vars.j: [1, 2, 3, 4, 5, 6, 7, 8] }}
@@ -79,10 +87,10 @@ stages:
         r#"  final:
     kind: command
     publish: true
-    inputs: {{ last: {prev}, t: {{ gather: twin }} }}
+    inputs: {{ last: {prev}, t: {{ gather: twin }}, pr: {{ gather: probe }} }}
     params:
       vars: {{ log: '{log}' }}
-      argv: [sh, -c, 'echo final >> "$0"; cat "$1/all.txt" > {{out}}/final.txt || exit 1; shift; for t in "$@"; do cat "$t/t.txt" || exit 1; done >> {{out}}/final.txt', '{{vars.log}}', '{{inputs.last}}', '{{inputs.t}}']
+      argv: [sh, -c, 'echo final >> "$0"; cat "$1/all.txt" > {{out}}/final.txt || exit 1; shift; for t in "$@"; do cat "$t"/*.txt || exit 1; done >> {{out}}/final.txt', '{{vars.log}}', '{{inputs.last}}', '{{inputs.t}}', '{{inputs.pr}}']
 "#
     ));
     y
@@ -107,8 +115,17 @@ fn clean_outputs(name: &str, chain: &str) -> BTreeMap<String, String> {
     let clean = TestProject::new();
     let log = clean.path().join("exec.log");
     clean.pipeline(name, &pipeline(chain, &log));
-    let r = clean.run(name, &["--jobs", "2"]).success();
+    // One at a time: the reference cannot race with itself.
+    let r = clean.run(name, &["--jobs", "1"]).success();
     outputs(&r.summary())
+}
+
+/// Every lock in the cache can be taken at once: no killed run left one held.
+fn no_lock_held(p: &TestProject) {
+    for lock in p.cache_entries("locks") {
+        let f = std::fs::File::open(&lock).unwrap();
+        assert!(f.try_lock().is_ok(), "a stale lock: {}", lock.display());
+    }
 }
 
 fn verify_clean(p: &TestProject, after: &str) {
@@ -128,6 +145,7 @@ fn soak_random_kills_never_leave_a_wrong_result() {
     let mut completed = 0;
     for k in 0..kills {
         let jobs = ["1", "2", "4"][k % 3];
+        let before: BTreeSet<_> = p.cache_entries("ac").into_iter().collect();
         let mut child = p
             .command(&["run", "pipelines/soak.yaml", "--jobs", jobs])
             .stdout(Stdio::null())
@@ -139,6 +157,8 @@ fn soak_random_kills_never_leave_a_wrong_result() {
         let _ = child.kill();
         child.wait().unwrap();
         verify_clean(&p, &format!("kill {k} (--jobs {jobs})"));
+        let after: BTreeSet<_> = p.cache_entries("ac").into_iter().collect();
+        assert!(before.is_subset(&after), "kill {k} lost a finished result");
         // A run that finished first, and every fifth kill, drop half the results, so that
         // kills keep landing in the middle of work.
         completed += usize::from(finished);
@@ -156,6 +176,7 @@ fn soak_random_kills_never_leave_a_wrong_result() {
         "a wrong result was served"
     );
     verify_clean(&p, "the final run");
+    no_lock_held(&p);
     eprintln!(
         "soak: {kills} kills ({completed} runs had finished first), {:.1}s",
         clock.elapsed().as_secs_f64()
@@ -216,4 +237,5 @@ fn soak_concurrent_runs_all_succeed_and_compute_each_instance_once() {
         assert_eq!(&got, want, "run {k} was served a wrong result");
     }
     verify_clean(&p, "the concurrent runs");
+    no_lock_held(&p);
 }
