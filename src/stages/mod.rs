@@ -29,6 +29,8 @@ pub fn register_all(registry: &mut StageRegistry) {
     registry.register::<daa::risk_solve::RiskSolve>();
     registry.register::<daa::detection_map::DetectionMap>();
     registry.register::<daa::risk_weights::RiskWeights>();
+    registry.register::<daa::encounters::Encounters>();
+    registry.register::<daa::simulate::Simulate>();
 }
 
 /// A registry with every kind.

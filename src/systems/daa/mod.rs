@@ -1,8 +1,12 @@
-//! Vision-based detect-and-avoid (spec §3): the MDP, the controller solved by dynamic
-//! programming, the detection error model, the risk MDP, and the marginal risk weights.
+//! Vision-based detect-and-avoid (spec §3–§5): the MDP, the controller solved by dynamic
+//! programming, the detection error model, the risk MDP, the marginal risk weights, the
+//! camera and its box labels, the encounter model and the closed loop.
 
+pub mod camera;
+pub mod closed_loop;
 pub mod controller;
 pub mod detection;
+pub mod encounter;
 pub mod geometry;
 pub mod marginal;
 pub mod mdp;

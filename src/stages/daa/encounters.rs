@@ -1,0 +1,86 @@
+//! Stage kind `daa.encounters`: the closed loop's encounter set (§5.1–5.3), `count`
+//! encounters drawn from one seed. The file `encounters.json` holds each encounter's features
+//! and placement (consumers rebuild the tracks); `encounters.{csv,parquet}` list them.
+
+use std::path::Path;
+
+use rand::SeedableRng as _;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{ParamIssue, Stage, StageContext};
+use crate::report::table::write_table;
+use crate::stages::json_file::{read_json, write_json};
+use crate::stages::params;
+use crate::systems::daa::encounter::{
+    Encounter, Features, Placement, nominal, place, sample_draws,
+};
+
+/// Params of `daa.encounters`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Encounters {
+    /// How many encounters.
+    pub count: usize,
+    /// The seed they are drawn from.
+    pub seed: u64,
+}
+
+/// The artifact: what was drawn, and from what.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct EncounterSet {
+    pub(crate) seed: u64,
+    pub(crate) draws: Vec<(Features, Placement)>,
+}
+
+const FILE: &str = "encounters.json";
+
+impl EncounterSet {
+    /// Reads the set an encounters stage wrote.
+    pub(crate) fn read(dir: &Path) -> anyhow::Result<EncounterSet> {
+        read_json(dir, FILE)
+    }
+
+    /// The placed encounters.
+    pub(crate) fn encounters(&self) -> Vec<Encounter> {
+        self.draws
+            .iter()
+            .map(|(f, p)| place(&nominal(f), p))
+            .collect()
+    }
+}
+
+impl Stage for Encounters {
+    const KIND: &'static str = "daa.encounters";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "draws the closed loop's straight-line encounters";
+
+    fn validate(&self) -> Vec<ParamIssue> {
+        params::issues([params::at_least("count", self.count, 1)])
+    }
+
+    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        let set = EncounterSet {
+            seed: self.seed,
+            draws: sample_draws(&mut rng, self.count),
+        };
+        write_json(ctx.out_dir(), FILE, &set)?;
+        let col = |f: fn(&(Features, Placement)) -> f64| set.draws.iter().map(f).collect();
+        write_table(
+            ctx.out_dir(),
+            "encounters",
+            vec![
+                ("v0", col(|d| d.0.v0)),
+                ("v1", col(|d| d.0.v1)),
+                ("hmd", col(|d| d.0.hmd)),
+                ("vmd", col(|d| d.0.vmd)),
+                ("theta_cpa", col(|d| d.0.theta_cpa)),
+                ("psi", col(|d| d.1.psi)),
+                ("e", col(|d| d.1.e)),
+                ("n", col(|d| d.1.n)),
+                ("u", col(|d| d.1.u)),
+            ],
+        )
+    }
+}
