@@ -1,6 +1,7 @@
 //! Vision-based detect-and-avoid (spec §3–§5): the MDP, the controller solved by dynamic
 //! programming, the detection error model, the risk MDP, the marginal risk weights, the
-//! camera and its box labels, the encounter model and the closed loop.
+//! camera and its box labels, the synthetic world and its renderer, the encounter model
+//! and the closed loop.
 
 pub mod camera;
 pub mod closed_loop;
@@ -10,5 +11,7 @@ pub mod encounter;
 pub mod geometry;
 pub mod marginal;
 pub mod mdp;
+pub mod render;
 pub mod risk_mdp;
 pub mod risk_sampler;
+pub mod world;

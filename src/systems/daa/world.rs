@@ -1,0 +1,402 @@
+//! The synthetic world the DAA camera looks at, standing in for X-Plane's scenery (spec
+//! Part II.1; the design of `daa-perception.md` §2): a terrain texture anchored to the ground
+//! (relief, field patchwork, grain and sparse blobs, mip-mapped), sky brightness by
+//! elevation, haze with range, and clouds anchored to direction. Everything is a function of
+//! the typed [`WorldParams`] and a world seed, so the same frame renders to the same bytes.
+
+use rand::{Rng, SeedableRng as _};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// The knobs of the world and its camera, with the prototype's defaults.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldParams {
+    /// Rendered width, pixels (full resolution is 1920).
+    pub width: usize,
+    /// Rendered height, pixels (full resolution is 1056).
+    pub height: usize,
+    /// Sky brightness at the horizon.
+    pub sky_horizon: f64,
+    /// Sky brightness at +25° elevation (and above).
+    pub sky_zenith: f64,
+    /// What distant terrain fades to.
+    pub haze: f64,
+    /// Haze e-folding range, m.
+    pub haze_range: f64,
+    /// Ground size of one terrain texel, m.
+    pub texel: f64,
+    /// Terrain mean brightness.
+    pub terrain_mean: f64,
+    /// Amplitude of the large-scale relief.
+    pub relief: f64,
+    /// Amplitude of the sharpened field patchwork.
+    pub fields: f64,
+    /// Amplitude of the fine grain.
+    pub grain: f64,
+    /// Fraction of texels that hold a dark or bright blob.
+    pub blob_density: f64,
+    /// Brightness offset of a blob.
+    pub blob_contrast: f64,
+    /// Fraction of the sky covered by cloud.
+    pub cloud_cover: f64,
+    /// Width of a cloud's soft edge, in units of the cloud field's spread.
+    pub cloud_softness: f64,
+    /// Cloud brightness.
+    pub cloud_brightness: f64,
+    /// Amplitude of the pixel-scale cloud detail (the main source of false positives).
+    pub cloud_detail: f64,
+    /// Brightness of the intruder's top faces.
+    pub shade_top: f64,
+    /// Its bottom faces.
+    pub shade_bottom: f64,
+    /// Its side faces.
+    pub shade_side: f64,
+    /// Per-image (per-encounter) jitter of each shade, ± uniform.
+    pub shade_jitter: f64,
+    /// Sensor noise σ added fresh to each frame.
+    pub sigma: f64,
+    /// Height of the ENU origin above the terrain, m (the camera is at this plus u).
+    pub origin_height: f64,
+}
+
+impl Default for WorldParams {
+    fn default() -> Self {
+        WorldParams {
+            width: 320,
+            height: 176,
+            sky_horizon: 0.86,
+            sky_zenith: 0.70,
+            haze: 0.80,
+            haze_range: 14_000.0,
+            texel: 20.0,
+            terrain_mean: 0.45,
+            relief: 0.12,
+            fields: 0.08,
+            grain: 0.04,
+            blob_density: 0.01,
+            blob_contrast: 0.25,
+            cloud_cover: 0.25,
+            cloud_softness: 0.15,
+            cloud_brightness: 0.93,
+            cloud_detail: 0.05,
+            shade_top: 0.78,
+            shade_bottom: 0.22,
+            shade_side: 0.55,
+            shade_jitter: 0.08,
+            sigma: 0.01,
+            origin_height: 1578.9,
+        }
+    }
+}
+
+impl WorldParams {
+    /// Each param that is out of range: (name, why).
+    pub fn problems(&self) -> Vec<(&'static str, String)> {
+        let mut out = Vec::new();
+        for (name, n) in [("width", self.width), ("height", self.height)] {
+            if !(8..=4096).contains(&n) {
+                out.push((name, format!("must be between 8 and 4096 pixels, got {n}")));
+            }
+        }
+        let unit = [
+            ("sky_horizon", self.sky_horizon),
+            ("sky_zenith", self.sky_zenith),
+            ("haze", self.haze),
+            ("terrain_mean", self.terrain_mean),
+            ("blob_density", self.blob_density),
+            ("cloud_cover", self.cloud_cover),
+            ("cloud_brightness", self.cloud_brightness),
+            ("shade_top", self.shade_top),
+            ("shade_bottom", self.shade_bottom),
+            ("shade_side", self.shade_side),
+        ];
+        for (name, x) in unit {
+            if !(0.0..=1.0).contains(&x) {
+                out.push((name, format!("must be in [0, 1], got {x}")));
+            }
+        }
+        let non_negative = [
+            ("relief", self.relief),
+            ("fields", self.fields),
+            ("grain", self.grain),
+            ("blob_contrast", self.blob_contrast),
+            ("cloud_detail", self.cloud_detail),
+            ("shade_jitter", self.shade_jitter),
+            ("sigma", self.sigma),
+        ];
+        for (name, x) in non_negative {
+            if !(x.is_finite() && x >= 0.0) {
+                out.push((name, format!("must be a finite number ≥ 0, got {x}")));
+            }
+        }
+        let positive = [
+            ("haze_range", self.haze_range),
+            ("texel", self.texel),
+            ("cloud_softness", self.cloud_softness),
+            ("origin_height", self.origin_height),
+        ];
+        for (name, x) in positive {
+            if !(x.is_finite() && x > 0.0) {
+                out.push((name, format!("must be a finite number > 0, got {x}")));
+            }
+        }
+        out
+    }
+}
+
+/// Side of the periodic terrain texture, texels.
+pub const TERRAIN_SIZE: usize = 1024;
+/// Mip levels of the terrain (1024 … 8 texels).
+pub const TERRAIN_LEVELS: usize = 8;
+/// Cloud field: azimuth samples over 360°.
+pub const CLOUD_AZ: usize = 2048;
+/// Cloud field: elevation samples over [`CLOUD_EL_DEG`].
+pub const CLOUD_EL: usize = 256;
+/// Elevations the cloud field covers, degrees above the horizontal.
+pub const CLOUD_EL_DEG: f64 = 32.0;
+
+/// A square periodic texture.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Texture {
+    /// Side, texels.
+    pub size: usize,
+    /// Row-major values.
+    pub data: Vec<f32>,
+}
+
+impl Texture {
+    fn at(&self, x: usize, y: usize) -> f32 {
+        self.data[(y % self.size) * self.size + (x % self.size)]
+    }
+
+    /// Bilinear, periodic, at texel coordinates (texel centres at integers).
+    pub fn bilinear(&self, u: f64, v: f64) -> f64 {
+        let n = self.size as f64;
+        let (u, v) = (u.rem_euclid(n), v.rem_euclid(n));
+        let (x0, y0) = (u.floor(), v.floor());
+        let (fx, fy) = (u - x0, v - y0);
+        #[expect(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "wrapped into [0, n)"
+        )]
+        let (x, y) = (x0 as usize, y0 as usize);
+        let a = f64::from(self.at(x, y));
+        let b = f64::from(self.at(x + 1, y));
+        let c = f64::from(self.at(x, y + 1));
+        let d = f64::from(self.at(x + 1, y + 1));
+        (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy
+    }
+
+    fn half(&self) -> Texture {
+        let s = self.size / 2;
+        let mut data = vec![0.0; s * s];
+        for y in 0..s {
+            for x in 0..s {
+                data[y * s + x] = 0.25
+                    * (self.at(2 * x, 2 * y)
+                        + self.at(2 * x + 1, 2 * y)
+                        + self.at(2 * x, 2 * y + 1)
+                        + self.at(2 * x + 1, 2 * y + 1));
+            }
+        }
+        Texture { size: s, data }
+    }
+}
+
+/// Periodic value noise on a `w × h` grid with `cx × cy` lattice cells (smoothstep).
+fn value_noise(w: usize, h: usize, cx: usize, cy: usize, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let lattice: Vec<f64> = (0..cx * cy).map(|_| rng.random::<f64>()).collect();
+    let smooth = |t: f64| t * t * (3.0 - 2.0 * t);
+    let mut out = vec![0.0; w * h];
+    for y in 0..h {
+        let gy = y as f64 * cy as f64 / h as f64;
+        #[expect(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "in range"
+        )]
+        let y0 = gy.floor() as usize;
+        let fy = smooth(gy - gy.floor());
+        for x in 0..w {
+            let gx = x as f64 * cx as f64 / w as f64;
+            #[expect(
+                clippy::cast_possible_truncation,
+                clippy::cast_sign_loss,
+                reason = "in range"
+            )]
+            let x0 = gx.floor() as usize;
+            let fx = smooth(gx - gx.floor());
+            let l = |i: usize, j: usize| lattice[(j % cy) * cx + (i % cx)];
+            let top = l(x0, y0) * (1.0 - fx) + l(x0 + 1, y0) * fx;
+            let bottom = l(x0, y0 + 1) * (1.0 - fx) + l(x0 + 1, y0 + 1) * fx;
+            out[y * w + x] = top * (1.0 - fy) + bottom * fy;
+        }
+    }
+    out
+}
+
+/// A 1/f-like sum of `octaves` value noises, the first with `cells` lattice cells across,
+/// each octave twice as fine and `gain` times as strong; scaled to zero mean, unit spread.
+fn fbm(
+    w: usize,
+    h: usize,
+    cells: usize,
+    octaves: u32,
+    gain: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<f64> {
+    let mut sum = vec![0.0; w * h];
+    let mut amp = 1.0;
+    for k in 0..octaves {
+        let c = cells << k;
+        let aspect = (h * c / w).max(1);
+        let layer = value_noise(w, h, c, aspect, rng);
+        for (s, v) in sum.iter_mut().zip(layer) {
+            *s += amp * (v - 0.5);
+        }
+        amp *= gain;
+    }
+    normalise(&mut sum);
+    sum
+}
+
+fn normalise(v: &mut [f64]) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n)
+        .sqrt()
+        .max(1e-12);
+    for x in v {
+        *x = (*x - mean) / sd;
+    }
+}
+
+/// The world's textures, built from its params and seed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct World {
+    /// What it was built from.
+    pub params: WorldParams,
+    /// The terrain, finest level first.
+    pub terrain: Vec<Texture>,
+    /// Cloud density in [0, 1] by (azimuth, elevation), row-major, elevation rows.
+    pub clouds: Vec<f32>,
+    /// Pixel-scale cloud detail, zero mean.
+    pub cloud_detail: Vec<f32>,
+}
+
+impl World {
+    /// Builds the world's textures (deterministic in `params` and `seed`).
+    pub fn new(params: &WorldParams, seed: u64) -> World {
+        let stream = |k: u64| {
+            let mut r = ChaCha8Rng::seed_from_u64(seed);
+            r.set_stream(k);
+            r
+        };
+        let n = TERRAIN_SIZE;
+        let relief = fbm(n, n, 4, 6, 0.55, &mut stream(1));
+        let fields = fbm(n, n, 48, 1, 0.5, &mut stream(2));
+        let grain = fbm(n, n, 256, 2, 0.6, &mut stream(3));
+        let mut blobs = stream(4);
+        let p = params;
+        let mut data: Vec<f32> = (0..n * n)
+            .map(|i| {
+                let sharp = (3.0 * fields[i]).tanh();
+                let v = p.terrain_mean
+                    + p.relief * relief[i] / 3.0
+                    + p.fields * sharp
+                    + p.grain * grain[i] / 3.0;
+                #[expect(clippy::cast_possible_truncation, reason = "texture precision")]
+                let v = v.clamp(0.0, 1.0) as f32;
+                v
+            })
+            .collect();
+        for v in &mut data {
+            if blobs.random::<f64>() < p.blob_density {
+                let sign = if blobs.random_bool(0.5) { 1.0 } else { -1.0 };
+                #[expect(clippy::cast_possible_truncation, reason = "texture precision")]
+                let b = (f64::from(*v) + sign * p.blob_contrast).clamp(0.0, 1.0) as f32;
+                *v = b;
+            }
+        }
+        let mut terrain = vec![Texture { size: n, data }];
+        while terrain.len() < TERRAIN_LEVELS {
+            let next = terrain[terrain.len() - 1].half();
+            terrain.push(next);
+        }
+        let field = fbm(CLOUD_AZ, CLOUD_EL, 24, 5, 0.55, &mut stream(5));
+        let mut sorted = field.clone();
+        sorted.sort_by(f64::total_cmp);
+        let idx = ((1.0 - p.cloud_cover) * (sorted.len() - 1) as f64).round();
+        #[expect(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "an index"
+        )]
+        let threshold = sorted[idx as usize];
+        #[expect(clippy::cast_possible_truncation, reason = "texture precision")]
+        let clouds = field
+            .iter()
+            .map(|&f| {
+                let t = ((f - threshold) / p.cloud_softness + 0.5).clamp(0.0, 1.0);
+                (t * t * (3.0 - 2.0 * t)) as f32
+            })
+            .collect();
+        #[expect(clippy::cast_possible_truncation, reason = "texture precision")]
+        let cloud_detail = fbm(CLOUD_AZ, CLOUD_EL, 512, 2, 0.7, &mut stream(6))
+            .into_iter()
+            .map(|v| v as f32)
+            .collect();
+        World {
+            params: params.clone(),
+            terrain,
+            clouds,
+            cloud_detail,
+        }
+    }
+
+    /// Terrain brightness at ground point (east, north) for a pixel footprint of `footprint`
+    /// metres: trilinear between the two nearest mip levels.
+    pub fn terrain(&self, east: f64, north: f64, footprint: f64) -> f64 {
+        let level = (footprint / self.params.texel).max(1.0).log2();
+        let top = (TERRAIN_LEVELS - 1) as f64;
+        let level = level.min(top);
+        let l0 = level.floor();
+        let f = level - l0;
+        #[expect(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "a level"
+        )]
+        let l0 = l0 as usize;
+        let sample = |l: usize| {
+            let scale = (1usize << l) as f64 * self.params.texel;
+            self.terrain[l].bilinear(east / scale - 0.5, north / scale - 0.5)
+        };
+        let a = sample(l0);
+        if f == 0.0 || l0 + 1 >= TERRAIN_LEVELS {
+            a
+        } else {
+            a * (1.0 - f) + sample(l0 + 1) * f
+        }
+    }
+
+    /// Cloud density and detail at azimuth (degrees, clockwise from north) and elevation
+    /// (degrees above the horizontal).
+    pub fn cloud(&self, azimuth: f64, elevation: f64) -> (f64, f64) {
+        if !(0.0..CLOUD_EL_DEG).contains(&elevation) {
+            return (0.0, 0.0);
+        }
+        let u = azimuth.rem_euclid(360.0) / 360.0 * CLOUD_AZ as f64;
+        let v = elevation / CLOUD_EL_DEG * (CLOUD_EL - 1) as f64;
+        #[expect(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "in range"
+        )]
+        let (x, y) = (u as usize % CLOUD_AZ, (v as usize).min(CLOUD_EL - 1));
+        let i = y * CLOUD_AZ + x;
+        (f64::from(self.clouds[i]), f64::from(self.cloud_detail[i]))
+    }
+}
