@@ -103,7 +103,13 @@ pub(crate) fn read_regular(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
 pub(crate) fn hash_regular(path: &Path) -> io::Result<(Digest, u64, Stamp)> {
     let (mut file, meta) = open_regular(path)?;
     let mut hasher = blake3::Hasher::new();
-    let mut buf = vec![0u8; 1 << 20];
+    // Sized to the file (most blobs are small): a fresh 1 MiB buffer per hash would cost an
+    // mmap and munmap each time.
+    let cap = usize::try_from(meta.len())
+        .unwrap_or(usize::MAX)
+        .clamp(1, 1 << 20)
+        + 1;
+    let mut buf = vec![0u8; cap];
     let mut size = 0u64;
     loop {
         let n = match file.read(&mut buf) {

@@ -19,15 +19,17 @@
 //! should be is corrupt, set aside and recomputed. A cache the user cannot write serves
 //! every read-only operation; an operation that must write says so.
 
+use std::collections::HashMap;
 use std::fs::{self, File};
 use std::io::ErrorKind;
 use std::os::unix::fs::{MetadataExt as _, OpenOptionsExt as _, PermissionsExt as _};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use crate::engine::fingerprint::{Digest, Fingerprint, canonical_json};
-use crate::engine::regular_file::{self as files, hash_regular, read_regular};
+use crate::engine::regular_file::{self as files, Stamp, hash_regular, read_regular};
 use crate::engine::store::layout::{self, Layout};
 use crate::engine::store::{
     Artifact, Check, FileEntry, Lookup, Manifest, RECORD_SCHEMA, Record, RecordDraft, Reservation,
@@ -41,6 +43,10 @@ const MAX_METADATA_BYTES: u64 = 256 << 20;
 #[derive(Clone, Debug)]
 pub struct LocalStore {
     pub(crate) root: PathBuf,
+    /// Blobs this process published or verified, with the stamp they had then: blobs are
+    /// immutable, so one whose stamp is unchanged needs no second hash when a later output
+    /// has the same digest.
+    verified: Arc<Mutex<HashMap<Digest, Stamp>>>,
 }
 
 static NONCE: AtomicU64 = AtomicU64::new(0);
@@ -97,7 +103,10 @@ impl LocalStore {
                 Err(e) => return Err(io_err("create", &d)(e)),
             }
         }
-        Ok(LocalStore { root })
+        Ok(LocalStore {
+            root,
+            verified: Arc::default(),
+        })
     }
 
     /// `cache/v1`.
@@ -263,9 +272,16 @@ impl LocalStore {
         let dest = self.blob_path(&digest);
         for _ in 0..3 {
             match fs::hard_link(staged, &dest) {
-                Ok(()) => break,
+                Ok(()) => {
+                    self.remember(&digest, &dest);
+                    break;
+                }
                 Err(e) if e.kind() == ErrorKind::AlreadyExists => {
+                    if self.known_good(&digest, &dest) {
+                        break;
+                    }
                     if self.verify_blob(&digest, Some(size)).is_ok() {
+                        self.remember(&digest, &dest);
                         break;
                     }
                     self.set_aside(&dest, "corrupt")?;
@@ -278,6 +294,29 @@ impl LocalStore {
             let _ = fs::remove_file(staged);
         }
         Ok((digest, size))
+    }
+
+    /// Notes the stamp of a blob this process just published or verified.
+    fn remember(&self, digest: &Digest, path: &Path) {
+        if let Ok(meta) = fs::symlink_metadata(path) {
+            let mut known = self
+                .verified
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            known.insert(*digest, Stamp::of(&meta));
+        }
+    }
+
+    /// Whether `path` is still exactly the blob this process published or verified.
+    fn known_good(&self, digest: &Digest, path: &Path) -> bool {
+        let known = self
+            .verified
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        known.get(digest).is_some_and(|stamp| {
+            fs::symlink_metadata(path)
+                .is_ok_and(|m| m.file_type().is_file() && Stamp::of(&m) == *stamp)
+        })
     }
 
     fn put_bytes(&self, bytes: &[u8]) -> Result<Digest, StoreError> {
