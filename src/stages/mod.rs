@@ -31,6 +31,8 @@ pub fn register_all(registry: &mut StageRegistry) {
     registry.register::<daa::risk_weights::RiskWeights>();
     registry.register::<daa::encounters::Encounters>();
     registry.register::<daa::simulate::Simulate>();
+    registry.register::<daa::world::WorldStage>();
+    registry.register::<daa::dataset::Dataset>();
 }
 
 /// A registry with every kind.

@@ -1,14 +1,16 @@
 //! Detect-and-avoid stage kinds. Stage files: `controller.rs` (`daa.controller`),
 //! `risk_solve.rs` (`daa.risk_solve`), `detection_map.rs` (`daa.detection_map`),
 //! `risk_weights.rs` (`daa.risk_weights`), `encounters.rs` (`daa.encounters`),
-//! `simulate.rs` (`daa.simulate`).
+//! `simulate.rs` (`daa.simulate`), `world.rs` (`daa.world`), `dataset.rs` (`daa.dataset`).
 
 pub mod controller;
+pub mod dataset;
 pub mod detection_map;
 pub mod encounters;
 pub mod risk_solve;
 pub mod risk_weights;
 pub mod simulate;
+pub mod world;
 
 use std::path::Path;
 

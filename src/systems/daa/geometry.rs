@@ -4,10 +4,10 @@
 //! (h, τ), which draws fresh speeds and a heading, so it is a random function.
 
 use rand::Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One ownship/intruder geometry (ENU metres, headings in degrees clockwise from north).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Geometry {
     /// Ownship east.
     pub e0: f64,

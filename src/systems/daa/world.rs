@@ -91,6 +91,20 @@ impl Default for WorldParams {
 }
 
 impl WorldParams {
+    /// The intruder's top, bottom and side shades for one image (or encounter): each default
+    /// ± U(shade_jitter), clamped to [0, 1].
+    pub fn jittered_shades<R: Rng>(&self, rng: &mut R) -> [f64; 3] {
+        let j = self.shade_jitter;
+        [self.shade_top, self.shade_bottom, self.shade_side].map(|s| {
+            let d = if j > 0.0 {
+                rng.random_range(-j..j)
+            } else {
+                0.0
+            };
+            (s + d).clamp(0.0, 1.0)
+        })
+    }
+
     /// Each param that is out of range: (name, why).
     pub fn problems(&self) -> Vec<(&'static str, String)> {
         let mut out = Vec::new();

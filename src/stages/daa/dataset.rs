@@ -1,0 +1,210 @@
+//! Stage kind `daa.dataset`: a detector data set as geometries and labels, not pixels
+//! (10 000 images would be 563 MB; consumers render them in memory from the world). Samplers:
+//! `fov` (§4.2, the baseline and validation sets) and `state` (§4.3, the error-model set).
+//! Each image also gets its intruder shades (the world's defaults ± jitter), so rendering it
+//! again gives the same bytes. Writes `dataset.json`, `labels.{csv,parquet}` (§4.5 box at full
+//! resolution, whether the centre is in view) and `mosaic.png`: the first images with their
+//! true boxes drawn, so a person can see what the detector sees.
+
+use nalgebra::Vector3;
+use rand::SeedableRng as _;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
+use crate::report::image::{GrayPanel, write_gray};
+use crate::report::table::write_table;
+use crate::stages::daa::world::WorldStage;
+use crate::stages::json_file::write_json;
+use crate::stages::params;
+use crate::systems::daa::camera::{self, Projection};
+use crate::systems::daa::geometry::{Geometry, sample_fov, sample_state_uniform};
+use crate::systems::daa::render::{Intruder, View, render};
+use crate::systems::daa::world::World;
+
+/// Which geometries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sampler {
+    /// The intruder inside the field of view (§4.2).
+    Fov,
+    /// On a collision course, in view or not (§4.3).
+    State,
+}
+
+/// Params of `daa.dataset`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dataset {
+    /// The sampler.
+    pub sampler: Sampler,
+    /// How many images.
+    pub size: usize,
+    /// The seed of the draws.
+    pub seed: u64,
+    /// Images shown in `mosaic.png`.
+    #[serde(default = "eight")]
+    pub mosaic: usize,
+}
+
+fn eight() -> usize {
+    8
+}
+
+/// One image: where the aircraft are and how the intruder is shaded.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Image {
+    pub(crate) geometry: Geometry,
+    pub(crate) shades: [f64; 3],
+}
+
+impl Image {
+    /// What the camera sees.
+    pub(crate) fn view(&self) -> View {
+        let g = &self.geometry;
+        View {
+            own: Vector3::new(g.e0, g.n0, g.u0),
+            heading_deg: g.psi0,
+            intruder: Some(Intruder {
+                position: Vector3::new(g.e1, g.n1, g.u1),
+                heading_deg: g.psi1,
+                shades: self.shades,
+            }),
+        }
+    }
+
+    /// The §4.5 label at full resolution.
+    pub(crate) fn label(&self) -> Projection {
+        let g = &self.geometry;
+        camera::project(
+            Vector3::new(g.e0, g.n0, g.u0),
+            g.psi0,
+            Vector3::new(g.e1, g.n1, g.u1),
+        )
+    }
+}
+
+/// The artifact.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct ImageSet {
+    pub(crate) sampler: Sampler,
+    pub(crate) seed: u64,
+    pub(crate) images: Vec<Image>,
+}
+
+const FILE: &str = "dataset.json";
+
+/// Draws `size` images (geometry, then shades, per image).
+fn draw(world: &World, sampler: Sampler, size: usize, seed: u64) -> Vec<Image> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..size)
+        .map(|_| {
+            let geometry = match sampler {
+                Sampler::Fov => sample_fov(&mut rng),
+                Sampler::State => sample_state_uniform(&mut rng),
+            };
+            Image {
+                geometry,
+                shades: world.params.jittered_shades(&mut rng),
+            }
+        })
+        .collect()
+}
+
+/// The image with its true box outlined in white (render resolution).
+fn outlined(world: &World, image: &Image) -> Vec<f64> {
+    let (w, h) = (world.params.width, world.params.height);
+    let mut px: Vec<f64> = render(world, &image.view())
+        .into_iter()
+        .map(|b| f64::from(b) / 255.0)
+        .collect();
+    let l = image.label();
+    if l.forward > 0.0 {
+        let s = w as f64 / camera::WIDTH;
+        let (x0, x1) = (
+            (l.xc - l.width / 2.0) * s - 2.0,
+            (l.xc + l.width / 2.0) * s + 2.0,
+        );
+        let (y0, y1) = (
+            (l.yc - l.height / 2.0) * s - 2.0,
+            (l.yc + l.height / 2.0) * s + 2.0,
+        );
+        for j in 0..h {
+            for i in 0..w {
+                let (x, y) = (i as f64, j as f64);
+                let inside = x >= x0 && x <= x1 && y >= y0 && y <= y1;
+                let edge = (x - x0).abs() < 1.0
+                    || (x - x1).abs() < 1.0
+                    || (y - y0).abs() < 1.0
+                    || (y - y1).abs() < 1.0;
+                if inside && edge {
+                    px[j * w + i] = 1.0;
+                }
+            }
+        }
+    }
+    px
+}
+
+impl Stage for Dataset {
+    const KIND: &'static str = "daa.dataset";
+    const VERSION: u32 = 1;
+    const DOC: &'static str =
+        "draws detector images as geometries and labels (sampler fov | state)";
+    const INPUTS: &'static [InputDecl] = &[InputDecl::one("world", "a `daa.world`")];
+
+    fn validate(&self) -> Vec<ParamIssue> {
+        params::issues([params::at_least("size", self.size, 1)])
+    }
+
+    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+        let world = WorldStage::build(ctx.input("world")?)?;
+        let images = draw(&world, self.sampler, self.size, self.seed);
+        let labels: Vec<Projection> = images.iter().map(Image::label).collect();
+        let col = |f: fn(&Projection) -> f64| labels.iter().map(f).collect();
+        write_table(
+            ctx.out_dir(),
+            "labels",
+            vec![
+                ("xc", col(|l| l.xc)),
+                ("yc", col(|l| l.yc)),
+                ("width", col(|l| l.width)),
+                ("height", col(|l| l.height)),
+                ("range", col(|l| l.range)),
+                ("in_view", col(|l| f64::from(u8::from(l.in_view())))),
+            ],
+        )?;
+        let shown: Vec<Vec<f64>> = images
+            .iter()
+            .take(self.mosaic)
+            .map(|im| outlined(&world, im))
+            .collect();
+        let titles: Vec<String> = labels
+            .iter()
+            .take(self.mosaic)
+            .map(|l| format!("{:.0} m", l.range))
+            .collect();
+        let panels: Vec<GrayPanel<'_>> = shown
+            .iter()
+            .zip(&titles)
+            .map(|(v, t)| GrayPanel {
+                title: t,
+                rows: world.params.height,
+                cols: world.params.width,
+                values: v,
+            })
+            .collect();
+        if !panels.is_empty() {
+            write_gray(ctx.out_dir(), "mosaic", &panels, 1)?;
+        }
+        write_json(
+            ctx.out_dir(),
+            FILE,
+            &ImageSet {
+                sampler: self.sampler,
+                seed: self.seed,
+                images,
+            },
+        )
+    }
+}
