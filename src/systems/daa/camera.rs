@@ -47,6 +47,47 @@ impl Projection {
     }
 }
 
+/// The ray through one pixel centre of a level camera (pitch and roll 0), in the camera's
+/// own terms: independent of where the camera is and where it looks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelRay {
+    /// Unit direction: forward component.
+    pub forward: f64,
+    /// Unit direction: rightward component.
+    pub right: f64,
+    /// Unit direction: upward component.
+    pub up: f64,
+    /// Elevation above the horizontal, degrees.
+    pub elevation_deg: f64,
+    /// Azimuth to the right of the heading, degrees.
+    pub azimuth_deg: f64,
+}
+
+/// The rays of every pixel centre of a `w × h` image, row-major.
+pub fn pixel_rays(w: usize, h: usize) -> Vec<PixelRay> {
+    let (ax, ay) = (
+        HALF_HFOV_DEG.to_radians().tan(),
+        HALF_VFOV_DEG.to_radians().tan(),
+    );
+    let mut out = Vec::with_capacity(w * h);
+    for j in 0..h {
+        let yn = 1.0 - 2.0 * (j as f64 + 0.5) / h as f64;
+        for i in 0..w {
+            let xn = 2.0 * (i as f64 + 0.5) / w as f64 - 1.0;
+            let v = Vector3::new(1.0, xn * ax, yn * ay);
+            let n = v.norm();
+            out.push(PixelRay {
+                forward: v.x / n,
+                right: v.y / n,
+                up: v.z / n,
+                elevation_deg: (v.z / n).asin().to_degrees(),
+                azimuth_deg: v.y.atan2(v.x).to_degrees(),
+            });
+        }
+    }
+    out
+}
+
 /// The camera frame of an ownship at heading `psi0_deg`: x forward, y left, z up.
 pub fn camera_rotation(psi0_deg: f64) -> Rotation3<f64> {
     // In (north, west, up) a clockwise heading ψ0 is a turn by +ψ0 about up: the spec's

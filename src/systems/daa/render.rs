@@ -4,12 +4,12 @@
 //! fresh Gaussian sensor noise per frame. A frame is a pure function of the world, the
 //! geometry and (for the noise) a seed.
 
-use nalgebra::{Rotation3, Vector3};
+use nalgebra::Vector3;
 use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, Normal};
 
-use crate::systems::daa::camera::{self, HALF_HFOV_DEG, HALF_VFOV_DEG};
+use crate::systems::daa::camera::{self, HALF_HFOV_DEG};
 use crate::systems::daa::world::World;
 
 /// Earth radius for the horizon, m.
@@ -81,52 +81,47 @@ pub fn with_noise(world: &World, clean: &[u8], seed: u64) -> Vec<f32> {
         .collect()
 }
 
-/// ENU direction of the ray through pixel centre (i, j).
-fn ray(to_nwu: &Rotation3<f64>, w: usize, h: usize, i: usize, j: usize) -> Vector3<f64> {
-    let xn = 2.0 * (i as f64 + 0.5) / w as f64 - 1.0;
-    let yn = 1.0 - 2.0 * (j as f64 + 0.5) / h as f64;
-    // Camera frame: forward, left, up.
-    let cam = Vector3::new(
-        1.0,
-        -xn * HALF_HFOV_DEG.to_radians().tan(),
-        yn * HALF_VFOV_DEG.to_radians().tan(),
-    );
-    let nwu = to_nwu * cam;
-    Vector3::new(-nwu.y, nwu.x, nwu.z).normalize()
-}
-
 fn background(world: &World, view: &View) -> Vec<f64> {
     let p = &world.params;
-    let (w, h) = (p.width, p.height);
-    let to_nwu = camera::camera_rotation(view.heading_deg).inverse();
     let height = (p.origin_height + view.own.z).max(1.0);
-    let pixel_angle = 2.0 * HALF_HFOV_DEG.to_radians().tan() / w as f64;
-    let mut out = Vec::with_capacity(w * h);
-    for j in 0..h {
-        for i in 0..w {
-            let d = ray(&to_nwu, w, h, i, j);
+    let pixel_angle = 2.0 * HALF_HFOV_DEG.to_radians().tan() / p.width as f64;
+    let psi = view.heading_deg.to_radians();
+    // Horizontal unit vectors (east, north) of the camera's forward and right.
+    let (fe, fnorth) = (psi.sin(), psi.cos());
+    let (re, rnorth) = (psi.cos(), -psi.sin());
+    let reach = height * (2.0 * EARTH_RADIUS + height);
+    world
+        .rays
+        .iter()
+        .map(|r| {
             // The ray against a sphere whose top is `height` below the camera.
-            let b = (height + EARTH_RADIUS) * d.z;
-            let disc = b * b - height * (2.0 * EARTH_RADIUS + height);
-            let t = if disc >= 0.0 { -b - disc.sqrt() } else { -1.0 };
-            let v = if t > 0.0 {
-                let depression = (-d.z).max(1e-3);
-                let footprint = t * pixel_angle / depression.sqrt();
-                let ground = world.terrain(view.own.x + t * d.x, view.own.y + t * d.y, footprint);
+            let b = (height + EARTH_RADIUS) * r.up;
+            let disc = b * b - reach;
+            let t = if disc >= 0.0 && b < 0.0 {
+                -b - disc.sqrt()
+            } else {
+                -1.0
+            };
+            if t > 0.0 {
+                let footprint = t * pixel_angle / (-r.up).max(1e-3).sqrt();
+                let de = r.forward * fe + r.right * re;
+                let dn = r.forward * fnorth + r.right * rnorth;
+                let ground = world.terrain(view.own.x + t * de, view.own.y + t * dn, footprint);
                 p.haze + (ground - p.haze) * (-t / p.haze_range).exp()
             } else {
-                let elevation = d.z.asin().to_degrees();
-                let s = (elevation / 25.0).clamp(0.0, 1.0);
+                let s = (r.elevation_deg / 25.0).clamp(0.0, 1.0);
                 let sky = p.sky_horizon + (p.sky_zenith - p.sky_horizon) * s;
-                let azimuth = d.x.atan2(d.y).to_degrees();
-                let (density, detail) = world.cloud(azimuth, elevation);
-                let cloud = p.cloud_brightness + p.cloud_detail * detail;
-                sky + (cloud - sky) * density
-            };
-            out.push(v);
-        }
-    }
-    out
+                let (density, detail) =
+                    world.cloud(view.heading_deg + r.azimuth_deg, r.elevation_deg);
+                if density > 0.0 {
+                    let cloud = p.cloud_brightness + p.cloud_detail * detail;
+                    sky + (cloud - sky) * density
+                } else {
+                    sky
+                }
+            }
+        })
+        .collect()
 }
 
 /// The intruder's camera-facing faces splatted into per-pixel coverage (projected area, px²)
@@ -369,13 +364,12 @@ mod tests {
             intruder: None,
         };
         // Horizon dip at 1579 m: ≈ 1.28°, i.e. ≈ 2.5 rows of 176 below the centre.
-        let to_nwu = camera::camera_rotation(0.0).inverse();
         let p = &w.params;
         let first_ground = (0..p.height)
             .find(|&j| {
-                let d = ray(&to_nwu, p.width, p.height, p.width / 2, j);
+                let r = w.rays[j * p.width + p.width / 2];
                 let height = p.origin_height;
-                let b = (height + EARTH_RADIUS) * d.z;
+                let b = (height + EARTH_RADIUS) * r.up;
                 b * b - height * (2.0 * EARTH_RADIUS + height) >= 0.0 && b < 0.0
             })
             .unwrap();

@@ -8,6 +8,8 @@ use rand::{Rng, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::systems::daa::camera::{PixelRay, pixel_rays};
+
 /// The knobs of the world and its camera, with the prototype's defaults.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -298,6 +300,8 @@ pub struct World {
     pub clouds: Vec<f32>,
     /// Pixel-scale cloud detail, zero mean.
     pub cloud_detail: Vec<f32>,
+    /// The camera's ray through each pixel (row-major), at the world's resolution.
+    pub rays: Vec<PixelRay>,
 }
 
 impl World {
@@ -367,6 +371,7 @@ impl World {
             terrain,
             clouds,
             cloud_detail,
+            rays: pixel_rays(p.width, p.height),
         }
     }
 
