@@ -7,6 +7,7 @@ pub mod camera;
 pub mod closed_loop;
 pub mod controller;
 pub mod detection;
+pub mod detections;
 pub mod encounter;
 pub mod geometry;
 pub mod marginal;
