@@ -39,3 +39,39 @@ pub(super) fn linear(
     });
     layer
 }
+
+/// A `k × k` convolution `c_in → c_out` with the given stride and padding `k / 2` under
+/// `vs/name`: Glorot-uniform weights (fan_in = c_in·k², fan_out = c_out·k²) drawn from `rng`,
+/// zero biases.
+pub(super) fn conv2d(
+    vs: &nn::Path<'_>,
+    name: &str,
+    (c_in, c_out, k): (i64, i64, i64),
+    stride: i64,
+    rng: &mut ChaCha8Rng,
+) -> nn::Conv2D {
+    let layer = nn::conv2d(
+        vs / name,
+        c_in,
+        c_out,
+        k,
+        nn::ConvConfig {
+            stride,
+            padding: k / 2,
+            ws_init: nn::Init::Const(0.0),
+            bs_init: nn::Init::Const(0.0),
+            ..Default::default()
+        },
+    );
+    #[expect(clippy::cast_precision_loss, reason = "layer sizes are small")]
+    let a = (6.0 / ((c_in + c_out) * k * k) as f64).sqrt();
+    #[expect(clippy::cast_possible_truncation, reason = "weights are f32")]
+    let w: Vec<f32> = (0..c_out * c_in * k * k)
+        .map(|_| rng.random_range(-a..a) as f32)
+        .collect();
+    tch::no_grad(|| {
+        let mut ws = layer.ws.shallow_clone();
+        ws.copy_(&Tensor::from_slice(&w).reshape([c_out, c_in, k, k]));
+    });
+    layer
+}

@@ -1,6 +1,7 @@
 //! Everything that touches libtorch (through `tch`): models, training loops, thread
 //! control. Nothing else in the crate names `tch`.
 
+pub mod detector;
 mod glorot;
 pub mod mlp;
 pub mod perception;

@@ -1,0 +1,243 @@
+//! The DAA detector standing in for YOLOv5 (`daa-perception.md` §3): a fully convolutional
+//! network of ≈ 30 k parameters, ReLU throughout, mapping a 320 × 176 grayscale frame to an
+//! 11 × 20 grid of (objectness logit, dx, dy, log width) — stride 16 rendered pixels, 96 at
+//! full resolution. Input normalised as (x − 0.6)/0.2; Glorot-uniform weights from a seeded
+//! stream of our own; objectness bias −5. Decoding lives in `systems::daa::detections`.
+
+use anyhow::{Context as _, ensure};
+use rand::SeedableRng as _;
+use rand_chacha::ChaCha8Rng;
+use tch::nn::{self, Module as _};
+use tch::{Device, Tensor};
+
+use crate::learn::glorot;
+
+/// (in channels, out channels, kernel, stride) of each layer.
+pub const LAYERS: [(i64, i64, i64, i64); 7] = [
+    (1, 8, 3, 2),
+    (8, 16, 3, 1),
+    (16, 24, 3, 2),
+    (24, 32, 3, 2),
+    (32, 32, 3, 2),
+    (32, 32, 3, 1),
+    (32, 4, 1, 1),
+];
+/// Initial objectness bias: a prior of sigmoid(−5) ≈ 0.7 % per cell.
+pub const OBJECTNESS_BIAS: f32 = -5.0;
+/// Rendered pixels per output cell.
+pub const STRIDE: i64 = 16;
+
+/// The network.
+pub struct Detector {
+    vs: nn::VarStore,
+    layers: Vec<nn::Conv2D>,
+}
+
+impl Detector {
+    /// A freshly initialised network on `device` (weights from `seed`).
+    pub fn new(seed: u64, device: Device) -> Detector {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let vs = nn::VarStore::new(device);
+        let root = vs.root();
+        let layers: Vec<nn::Conv2D> = LAYERS
+            .iter()
+            .enumerate()
+            .map(|(i, &(c_in, c_out, k, s))| {
+                glorot::conv2d(&root, &format!("c{i}"), (c_in, c_out, k), s, &mut rng)
+            })
+            .collect();
+        let last = layers.last().expect("seven layers");
+        tch::no_grad(|| {
+            let bs = last.bs.as_ref().expect("biased");
+            let _ = bs.get(0).shallow_clone().fill_(f64::from(OBJECTNESS_BIAS));
+        });
+        Detector { vs, layers }
+    }
+
+    /// The number of trainable values.
+    pub fn parameters(&self) -> i64 {
+        self.vs
+            .trainable_variables()
+            .iter()
+            .map(Tensor::numel)
+            .map(|n| n as i64)
+            .sum()
+    }
+
+    /// Its variables (for an optimiser).
+    pub fn vars(&self) -> &nn::VarStore {
+        &self.vs
+    }
+
+    /// The output map `[B, 4, H/16, W/16]` of frames `[B, 1, H, W]` in [0, 1].
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        let mut h = (x - 0.6) / 0.2;
+        let n = self.layers.len();
+        for (i, layer) in self.layers.iter().enumerate() {
+            h = layer.forward(&h);
+            if i + 1 < n {
+                h = h.relu();
+            }
+        }
+        h
+    }
+
+    /// Output maps of `frames` (each `height × width`, row-major), one `Vec` per frame in
+    /// the channel-major layout `systems::daa::detections::decode` reads.
+    pub fn output_maps(
+        &self,
+        frames: &[Vec<f32>],
+        height: i64,
+        width: i64,
+    ) -> anyhow::Result<Vec<Vec<f32>>> {
+        if frames.is_empty() {
+            return Ok(Vec::new());
+        }
+        let pixels = usize::try_from(height * width).context("frame size")?;
+        ensure!(
+            frames.iter().all(|f| f.len() == pixels),
+            "frames of {height} × {width}"
+        );
+        let flat: Vec<f32> = frames.iter().flatten().copied().collect();
+        let b = i64::try_from(frames.len()).context("batch size")?;
+        let x = Tensor::from_slice(&flat)
+            .reshape([b, 1, height, width])
+            .to_device(self.vs.device());
+        let y = tch::no_grad(|| self.forward(&x)).to_device(Device::Cpu);
+        let per = y.numel() / frames.len();
+        let v = Vec::<f32>::try_from(y.reshape([-1])).context("failed to read the output maps")?;
+        Ok(v.chunks(per).map(<[f32]>::to_vec).collect())
+    }
+
+    /// Saves the weights (safetensors).
+    pub fn save(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        self.vs
+            .save(path)
+            .with_context(|| format!("failed to save {}", path.display()))
+    }
+
+    /// Loads weights saved by [`Detector::save`] onto `device`.
+    pub fn load(path: &std::path::Path, device: Device) -> anyhow::Result<Detector> {
+        let mut d = Detector::new(0, device);
+        d.vs.load(path)
+            .with_context(|| format!("failed to load {}", path.display()))?;
+        Ok(d)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A plain-Rust 2-D convolution (zero padding k/2), for checking libtorch's.
+    fn conv(
+        x: &[f32],
+        (c, h, w): (usize, usize, usize),
+        wt: &[f32],
+        b: &[f32],
+        (o, k, s): (usize, usize, usize),
+    ) -> (Vec<f32>, usize, usize) {
+        let p = k / 2;
+        let (ho, wo) = ((h + 2 * p - k) / s + 1, (w + 2 * p - k) / s + 1);
+        let mut y = vec![0.0f32; o * ho * wo];
+        for oc in 0..o {
+            for i in 0..ho {
+                for j in 0..wo {
+                    let mut acc = b[oc];
+                    for ic in 0..c {
+                        for di in 0..k {
+                            for dj in 0..k {
+                                let (yi, xj) = (
+                                    (i * s + di) as i64 - p as i64,
+                                    (j * s + dj) as i64 - p as i64,
+                                );
+                                if yi < 0 || xj < 0 || yi >= h as i64 || xj >= w as i64 {
+                                    continue;
+                                }
+                                #[expect(
+                                    clippy::cast_sign_loss,
+                                    clippy::cast_possible_truncation,
+                                    reason = "checked"
+                                )]
+                                let v = x[(ic * h + yi as usize) * w + xj as usize];
+                                acc += v * wt[((oc * c + ic) * k + di) * k + dj];
+                            }
+                        }
+                    }
+                    y[(oc * ho + i) * wo + j] = acc;
+                }
+            }
+        }
+        (y, ho, wo)
+    }
+
+    #[test]
+    fn forward_matches_a_hand_computation_and_has_the_grid_shape() {
+        let d = Detector::new(11, Device::Cpu);
+        assert!(
+            (29_000..32_000).contains(&d.parameters()),
+            "{}",
+            d.parameters()
+        );
+        // A 32 × 48 frame: output 2 × 3.
+        let (h, w) = (32usize, 48usize);
+        let frame: Vec<f32> = (0..h * w)
+            .map(|i| ((i * 37 % 101) as f32) / 100.0)
+            .collect();
+        let maps = d
+            .output_maps(std::slice::from_ref(&frame), h as i64, w as i64)
+            .unwrap();
+        assert_eq!(maps[0].len(), 4 * 2 * 3);
+        let mut x: Vec<f32> = frame.iter().map(|v| (v - 0.6) / 0.2).collect();
+        let (mut c, mut hh, mut ww) = (1usize, h, w);
+        for (i, (layer, &(_, o, k, s))) in d.layers.iter().zip(LAYERS.iter()).enumerate() {
+            let wt = Vec::<f32>::try_from(layer.ws.reshape([-1])).unwrap();
+            let b = Vec::<f32>::try_from(layer.bs.as_ref().unwrap().shallow_clone()).unwrap();
+            let (y, ho, wo) = conv(
+                &x,
+                (c, hh, ww),
+                &wt,
+                &b,
+                (o as usize, k as usize, s as usize),
+            );
+            x = if i + 1 < LAYERS.len() {
+                y.into_iter().map(|v| v.max(0.0)).collect()
+            } else {
+                y
+            };
+            (c, hh, ww) = (o as usize, ho, wo);
+        }
+        for (a, b) in maps[0].iter().zip(&x) {
+            assert!((a - b).abs() < 1e-4 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+        // The objectness prior, and a full frame maps to the 11 × 20 grid.
+        let last = Vec::<f32>::try_from(d.layers[6].bs.as_ref().unwrap().shallow_clone()).unwrap();
+        assert_eq!(last, [OBJECTNESS_BIAS, 0.0, 0.0, 0.0]);
+        let full = d.output_maps(&[vec![0.6; 176 * 320]], 176, 320).unwrap();
+        assert_eq!(full[0].len(), 4 * 11 * 20);
+    }
+
+    #[test]
+    fn weights_are_seeded_and_round_trip_through_a_file() {
+        let a = Detector::new(3, Device::Cpu);
+        let b = Detector::new(3, Device::Cpu);
+        let frame = vec![vec![0.5f32; 64 * 64]];
+        assert_eq!(
+            a.output_maps(&frame, 64, 64).unwrap(),
+            b.output_maps(&frame, 64, 64).unwrap()
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("detector.safetensors");
+        a.save(&path).unwrap();
+        let c = Detector::load(&path, Device::Cpu).unwrap();
+        assert_eq!(
+            a.output_maps(&frame, 64, 64).unwrap(),
+            c.output_maps(&frame, 64, 64).unwrap()
+        );
+        let other = Detector::new(4, Device::Cpu);
+        assert_ne!(
+            a.output_maps(&frame, 64, 64).unwrap(),
+            other.output_maps(&frame, 64, 64).unwrap()
+        );
+    }
+}
