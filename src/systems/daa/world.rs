@@ -186,22 +186,26 @@ impl Texture {
         self.data[(y % self.size) * self.size + (x % self.size)]
     }
 
-    /// Bilinear, periodic, at texel coordinates (texel centres at integers).
+    /// Bilinear, periodic, at texel coordinates (texel centres at integers). Sides are
+    /// powers of two, so wrapping is a mask.
     pub fn bilinear(&self, u: f64, v: f64) -> f64 {
-        let n = self.size as f64;
-        let (u, v) = (u.rem_euclid(n), v.rem_euclid(n));
         let (x0, y0) = (u.floor(), v.floor());
         let (fx, fy) = (u - x0, v - y0);
+        let mask = self.size as i64 - 1;
         #[expect(
             clippy::cast_possible_truncation,
             clippy::cast_sign_loss,
-            reason = "wrapped into [0, n)"
+            reason = "texel indices, wrapped by the mask"
         )]
-        let (x, y) = (x0 as usize, y0 as usize);
-        let a = f64::from(self.at(x, y));
-        let b = f64::from(self.at(x + 1, y));
-        let c = f64::from(self.at(x, y + 1));
-        let d = f64::from(self.at(x + 1, y + 1));
+        let (x, y) = ((x0 as i64 & mask) as usize, (y0 as i64 & mask) as usize);
+        #[expect(clippy::cast_sign_loss, reason = "the mask is non-negative")]
+        let m = mask as usize;
+        let (x1, y1) = ((x + 1) & m, (y + 1) & m);
+        let (r0, r1) = (y * self.size, y1 * self.size);
+        let a = f64::from(self.data[r0 + x]);
+        let b = f64::from(self.data[r0 + x1]);
+        let c = f64::from(self.data[r1 + x]);
+        let d = f64::from(self.data[r1 + x1]);
         (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy
     }
 
