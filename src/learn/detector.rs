@@ -7,10 +7,11 @@
 use anyhow::{Context as _, ensure};
 use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
-use tch::nn::{self, Module as _};
-use tch::{Device, Tensor};
+use rand_distr::{Distribution as _, Normal};
+use tch::nn::{self, Module as _, OptimizerConfig as _};
+use tch::{Device, Kind, Reduction, Tensor};
 
-use crate::learn::glorot;
+use crate::learn::{glorot, training};
 
 /// (in channels, out channels, kernel, stride) of each layer.
 pub const LAYERS: [(i64, i64, i64, i64); 7] = [
@@ -26,6 +27,68 @@ pub const LAYERS: [(i64, i64, i64, i64); 7] = [
 pub const OBJECTNESS_BIAS: f32 = -5.0;
 /// Rendered pixels per output cell.
 pub const STRIDE: i64 = 16;
+/// Largest centre offset from the cell centre, cells (tanh · 0.75).
+pub const MAX_OFFSET: f32 = 0.75;
+
+/// The one intruder of a training image: the cell holding its centre and the regression
+/// targets there (offset from the cell centre in cells, log width in full-resolution px).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    /// Cell row.
+    pub row: i64,
+    /// Cell column.
+    pub col: i64,
+    /// Horizontal offset, cells, in [−0.5, 0.5).
+    pub dx: f32,
+    /// Vertical offset, cells.
+    pub dy: f32,
+    /// ln(box width).
+    pub log_width: f32,
+}
+
+/// Clean 8-bit frames and their targets (`None`: no intruder centre in the image).
+pub struct TrainingSet<'a> {
+    /// Row-major frames, `height × width` bytes each.
+    pub frames: &'a [Vec<u8>],
+    /// Frame height, pixels.
+    pub height: i64,
+    /// Frame width, pixels.
+    pub width: i64,
+    /// One target per frame.
+    pub targets: &'a [Option<Target>],
+}
+
+/// How to train.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    /// Passes over the data.
+    pub epochs: usize,
+    /// Images per batch.
+    pub batch_size: usize,
+    /// The one-cycle schedule's peak learning rate (Adam).
+    pub max_lr: f64,
+    /// Seed of the per-epoch shuffles.
+    pub shuffle_seed: u64,
+    /// Seed of the sensor noise, drawn fresh for every image in every epoch.
+    pub noise_seed: u64,
+    /// Sensor noise σ.
+    pub sigma: f64,
+}
+
+/// `clean` (bytes) as [0, 1] values with Gaussian noise from stream `stream` of `seed`.
+pub fn noisy(clean: &[u8], sigma: f64, seed: u64, stream: u64) -> Vec<f32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    let normal = Normal::new(0.0, sigma.max(0.0)).expect("σ ≥ 0");
+    clean
+        .iter()
+        .map(|&b| {
+            #[expect(clippy::cast_possible_truncation, reason = "pixel precision")]
+            let v = (f64::from(b) / 255.0 + normal.sample(&mut rng)).clamp(0.0, 1.0) as f32;
+            v
+        })
+        .collect()
+}
 
 /// The network.
 pub struct Detector {
@@ -107,6 +170,110 @@ impl Detector {
         let per = y.numel() / frames.len();
         let v = Vec::<f32>::try_from(y.reshape([-1])).context("failed to read the output maps")?;
         Ok(v.chunks(per).map(<[f32]>::to_vec).collect())
+    }
+
+    /// Objectness BCE summed over cells plus smooth-L1 on (dx, dy, log w) at the positive
+    /// cell, both averaged over the batch: the loss of `out` `[B, 4, R, C]` against `targets`.
+    pub fn loss(out: &Tensor, targets: &[Option<Target>]) -> Tensor {
+        let size = out.size();
+        let (b, rows, cols) = (size[0], size[2], size[3]);
+        let cells = usize::try_from(rows * cols).expect("grid size");
+        let n = targets.len();
+        let mut object = vec![0.0f32; n * cells];
+        let mut reg = vec![0.0f32; 3 * n * cells];
+        let mut mask = vec![0.0f32; n * cells];
+        for (i, t) in targets.iter().enumerate() {
+            if let Some(t) = t {
+                let cell = usize::try_from(t.row * cols + t.col).expect("a cell");
+                object[i * cells + cell] = 1.0;
+                mask[i * cells + cell] = 1.0;
+                for (k, v) in [t.dx, t.dy, t.log_width].into_iter().enumerate() {
+                    reg[(i * 3 + k) * cells + cell] = v;
+                }
+            }
+        }
+        let device = out.device();
+        let object = Tensor::from_slice(&object)
+            .reshape([b, rows, cols])
+            .to_device(device);
+        let mask = Tensor::from_slice(&mask)
+            .reshape([b, 1, rows, cols])
+            .to_device(device);
+        let reg = Tensor::from_slice(&reg)
+            .reshape([b, 3, rows, cols])
+            .to_device(device);
+        let bce = out.select(1, 0).binary_cross_entropy_with_logits::<Tensor>(
+            &object,
+            None,
+            None,
+            Reduction::Sum,
+        );
+        let offsets = out.narrow(1, 1, 2).tanh() * f64::from(crate::learn::detector::MAX_OFFSET);
+        let pred = Tensor::cat(&[offsets, out.narrow(1, 3, 1)], 1);
+        let box_loss = (pred.smooth_l1_loss(&reg, Reduction::None, 1.0) * &mask).sum(Kind::Float);
+        #[expect(clippy::cast_precision_loss, reason = "batch sizes are small")]
+        let b = b as f64;
+        (bce + box_loss) / b
+    }
+
+    /// Trains with Adam on the one-cycle schedule, shuffled batches and fresh sensor noise
+    /// per image and epoch; returns each epoch's mean loss.
+    pub fn train(
+        &mut self,
+        data: &TrainingSet<'_>,
+        options: &TrainOptions,
+        mut on_epoch: impl FnMut(usize, f64),
+    ) -> anyhow::Result<Vec<f64>> {
+        let n = data.frames.len();
+        ensure!(
+            n > 0 && data.targets.len() == n,
+            "need one target per frame"
+        );
+        let pixels = usize::try_from(data.height * data.width).context("frame size")?;
+        ensure!(
+            data.frames.iter().all(|f| f.len() == pixels),
+            "frames of the stated size"
+        );
+        let mut opt = nn::Adam::default()
+            .build(&self.vs, options.max_lr)
+            .context("failed to build Adam")?;
+        let steps = options.epochs * n.div_ceil(options.batch_size.max(1));
+        let mut step = 0;
+        let mut losses = Vec::with_capacity(options.epochs);
+        for epoch in 0..options.epochs {
+            let order = training::epoch_order(n, options.shuffle_seed, epoch);
+            let mut total = 0.0;
+            for range in training::batches(n, options.batch_size) {
+                let idx = &order[range];
+                let mut flat = Vec::with_capacity(idx.len() * pixels);
+                for &i in idx {
+                    let stream = (epoch * n + i) as u64;
+                    flat.extend(noisy(
+                        &data.frames[i],
+                        options.sigma,
+                        options.noise_seed,
+                        stream,
+                    ));
+                }
+                let b = i64::try_from(idx.len()).context("batch size")?;
+                let x = Tensor::from_slice(&flat)
+                    .reshape([b, 1, data.height, data.width])
+                    .to_device(self.vs.device());
+                let targets: Vec<Option<Target>> = idx.iter().map(|&i| data.targets[i]).collect();
+                opt.set_lr(training::one_cycle(options.max_lr, steps, step));
+                let loss = Detector::loss(&self.forward(&x), &targets);
+                opt.backward_step(&loss);
+                #[expect(clippy::cast_precision_loss, reason = "batch sizes are small")]
+                let w = idx.len() as f64;
+                total += loss.double_value(&[]) * w;
+                step += 1;
+            }
+            #[expect(clippy::cast_precision_loss, reason = "sizes are small")]
+            let mean = total / n as f64;
+            on_epoch(epoch + 1, mean);
+            losses.push(mean);
+        }
+        Ok(losses)
     }
 
     /// Saves the weights (safetensors).
@@ -215,6 +382,66 @@ mod tests {
         assert_eq!(last, [OBJECTNESS_BIAS, 0.0, 0.0, 0.0]);
         let full = d.output_maps(&[vec![0.6; 176 * 320]], 176, 320).unwrap();
         assert_eq!(full[0].len(), 4 * 11 * 20);
+    }
+
+    #[test]
+    fn training_lowers_the_loss_and_is_deterministic() {
+        // 48 × 64 frames (a 3 × 4 grid): a bright 6-px square on grey noise in half of them.
+        let (h, w) = (48usize, 64usize);
+        let mut frames = Vec::new();
+        let mut targets = Vec::new();
+        for k in 0..64usize {
+            let mut f = vec![120u8; h * w];
+            let t = if k % 2 == 0 {
+                let (r, c) = (k % 3, (k / 3) % 4);
+                let (y0, x0) = (r * 16 + 5, c * 16 + 5);
+                for y in y0..y0 + 6 {
+                    for x in x0..x0 + 6 {
+                        f[y * w + x] = 250;
+                    }
+                }
+                #[expect(clippy::cast_possible_wrap, reason = "small")]
+                Some(Target {
+                    row: r as i64,
+                    col: c as i64,
+                    dx: 0.0,
+                    dy: 0.0,
+                    log_width: 40f32.ln(),
+                })
+            } else {
+                None
+            };
+            frames.push(f);
+            targets.push(t);
+        }
+        let data = TrainingSet {
+            frames: &frames,
+            height: h as i64,
+            width: w as i64,
+            targets: &targets,
+        };
+        let options = TrainOptions {
+            epochs: 12,
+            batch_size: 16,
+            max_lr: 5e-3,
+            shuffle_seed: 1,
+            noise_seed: 2,
+            sigma: 0.01,
+        };
+        crate::learn::threads::use_threads(1);
+        let mut a = Detector::new(5, Device::Cpu);
+        let la = a.train(&data, &options, |_, _| {}).unwrap();
+        assert!(la[la.len() - 1] < 0.5 * la[0], "{la:?}");
+        let mut b = Detector::new(5, Device::Cpu);
+        let lb = b.train(&data, &options, |_, _| {}).unwrap();
+        assert_eq!(la, lb, "seeded training on CPU is deterministic");
+        // The trained objectness peaks at the positive cell of a training image.
+        let map = a
+            .output_maps(&[noisy(&frames[0], 0.0, 0, 0)], h as i64, w as i64)
+            .unwrap();
+        let obj = &map[0][..12];
+        let best = (0..12).max_by(|&i, &j| obj[i].total_cmp(&obj[j])).unwrap();
+        assert_eq!(best, 0, "{obj:?}");
     }
 
     #[test]

@@ -9,3 +9,4 @@ pub mod risk_lookup;
 pub mod risk_surrogate;
 pub mod risk_term;
 pub mod threads;
+pub mod training;

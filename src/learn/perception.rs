@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Tensor};
 
-use crate::learn::glorot;
 use crate::learn::risk_term::RiskTerm;
+use crate::learn::{glorot, training};
 
 /// Observation length (18 × 10 × 2).
 pub const INPUTS: i64 = 360;
@@ -112,14 +112,15 @@ impl Perception {
         )]
         let y: Vec<f32> = states.iter().flatten().map(|&v| v as f32).collect();
         let y = Tensor::from_slice(&y).reshape([-1, 2]);
-        let n = i64::try_from(obs.len()).expect("sizes fit");
-        let b = i64::try_from(options.batch_size.max(1)).expect("sizes fit");
+        let n = obs.len();
         let mut epochs = Vec::with_capacity(options.epochs);
         for e in 0..options.epochs {
             let (mut total, mut mse_sum, mut risk_sum) = (0.0, 0.0, 0.0);
-            let mut start = 0;
-            while start < n {
-                let len = b.min(n - start);
+            for range in training::batches(obs.len(), options.batch_size) {
+                let (start, len) = (
+                    i64::try_from(range.start).expect("sizes fit"),
+                    i64::try_from(range.len()).expect("sizes fit"),
+                );
                 let yb = y.narrow(0, start, len);
                 let pred = self.forward(&x.narrow(0, start, len));
                 let mse = (&pred - &yb).square().mean(Kind::Float);
@@ -137,7 +138,6 @@ impl Perception {
                 total += loss.double_value(&[]) * w;
                 mse_sum += mse.double_value(&[]) * w;
                 risk_sum += r * w;
-                start += len;
             }
             #[expect(clippy::cast_precision_loss, reason = "sizes are small")]
             let n = n as f64;
