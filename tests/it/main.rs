@@ -4,6 +4,7 @@ mod architecture; // which modules may name which
 mod caching; // reruns: cached, param edits, renames, early cutoff, --jobs
 mod cli; // commands, exit codes, plan/why/show/dag/stages/cache
 mod daa_data; // the DAA world and data sets
+mod daa_detector; // the detector trained and scored on a tiny budget
 mod daa_references; // the closed loop's reference perceptions against the spec
 mod fingerprints; // snapshot of the committed pipelines' keys
 mod fuzz; // generated, mutated and raw pipeline files: never a panic or a hang

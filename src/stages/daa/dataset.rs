@@ -15,7 +15,7 @@ use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
 use crate::report::image::{GrayPanel, write_gray};
 use crate::report::table::write_table;
 use crate::stages::daa::world::WorldStage;
-use crate::stages::json_file::write_json;
+use crate::stages::json_file::{read_json, write_json};
 use crate::stages::params;
 use crate::systems::daa::camera::{self, Projection};
 use crate::systems::daa::geometry::{Geometry, sample_fov, sample_state_uniform};
@@ -93,6 +93,13 @@ pub(crate) struct ImageSet {
 }
 
 const FILE: &str = "dataset.json";
+
+impl ImageSet {
+    /// Reads the set a dataset stage wrote.
+    pub(crate) fn read(dir: &std::path::Path) -> anyhow::Result<ImageSet> {
+        read_json(dir, FILE)
+    }
+}
 
 /// Draws `size` images (geometry, then shades, per image).
 fn draw(world: &World, sampler: Sampler, size: usize, seed: u64) -> Vec<Image> {

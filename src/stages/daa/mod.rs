@@ -1,15 +1,18 @@
 //! Detect-and-avoid stage kinds. Stage files: `controller.rs` (`daa.controller`),
 //! `risk_solve.rs` (`daa.risk_solve`), `detection_map.rs` (`daa.detection_map`),
 //! `risk_weights.rs` (`daa.risk_weights`), `encounters.rs` (`daa.encounters`),
-//! `simulate.rs` (`daa.simulate`), `world.rs` (`daa.world`), `dataset.rs` (`daa.dataset`).
+//! `simulate.rs` (`daa.simulate`), `world.rs` (`daa.world`), `dataset.rs` (`daa.dataset`), `train.rs` (`daa.train`),
+//! `precision_recall.rs` (`daa.precision_recall`).
 
 pub mod controller;
 pub mod dataset;
 pub mod detection_map;
 pub mod encounters;
+pub mod precision_recall;
 pub mod risk_solve;
 pub mod risk_weights;
 pub mod simulate;
+pub mod train;
 pub mod world;
 
 use std::path::Path;

@@ -1,0 +1,147 @@
+//! Stage kind `daa.precision_recall`: a trained detector on a validation `daa.dataset`
+//! (the paper's 1000 FOV-uniform images, one seed shared by every model), each frame with
+//! sensor noise from a fixed seed, decoded at confidence 0.25. A box is a true positive when
+//! its top-left corner lies within 100 full-resolution px of the true centre (the §5.4 test;
+//! at most one per image); precision = true positives / boxes, recall = images with a true
+//! positive / images whose intruder centre is in view. Writes `summary.json` and one row per
+//! image (`images.{csv,parquet}`).
+
+use anyhow::Context as _;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{InputDecl, Stage, StageContext};
+use crate::learn::detector::{Detector, STRIDE, noisy};
+use crate::learn::threads::use_threads;
+use crate::report::table::write_table;
+use crate::stages::daa::dataset::ImageSet;
+use crate::stages::daa::train::{Where, device};
+use crate::stages::daa::world::WorldStage;
+use crate::stages::json_file::write_json;
+use crate::systems::daa::camera;
+use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, TOLERANCE, decode};
+use crate::systems::daa::render::render;
+
+/// Params of `daa.precision_recall`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PrecisionRecall {
+    /// Seed of the validation frames' sensor noise.
+    #[serde(default = "one")]
+    pub noise_seed: u64,
+    /// `cpu` or `cuda`.
+    #[serde(default)]
+    pub device: Where,
+}
+
+fn one() -> u64 {
+    1
+}
+
+#[derive(Serialize)]
+struct Summary {
+    precision: f64,
+    recall: f64,
+    images: usize,
+    images_with_target: usize,
+    boxes: usize,
+    true_positives: usize,
+    confidence: f64,
+    noise_seed: u64,
+}
+
+impl Stage for PrecisionRecall {
+    const KIND: &'static str = "daa.precision_recall";
+    const VERSION: u32 = 1;
+    const DOC: &'static str = "precision and recall of a trained detector on a validation set";
+    const INPUTS: &'static [InputDecl] = &[
+        InputDecl::one("world", "the `daa.world`"),
+        InputDecl::one("model", "a `daa.train` result"),
+        InputDecl::one("data", "the validation `daa.dataset`"),
+    ];
+
+    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+        let device = device(self.device)?;
+        let world = WorldStage::build(ctx.input("world")?)?;
+        let set = ImageSet::read(ctx.input("data")?)?;
+        let model = Detector::load(&ctx.input("model")?.join("model.safetensors"), device)?;
+        let (w, h) = (world.params.width, world.params.height);
+        let sigma = world.params.sigma;
+        let frames: Vec<Vec<f32>> = ctx.parallel(|| {
+            set.images
+                .par_iter()
+                .enumerate()
+                .map(|(i, im)| {
+                    noisy(
+                        &render(&world, &im.view()),
+                        sigma,
+                        self.noise_seed,
+                        i as u64,
+                    )
+                })
+                .collect()
+        })?;
+        use_threads(ctx.threads());
+        let grid = OutputGrid {
+            rows: h / STRIDE as usize,
+            cols: w / STRIDE as usize,
+            stride: STRIDE as f64,
+            scale: camera::WIDTH / w as f64,
+        };
+        let (hi, wi) = (
+            i64::try_from(h).context("height")?,
+            i64::try_from(w).context("width")?,
+        );
+        let mut rows: [Vec<f64>; 4] = Default::default();
+        let (mut boxes, mut tp, mut with_target) = (0, 0, 0);
+        for (chunk, images) in frames.chunks(256).zip(set.images.chunks(256)) {
+            let maps = model.output_maps(chunk, hi, wi)?;
+            for (map, im) in maps.iter().zip(images) {
+                let found = decode(map, &grid, CONFIDENCE);
+                let l = im.label();
+                let hit = l.in_view()
+                    && found.iter().any(|b| {
+                        let (x, y) = b.corner();
+                        (x - l.xc).hypot(y - l.yc) <= TOLERANCE
+                    });
+                boxes += found.len();
+                tp += usize::from(hit);
+                with_target += usize::from(l.in_view());
+                for (c, v) in rows.iter_mut().zip([
+                    l.range,
+                    f64::from(u8::from(l.in_view())),
+                    found.len() as f64,
+                    f64::from(u8::from(hit)),
+                ]) {
+                    c.push(v);
+                }
+            }
+        }
+        let [range, in_view, found, hit] = rows;
+        write_table(
+            ctx.out_dir(),
+            "images",
+            vec![
+                ("range", range),
+                ("in_view", in_view),
+                ("boxes", found),
+                ("detected", hit),
+            ],
+        )?;
+        let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+        write_json(
+            ctx.out_dir(),
+            "summary.json",
+            &Summary {
+                precision: ratio(tp, boxes),
+                recall: ratio(tp, with_target),
+                images: set.images.len(),
+                images_with_target: with_target,
+                boxes,
+                true_positives: tp,
+                confidence: CONFIDENCE,
+                noise_seed: self.noise_seed,
+            },
+        )
+    }
+}
