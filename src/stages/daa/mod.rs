@@ -8,6 +8,7 @@ pub mod controller;
 pub mod dataset;
 pub mod detection_map;
 pub mod encounters;
+mod model_perception;
 pub mod precision_recall;
 pub mod risk_solve;
 pub mod risk_weights;
