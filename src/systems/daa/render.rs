@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, Normal};
 
 use crate::systems::daa::camera::{self, HALF_HFOV_DEG};
-use crate::systems::daa::world::World;
+use crate::systems::daa::world::{World, floor};
 
 /// Earth radius for the horizon, m.
 const EARTH_RADIUS: f64 = 6_371_000.0;
@@ -60,7 +60,7 @@ pub fn render(world: &World, view: &View) -> Vec<u8> {
                 clippy::cast_sign_loss,
                 reason = "clamped to [0, 255]"
             )]
-            let b = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+            let b = (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
             b
         })
         .collect()
@@ -226,7 +226,7 @@ fn draw_intruder(world: &World, view: &View, intruder: &Intruder, frame: &mut [f
 
 /// Adds `weight` bilinearly around pixel coordinates (x, y) (pixel centres at integers).
 fn splat(x: f64, y: f64, weight: f64, shade: f64, w: usize, h: usize, out: &mut Splat) {
-    let (x0, y0) = (x.floor(), y.floor());
+    let (x0, y0) = (floor(x), floor(y));
     let (fx, fy) = (x - x0, y - y0);
     for (dx, dy, k) in [
         (0.0, 0.0, (1.0 - fx) * (1.0 - fy)),

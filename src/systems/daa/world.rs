@@ -172,6 +172,27 @@ pub const CLOUD_EL: usize = 256;
 /// Elevations the cloud field covers, degrees above the horizontal.
 pub const CLOUD_EL_DEG: f64 = 32.0;
 
+/// ⌊x⌋ for the texture coordinates' range, without the libm call `f64::floor` compiles to
+/// on baseline x86-64.
+#[expect(
+    clippy::cast_possible_truncation,
+    clippy::cast_precision_loss,
+    reason = "|x| < 2⁵³"
+)]
+pub(crate) fn floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x { t - 1.0 } else { t }
+}
+
+/// log₂ x for x ≥ 1, piecewise linear between powers of two (exact at them, within 0.09
+/// between): smooth and monotone, which is all a mip-level blend needs.
+fn log2_approx(x: f64) -> f64 {
+    let bits = x.to_bits();
+    let exponent = f64::from(((bits >> 52) & 0x7ff) as u16) - 1023.0;
+    let mantissa = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    exponent + (mantissa - 1.0)
+}
+
 /// A square periodic texture.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
@@ -189,7 +210,7 @@ impl Texture {
     /// Bilinear, periodic, at texel coordinates (texel centres at integers). Sides are
     /// powers of two, so wrapping is a mask.
     pub fn bilinear(&self, u: f64, v: f64) -> f64 {
-        let (x0, y0) = (u.floor(), v.floor());
+        let (x0, y0) = (floor(u), floor(v));
         let (fx, fy) = (u - x0, v - y0);
         let mask = self.size as i64 - 1;
         #[expect(
@@ -382,10 +403,10 @@ impl World {
     /// Terrain brightness at ground point (east, north) for a pixel footprint of `footprint`
     /// metres: trilinear between the two nearest mip levels.
     pub fn terrain(&self, east: f64, north: f64, footprint: f64) -> f64 {
-        let level = (footprint / self.params.texel).max(1.0).log2();
+        let level = log2_approx((footprint / self.params.texel).max(1.0));
         let top = (TERRAIN_LEVELS - 1) as f64;
         let level = level.min(top);
-        let l0 = level.floor();
+        let l0 = floor(level);
         let f = level - l0;
         #[expect(
             clippy::cast_possible_truncation,
@@ -421,5 +442,42 @@ impl World {
         let (x, y) = (u as usize % CLOUD_AZ, (v as usize).min(CLOUD_EL - 1));
         let i = y * CLOUD_AZ + x;
         (f64::from(self.clouds[i]), f64::from(self.cloud_detail[i]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_floor_and_log2_agree_with_libm() {
+        for x in [-3.5, -3.0, -0.2, 0.0, 0.7, 2.0, 1e6 + 0.5, -1e6 - 0.5] {
+            assert_eq!(floor(x), x.floor(), "{x}");
+        }
+        let mut prev = -1.0;
+        for k in 0..2000 {
+            let x = 1.0 + f64::from(k) * 0.13;
+            let a = log2_approx(x);
+            assert!((a - x.log2()).abs() < 0.09, "{x}");
+            assert!(a >= prev, "monotone at {x}");
+            prev = a;
+        }
+        assert_eq!(log2_approx(8.0), 3.0);
+    }
+
+    #[test]
+    fn terrain_is_periodic_and_mip_levels_keep_the_mean() {
+        let w = World::new(&WorldParams::default(), 3);
+        let period = TERRAIN_SIZE as f64 * w.params.texel;
+        for (e, n) in [(0.0, 0.0), (1234.5, -987.0), (-5000.0, 4000.0)] {
+            let a = w.terrain(e, n, 10.0);
+            assert!((a - w.terrain(e + period, n - period, 10.0)).abs() < 1e-9);
+        }
+        let mean =
+            |t: &Texture| t.data.iter().map(|&v| f64::from(v)).sum::<f64>() / t.data.len() as f64;
+        let m0 = mean(&w.terrain[0]);
+        for t in &w.terrain[1..] {
+            assert!((mean(t) - m0).abs() < 1e-4);
+        }
     }
 }
