@@ -234,11 +234,16 @@ impl StageContext<'_> {
     /// Runs `f` on a rayon pool of exactly this instance's thread slots, so the parallel
     /// kernels inside it use what the scheduler reserved and no more.
     pub fn parallel<T: Send>(&self, f: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
-        let pool = rayon::ThreadPoolBuilder::new()
+        Ok(self.pool()?.install(f))
+    }
+
+    /// A rayon pool of exactly this instance's thread slots, for work that must hand it
+    /// around (state that is not `Send` stays outside the pool's closures).
+    pub fn pool(&self) -> anyhow::Result<rayon::ThreadPool> {
+        rayon::ThreadPoolBuilder::new()
             .num_threads(self.threads)
             .build()
-            .context("failed to start the stage's threads")?;
-        Ok(pool.install(f))
+            .context("failed to start the stage's threads")
     }
 
     /// Reports progress (e.g. epochs done of total) to whoever is watching.

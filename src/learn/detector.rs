@@ -7,11 +7,11 @@
 use anyhow::{Context as _, ensure};
 use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution as _, Normal};
 use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Reduction, Tensor};
 
 use crate::learn::{glorot, training};
+use crate::systems::daa::render::with_noise;
 
 /// (in channels, out channels, kernel, stride) of each layer.
 pub const LAYERS: [(i64, i64, i64, i64); 7] = [
@@ -73,21 +73,6 @@ pub struct TrainOptions {
     pub noise_seed: u64,
     /// Sensor noise σ.
     pub sigma: f64,
-}
-
-/// `clean` (bytes) as [0, 1] values with Gaussian noise from stream `stream` of `seed`.
-pub fn noisy(clean: &[u8], sigma: f64, seed: u64, stream: u64) -> Vec<f32> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    let normal = Normal::new(0.0, sigma.max(0.0)).expect("σ ≥ 0");
-    clean
-        .iter()
-        .map(|&b| {
-            #[expect(clippy::cast_possible_truncation, reason = "pixel precision")]
-            let v = (f64::from(b) / 255.0 + normal.sample(&mut rng)).clamp(0.0, 1.0) as f32;
-            v
-        })
-        .collect()
 }
 
 /// The network.
@@ -248,7 +233,7 @@ impl Detector {
                 let mut flat = Vec::with_capacity(idx.len() * pixels);
                 for &i in idx {
                     let stream = (epoch * n + i) as u64;
-                    flat.extend(noisy(
+                    flat.extend(with_noise(
                         &data.frames[i],
                         options.sigma,
                         options.noise_seed,
@@ -437,7 +422,7 @@ mod tests {
         assert_eq!(la, lb, "seeded training on CPU is deterministic");
         // The trained objectness peaks at the positive cell of a training image.
         let map = a
-            .output_maps(&[noisy(&frames[0], 0.0, 0, 0)], h as i64, w as i64)
+            .output_maps(&[with_noise(&frames[0], 0.0, 0, 0)], h as i64, w as i64)
             .unwrap();
         let obj = &map[0][..12];
         let best = (0..12).max_by(|&i, &j| obj[i].total_cmp(&obj[j])).unwrap();

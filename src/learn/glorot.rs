@@ -9,6 +9,14 @@ use rand_chacha::ChaCha8Rng;
 use tch::Tensor;
 use tch::nn;
 
+/// `n` Glorot-uniform weights U(±√(6 / fans)), `fans` = fan_in + fan_out.
+fn uniform(fans: i64, n: i64, rng: &mut ChaCha8Rng) -> Vec<f32> {
+    #[expect(clippy::cast_precision_loss, reason = "layer sizes are small")]
+    let a = (6.0 / fans as f64).sqrt();
+    #[expect(clippy::cast_possible_truncation, reason = "weights are f32")]
+    (0..n).map(|_| rng.random_range(-a..a) as f32).collect()
+}
+
 /// A dense layer `fan_in → fan_out` under `vs/name`, initialised from `rng`.
 pub(super) fn linear(
     vs: &nn::Path<'_>,
@@ -27,12 +35,7 @@ pub(super) fn linear(
             bias: true,
         },
     );
-    #[expect(clippy::cast_precision_loss, reason = "layer sizes are small")]
-    let a = (6.0 / (fan_in + fan_out) as f64).sqrt();
-    #[expect(clippy::cast_possible_truncation, reason = "weights are f32")]
-    let w: Vec<f32> = (0..fan_in * fan_out)
-        .map(|_| rng.random_range(-a..a) as f32)
-        .collect();
+    let w = uniform(fan_in + fan_out, fan_in * fan_out, rng);
     tch::no_grad(|| {
         let mut ws = layer.ws.shallow_clone();
         ws.copy_(&Tensor::from_slice(&w).reshape([fan_out, fan_in]));
@@ -63,12 +66,7 @@ pub(super) fn conv2d(
             ..Default::default()
         },
     );
-    #[expect(clippy::cast_precision_loss, reason = "layer sizes are small")]
-    let a = (6.0 / ((c_in + c_out) * k * k) as f64).sqrt();
-    #[expect(clippy::cast_possible_truncation, reason = "weights are f32")]
-    let w: Vec<f32> = (0..c_out * c_in * k * k)
-        .map(|_| rng.random_range(-a..a) as f32)
-        .collect();
+    let w = uniform((c_in + c_out) * k * k, c_out * c_in * k * k, rng);
     tch::no_grad(|| {
         let mut ws = layer.ws.shallow_clone();
         ws.copy_(&Tensor::from_slice(&w).reshape([c_out, c_in, k, k]));

@@ -75,7 +75,7 @@ fn main() {
         clean
             .iter()
             .enumerate()
-            .map(|(k, c)| with_noise(&world, c, k as u64))
+            .map(|(k, c)| with_noise(c, world.params.sigma, 1, k as u64))
             .collect::<Vec<_>>()
     });
     let policy = Policy::solve(500.0);

@@ -54,7 +54,7 @@ stages:
 fn read_only(p: &TestProject, args: &[&str]) -> crate::support::Ran {
     let exe = pipe_bin();
     let cache = p.path().join("cache");
-    if rustix_is_root() {
+    if is_root() {
         let script = format!(
             "mount --bind {c} {c} && mount -o remount,ro,bind {c} && exec {exe} \"$@\"",
             c = cache.display(),
@@ -80,7 +80,7 @@ fn read_only(p: &TestProject, args: &[&str]) -> crate::support::Ran {
     }
 }
 
-fn rustix_is_root() -> bool {
+fn is_root() -> bool {
     std::fs::read_to_string("/proc/self/status").is_ok_and(|s| {
         s.lines()
             .find(|l| l.starts_with("Uid:"))

@@ -12,9 +12,7 @@ use crate::engine::{ParamIssue, Stage, StageContext};
 use crate::report::table::write_table;
 use crate::stages::json_file::{read_json, write_json};
 use crate::stages::params;
-use crate::systems::daa::encounter::{
-    Encounter, Features, Placement, nominal, place, sample_draws,
-};
+use crate::systems::daa::encounter::{Encounter, Features, Placement, placed, sample_draws};
 
 /// Params of `daa.encounters`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -43,10 +41,7 @@ impl EncounterSet {
 
     /// The placed encounters.
     pub(crate) fn encounters(&self) -> Vec<Encounter> {
-        self.draws
-            .iter()
-            .map(|(f, p)| place(&nominal(f), p))
-            .collect()
+        placed(&self.draws)
     }
 }
 

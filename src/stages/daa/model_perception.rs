@@ -10,12 +10,12 @@ use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::learn::detector::{Detector, STRIDE, noisy};
+use crate::learn::detector::{Detector, STRIDE};
 use crate::systems::daa::camera;
 use crate::systems::daa::closed_loop::{Frame, Perception};
 use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, accepted, decode};
 use crate::systems::daa::encounter::{Aircraft, STEPS};
-use crate::systems::daa::render::{Intruder, View, render};
+use crate::systems::daa::render::{Intruder, View, render, with_noise};
 use crate::systems::daa::world::World;
 
 /// A detector looking through the world's camera.
@@ -60,7 +60,7 @@ impl Perception for ModelPerception<'_> {
                 .map(|f| {
                     let clean = render(world, &view(world, seed, f));
                     let stream = (f.encounter * STEPS + f.step) as u64;
-                    noisy(&clean, p.sigma, seed.wrapping_add(1), stream)
+                    with_noise(&clean, p.sigma, seed.wrapping_add(1), stream)
                 })
                 .collect()
         });
@@ -69,12 +69,7 @@ impl Perception for ModelPerception<'_> {
             .model
             .output_maps(&pixels, h, w)
             .expect("frames of the world's size");
-        let grid = OutputGrid {
-            rows: p.height / STRIDE as usize,
-            cols: p.width / STRIDE as usize,
-            stride: STRIDE as f64,
-            scale: camera::WIDTH / p.width as f64,
-        };
+        let grid = OutputGrid::of_frame(p.width, p.height, STRIDE as usize);
         frames
             .iter()
             .zip(&maps)

@@ -11,16 +11,15 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, Stage, StageContext};
-use crate::learn::detector::{Detector, STRIDE, noisy};
+use crate::learn::detector::{Detector, STRIDE};
 use crate::learn::threads::use_threads;
 use crate::report::table::write_table;
 use crate::stages::daa::dataset::ImageSet;
 use crate::stages::daa::train::{Where, device};
 use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::write_json;
-use crate::systems::daa::camera;
-use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, TOLERANCE, decode};
-use crate::systems::daa::render::render;
+use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, accepted, decode};
+use crate::systems::daa::render::{render, with_noise};
 
 /// Params of `daa.precision_recall`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -72,7 +71,7 @@ impl Stage for PrecisionRecall {
                 .par_iter()
                 .enumerate()
                 .map(|(i, im)| {
-                    noisy(
+                    with_noise(
                         &render(&world, &im.view()),
                         sigma,
                         self.noise_seed,
@@ -82,12 +81,7 @@ impl Stage for PrecisionRecall {
                 .collect()
         })?;
         use_threads(ctx.threads());
-        let grid = OutputGrid {
-            rows: h / STRIDE as usize,
-            cols: w / STRIDE as usize,
-            stride: STRIDE as f64,
-            scale: camera::WIDTH / w as f64,
-        };
+        let grid = OutputGrid::of_frame(w, h, STRIDE as usize);
         let (hi, wi) = (
             i64::try_from(h).context("height")?,
             i64::try_from(w).context("width")?,
@@ -99,11 +93,7 @@ impl Stage for PrecisionRecall {
             for (map, im) in maps.iter().zip(images) {
                 let found = decode(map, &grid, CONFIDENCE);
                 let l = im.label();
-                let hit = l.in_view()
-                    && found.iter().any(|b| {
-                        let (x, y) = b.corner();
-                        (x - l.xc).hypot(y - l.yc) <= TOLERANCE
-                    });
+                let hit = l.in_view() && accepted(&found, (l.xc, l.yc));
                 boxes += found.len();
                 tp += usize::from(hit);
                 with_target += usize::from(l.in_view());

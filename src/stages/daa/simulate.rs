@@ -89,10 +89,7 @@ impl Stage for Simulate {
                 let world = WorldStage::build(world_dir)?;
                 let model = Detector::load(&dir.join("model.safetensors"), tch::Device::Cpu)?;
                 use_threads(ctx.threads());
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(ctx.threads())
-                    .build()
-                    .context("failed to start the stage's threads")?;
+                let pool = ctx.pool()?;
                 let mut perception = ModelPerception {
                     world: &world,
                     model: &model,

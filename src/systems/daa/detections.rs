@@ -30,6 +30,18 @@ pub struct OutputGrid {
     pub scale: f64,
 }
 
+impl OutputGrid {
+    /// The grid of a `width × height` rendered frame with cells `stride` pixels square.
+    pub fn of_frame(width: usize, height: usize, stride: usize) -> OutputGrid {
+        OutputGrid {
+            rows: height / stride,
+            cols: width / stride,
+            stride: stride as f64,
+            scale: crate::systems::daa::camera::WIDTH / width as f64,
+        }
+    }
+}
+
 /// One decoded box, full-resolution pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Detection {

@@ -113,12 +113,14 @@ pub fn sample_draws<R: Rng>(rng: &mut R, count: usize) -> Vec<(Features, Placeme
         .collect()
 }
 
+/// The placed encounters of `draws`.
+pub fn placed(draws: &[(Features, Placement)]) -> Vec<Encounter> {
+    draws.iter().map(|(f, p)| place(&nominal(f), p)).collect()
+}
+
 /// `count` placed encounters from one stream (see [`sample_draws`]).
 pub fn sample_encounters<R: Rng>(rng: &mut R, count: usize) -> Vec<Encounter> {
-    sample_draws(rng, count)
-        .iter()
-        .map(|(f, p)| place(&nominal(f), p))
-        .collect()
+    placed(&sample_draws(rng, count))
 }
 
 /// The direction of travel of heading `deg` (counter-clockwise from north).

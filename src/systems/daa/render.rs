@@ -66,10 +66,12 @@ pub fn render(world: &World, view: &View) -> Vec<u8> {
         .collect()
 }
 
-/// `clean` with fresh i.i.d. Gaussian noise of the world's σ, clipped to [0, 1].
-pub fn with_noise(world: &World, clean: &[u8], seed: u64) -> Vec<f32> {
+/// `clean` (bytes) as [0, 1] values with i.i.d. Gaussian noise σ from stream `stream` of
+/// `seed`, clipped to [0, 1]: fresh sensor noise for one frame.
+pub fn with_noise(clean: &[u8], sigma: f64, seed: u64, stream: u64) -> Vec<f32> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let normal = Normal::new(0.0, world.params.sigma.max(0.0)).expect("σ ≥ 0");
+    rng.set_stream(stream);
+    let normal = Normal::new(0.0, sigma.max(0.0)).expect("σ ≥ 0");
     clean
         .iter()
         .map(|&b| {
@@ -291,8 +293,10 @@ mod tests {
             "same world, same geometry, same bytes"
         );
         assert_eq!(a.len(), 320 * 176);
-        assert_eq!(with_noise(&w, &a, 3), with_noise(&w, &a, 3));
-        assert_ne!(with_noise(&w, &a, 3), with_noise(&w, &a, 4));
+        let sigma = w.params.sigma;
+        assert_eq!(with_noise(&a, sigma, 3, 0), with_noise(&a, sigma, 3, 0));
+        assert_ne!(with_noise(&a, sigma, 3, 0), with_noise(&a, sigma, 4, 0));
+        assert_ne!(with_noise(&a, sigma, 3, 0), with_noise(&a, sigma, 3, 1));
     }
 
     #[test]
@@ -358,11 +362,6 @@ mod tests {
     #[test]
     fn the_horizon_lies_just_below_the_image_centre() {
         let w = world();
-        let v = View {
-            own: Vector3::new(0.0, 0.0, 0.0),
-            heading_deg: 0.0,
-            intruder: None,
-        };
         // Horizon dip at 1579 m: ≈ 1.28°, i.e. ≈ 2.5 rows of 176 below the centre.
         let p = &w.params;
         let first_ground = (0..p.height)
@@ -378,6 +377,5 @@ mod tests {
             (centre + 1..=centre + 4).contains(&first_ground),
             "row {first_ground}"
         );
-        let _ = render(&w, &v);
     }
 }

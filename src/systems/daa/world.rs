@@ -115,50 +115,50 @@ impl WorldParams {
                 out.push((name, format!("must be between 8 and 4096 pixels, got {n}")));
             }
         }
-        let unit = [
-            ("sky_horizon", self.sky_horizon),
-            ("sky_zenith", self.sky_zenith),
-            ("haze", self.haze),
-            ("terrain_mean", self.terrain_mean),
-            ("blob_density", self.blob_density),
-            ("cloud_cover", self.cloud_cover),
-            ("cloud_brightness", self.cloud_brightness),
-            ("shade_top", self.shade_top),
-            ("shade_bottom", self.shade_bottom),
-            ("shade_side", self.shade_side),
+        let p = self;
+        let checks: [(&'static str, f64, Range); 21] = [
+            ("sky_horizon", p.sky_horizon, Range::Unit),
+            ("sky_zenith", p.sky_zenith, Range::Unit),
+            ("haze", p.haze, Range::Unit),
+            ("terrain_mean", p.terrain_mean, Range::Unit),
+            ("blob_density", p.blob_density, Range::Unit),
+            ("cloud_cover", p.cloud_cover, Range::Unit),
+            ("cloud_brightness", p.cloud_brightness, Range::Unit),
+            ("shade_top", p.shade_top, Range::Unit),
+            ("shade_bottom", p.shade_bottom, Range::Unit),
+            ("shade_side", p.shade_side, Range::Unit),
+            ("relief", p.relief, Range::NonNegative),
+            ("fields", p.fields, Range::NonNegative),
+            ("grain", p.grain, Range::NonNegative),
+            ("blob_contrast", p.blob_contrast, Range::NonNegative),
+            ("cloud_detail", p.cloud_detail, Range::NonNegative),
+            ("shade_jitter", p.shade_jitter, Range::NonNegative),
+            ("sigma", p.sigma, Range::NonNegative),
+            ("haze_range", p.haze_range, Range::Positive),
+            ("texel", p.texel, Range::Positive),
+            ("cloud_softness", p.cloud_softness, Range::Positive),
+            ("origin_height", p.origin_height, Range::Positive),
         ];
-        for (name, x) in unit {
-            if !(0.0..=1.0).contains(&x) {
-                out.push((name, format!("must be in [0, 1], got {x}")));
-            }
-        }
-        let non_negative = [
-            ("relief", self.relief),
-            ("fields", self.fields),
-            ("grain", self.grain),
-            ("blob_contrast", self.blob_contrast),
-            ("cloud_detail", self.cloud_detail),
-            ("shade_jitter", self.shade_jitter),
-            ("sigma", self.sigma),
-        ];
-        for (name, x) in non_negative {
-            if !(x.is_finite() && x >= 0.0) {
-                out.push((name, format!("must be a finite number ≥ 0, got {x}")));
-            }
-        }
-        let positive = [
-            ("haze_range", self.haze_range),
-            ("texel", self.texel),
-            ("cloud_softness", self.cloud_softness),
-            ("origin_height", self.origin_height),
-        ];
-        for (name, x) in positive {
-            if !(x.is_finite() && x > 0.0) {
-                out.push((name, format!("must be a finite number > 0, got {x}")));
+        for (name, x, range) in checks {
+            let (ok, want) = match range {
+                Range::Unit => ((0.0..=1.0).contains(&x), "in [0, 1]"),
+                Range::NonNegative => (x.is_finite() && x >= 0.0, "a finite number ≥ 0"),
+                Range::Positive => (x.is_finite() && x > 0.0, "a finite number > 0"),
+            };
+            if !ok {
+                out.push((name, format!("must be {want}, got {x}")));
             }
         }
         out
     }
+}
+
+/// What a world param may be.
+#[derive(Clone, Copy)]
+enum Range {
+    Unit,
+    NonNegative,
+    Positive,
 }
 
 /// Side of the periodic terrain texture, texels.
