@@ -3,11 +3,10 @@
 
 use std::path::Path;
 
-use anyhow::Context as _;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::report::font::register_font;
+use crate::report::figure::{Figure, write_figure};
 
 /// A value and its standard error; `mean` is NaN where there is none.
 #[derive(Clone, Copy, Debug)]
@@ -16,6 +15,27 @@ pub struct Bar {
     pub mean: f64,
     /// Half the error bar.
     pub se: f64,
+}
+
+impl Bar {
+    /// Mean ± standard error of `xs` (sample s.d. / √n; 0 for one value; NaN for none).
+    pub fn of_samples(xs: &[f64]) -> Bar {
+        if xs.is_empty() {
+            return Bar {
+                mean: f64::NAN,
+                se: f64::NAN,
+            };
+        }
+        #[expect(clippy::cast_precision_loss, reason = "a handful of trials")]
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let se = if xs.len() > 1 {
+            (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() / n.sqrt()
+        } else {
+            0.0
+        };
+        Bar { mean, se }
+    }
 }
 
 /// One panel: categories along x, two bars each.
@@ -45,105 +65,103 @@ pub struct BarFigure<'a> {
 const OURS: RGBColor = RGBColor(31, 119, 180);
 const REFERENCE: RGBColor = RGBColor(190, 190, 190);
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &BarFigure<'_>) -> anyhow::Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let areas = root.split_evenly((1, f.panels.len().max(1)));
-    for (area, p) in areas.iter().zip(f.panels) {
-        #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
-        let n = p.labels.len() as f64;
-        let mut chart = ChartBuilder::on(area)
-            .caption(p.title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(-0.5..n - 0.5, f.y_range.0..f.y_range.1)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let labels = p.labels.to_vec();
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(labels.len() * 2 + 1)
-            .x_label_formatter(&move |x: &f64| {
-                let i = x.round();
-                if (x - i).abs() > 1e-6 || i < 0.0 {
-                    return String::new();
-                }
-                #[expect(
-                    clippy::cast_possible_truncation,
-                    clippy::cast_sign_loss,
-                    reason = "checked ≥ 0"
-                )]
-                labels.get(i as usize).cloned().unwrap_or_default()
-            })
-            .y_desc(f.y_label)
-            .y_label_formatter(&|y: &f64| format!("{y:.0}"))
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        for (series, values, offset, color) in [
-            (f.series.0, p.ours, -0.2, OURS),
-            (f.series.1, p.reference, 0.2, REFERENCE),
-        ] {
-            let bars: Vec<(f64, Bar)> = values
-                .iter()
-                .enumerate()
-                .filter(|(_, b)| b.mean.is_finite())
-                .map(|(i, b)| {
-                    #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
-                    let x = i as f64 + offset;
-                    (x, *b)
+impl Figure for BarFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (
+            480 * u32::try_from(self.panels.len().max(1)).unwrap_or(1),
+            420,
+        )
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let f = self;
+        root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let areas = root.split_evenly((1, f.panels.len().max(1)));
+        for (area, p) in areas.iter().zip(f.panels) {
+            #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
+            let n = p.labels.len() as f64;
+            let mut chart = ChartBuilder::on(area)
+                .caption(p.title, ("sans-serif", 20))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(56)
+                .build_cartesian_2d(-0.5..n - 0.5, f.y_range.0..f.y_range.1)
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let labels = p.labels.to_vec();
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(labels.len() * 2 + 1)
+                .x_label_formatter(&move |x: &f64| {
+                    let i = x.round();
+                    if (x - i).abs() > 1e-6 || i < 0.0 {
+                        return String::new();
+                    }
+                    #[expect(
+                        clippy::cast_possible_truncation,
+                        clippy::cast_sign_loss,
+                        reason = "checked ≥ 0"
+                    )]
+                    labels.get(i as usize).cloned().unwrap_or_default()
                 })
-                .collect();
+                .y_desc(f.y_label)
+                .y_label_formatter(&|y: &f64| format!("{y:.0}"))
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            for (series, values, offset, color) in [
+                (f.series.0, p.ours, -0.2, OURS),
+                (f.series.1, p.reference, 0.2, REFERENCE),
+            ] {
+                let bars: Vec<(f64, Bar)> = values
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, b)| b.mean.is_finite())
+                    .map(|(i, b)| {
+                        #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
+                        let x = i as f64 + offset;
+                        (x, *b)
+                    })
+                    .collect();
+                chart
+                    .draw_series(bars.iter().map(|(x, b)| {
+                        Rectangle::new([(x - 0.18, 0.0), (x + 0.18, b.mean)], color.filled())
+                    }))
+                    .map_err(|e| anyhow::anyhow!("{e:?}"))?
+                    .label(series)
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled())
+                    });
+                // Error bars: a vertical stroke with caps.
+                chart
+                    .draw_series(bars.iter().filter(|(_, b)| b.se > 0.0).flat_map(|(x, b)| {
+                        let (lo, hi) = (b.mean - b.se, b.mean + b.se);
+                        [
+                            PathElement::new(vec![(*x, lo), (*x, hi)], BLACK),
+                            PathElement::new(vec![(x - 0.06, lo), (x + 0.06, lo)], BLACK),
+                            PathElement::new(vec![(x - 0.06, hi), (x + 0.06, hi)], BLACK),
+                        ]
+                    }))
+                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            }
             chart
-                .draw_series(bars.iter().map(|(x, b)| {
-                    Rectangle::new([(x - 0.18, 0.0), (x + 0.18, b.mean)], color.filled())
-                }))
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?
-                .label(series)
-                .legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled())
-                });
-            // Error bars: a vertical stroke with caps.
-            chart
-                .draw_series(bars.iter().filter(|(_, b)| b.se > 0.0).flat_map(|(x, b)| {
-                    let (lo, hi) = (b.mean - b.se, b.mean + b.se);
-                    [
-                        PathElement::new(vec![(*x, lo), (*x, hi)], BLACK),
-                        PathElement::new(vec![(x - 0.06, lo), (x + 0.06, lo)], BLACK),
-                        PathElement::new(vec![(x - 0.06, hi), (x + 0.06, hi)], BLACK),
-                    ]
-                }))
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .draw()
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        Ok(())
     }
-    root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    Ok(())
 }
 
 /// Writes `dir/<stem>.png` and `dir/<stem>.svg`.
 pub fn write_bars(dir: &Path, stem: &str, f: &BarFigure<'_>) -> anyhow::Result<()> {
-    register_font()?;
-    let size = (480 * u32::try_from(f.panels.len().max(1)).unwrap_or(1), 420);
-    let png = dir.join(format!("{stem}.png"));
-    {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
-        draw(&root, f).with_context(|| format!("failed to draw {}", png.display()))?;
-    }
-    let svg = dir.join(format!("{stem}.svg"));
-    {
-        let root = SVGBackend::new(&svg, size).into_drawing_area();
-        draw(&root, f).with_context(|| format!("failed to draw {}", svg.display()))?;
-    }
-    Ok(())
+    write_figure(dir, stem, f)
 }

@@ -85,3 +85,39 @@ pub fn write_gray(
     };
     draw().with_context(|| format!("failed to draw {}", path.display()))
 }
+
+/// Draws the outline of the box `[x0, x1] × [y0, y1]` (in cells; row-major `values` with
+/// `cols` columns) one cell wide in `value`; the parts outside the panel are dropped.
+pub fn outline_box(values: &mut [f64], cols: usize, corners: [f64; 4], value: f64) {
+    let [x0, y0, x1, y1] = corners;
+    let rows = values.len() / cols.max(1);
+    let (xr, yr) = (x0.round(), y0.round());
+    let (xr1, yr1) = (x1.round(), y1.round());
+    for r in 0..rows {
+        for c in 0..cols {
+            #[expect(clippy::cast_precision_loss, reason = "pixel indices")]
+            let (x, y) = (c as f64, r as f64);
+            let inside = x >= xr && x <= xr1 && y >= yr && y <= yr1;
+            let edge = x == xr || x == xr1 || y == yr || y == yr1;
+            if inside && edge {
+                values[r * cols + c] = value;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_box_outline_is_one_cell_wide_and_clipped() {
+        let mut v = vec![0.0; 5 * 6];
+        outline_box(&mut v, 6, [1.0, 1.0, 3.0, 3.0], 1.0);
+        let lit: Vec<usize> = (0..v.len()).filter(|&i| v[i] == 1.0).collect();
+        assert_eq!(lit, vec![7, 8, 9, 13, 15, 19, 20, 21]);
+        let mut w = vec![0.0; 4];
+        outline_box(&mut w, 2, [-5.0, -5.0, 0.0, 9.0], 1.0);
+        assert_eq!(w, vec![1.0, 0.0, 1.0, 0.0]);
+    }
+}

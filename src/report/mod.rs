@@ -3,7 +3,9 @@
 
 pub mod bars;
 pub mod document;
+mod figure;
 mod font;
 pub mod heatmap;
 pub mod image;
+pub mod lines;
 pub mod table;

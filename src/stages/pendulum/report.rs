@@ -116,7 +116,7 @@ impl Cell {
             .map(|t| t.eval.mean_time_to_failure)
             .collect();
         Cell {
-            ours: mean_se(&m),
+            ours: Bar::of_samples(&m),
             trials: m.len(),
             paper: paper(x, alpha),
         }
@@ -142,25 +142,6 @@ struct Trial {
     eval: Evaluation,
     instance: String,
     fingerprint: String,
-}
-
-/// Mean ± standard error (sample s.d. / √n; 0 for one trial).
-fn mean_se(xs: &[f64]) -> Bar {
-    #[expect(clippy::cast_precision_loss, reason = "a handful of trials")]
-    let n = xs.len() as f64;
-    if xs.is_empty() {
-        return Bar {
-            mean: f64::NAN,
-            se: f64::NAN,
-        };
-    }
-    let mean = xs.iter().sum::<f64>() / n;
-    let se = if xs.len() > 1 {
-        (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() / n.sqrt()
-    } else {
-        0.0
-    };
-    Bar { mean, se }
 }
 
 /// `mean ± se`, with the trial count when given; "–" where there is no value.

@@ -1,0 +1,137 @@
+//! Line charts (PNG and SVG): a few named series of (x, y) points on shared axes, e.g. a
+//! detection rate against range per perception system. Points with a non-finite y break
+//! the line.
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::report::figure::{Figure, write_figure};
+
+/// One named series.
+pub struct Series<'a> {
+    /// Legend name.
+    pub name: &'a str,
+    /// The points, x ascending.
+    pub points: &'a [(f64, f64)],
+    /// A reference (e.g. a model's prediction): drawn thin, with crosses.
+    pub reference: bool,
+}
+
+/// A chart.
+pub struct LineFigure<'a> {
+    /// Title above the chart.
+    pub title: &'a str,
+    /// x-axis label.
+    pub x_label: &'a str,
+    /// y-axis label.
+    pub y_label: &'a str,
+    /// x range.
+    pub x_range: (f64, f64),
+    /// y range.
+    pub y_range: (f64, f64),
+    /// The series.
+    pub series: &'a [Series<'a>],
+}
+
+/// Runs of consecutive points with a finite y.
+fn runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for &(x, y) in points {
+        if y.is_finite() {
+            out.last_mut().expect("never empty").push((x, y));
+        } else if !out.last().expect("never empty").is_empty() {
+            out.push(Vec::new());
+        }
+    }
+    out.retain(|r| !r.is_empty());
+    out
+}
+
+impl Figure for LineFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (720, 440)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let f = self;
+        let e = |e| anyhow::anyhow!("{e:?}");
+        root.fill(&WHITE).map_err(e)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(f.title, ("sans-serif", 20))
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(f.x_range.0..f.x_range.1, f.y_range.0..f.y_range.1)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(f.x_label)
+            .y_desc(f.y_label)
+            .x_label_formatter(&|x: &f64| format!("{x:.0}"))
+            .y_label_formatter(&|y: &f64| format!("{y:.1}"))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        for (i, s) in f.series.iter().enumerate() {
+            let color = Palette99::pick(i).to_rgba();
+            // A reference is drawn thin, with crosses.
+            let style = ShapeStyle {
+                color,
+                filled: false,
+                stroke_width: if s.reference { 1 } else { 2 },
+            };
+            let mut first = true;
+            for run in runs(s.points) {
+                if s.reference {
+                    chart
+                        .draw_series(run.iter().map(|p| Cross::new(*p, 4, style)))
+                        .map_err(e)?;
+                } else {
+                    chart
+                        .draw_series(run.iter().map(|p| Circle::new(*p, 3, color.filled())))
+                        .map_err(e)?;
+                }
+                let anno = chart
+                    .draw_series(std::iter::once(PathElement::new(run, style)))
+                    .map_err(e)?;
+                if first {
+                    anno.label(s.name)
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
+                    first = false;
+                }
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        root.present().map_err(e)?;
+        Ok(())
+    }
+}
+
+/// Writes `dir/<stem>.png` and `dir/<stem>.svg`.
+pub fn write_lines(dir: &Path, stem: &str, f: &LineFigure<'_>) -> anyhow::Result<()> {
+    write_figure(dir, stem, f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_points_break_the_line() {
+        let r = runs(&[(0.0, 1.0), (1.0, f64::NAN), (2.0, 2.0), (3.0, 3.0)]);
+        assert_eq!(r, vec![vec![(0.0, 1.0)], vec![(2.0, 2.0), (3.0, 3.0)]]);
+        assert!(runs(&[(0.0, f64::NAN)]).is_empty());
+    }
+}
