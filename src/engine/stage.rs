@@ -186,9 +186,24 @@ impl StageContext<'_> {
 
     /// The folder of the single upstream result bound to `name`.
     pub fn input(&self, name: &str) -> anyhow::Result<&Path> {
+        Ok(&self.input_artifact(name)?.dir)
+    }
+
+    /// The single upstream result bound to `name`: its folder, instance and fingerprint.
+    pub fn input_artifact(&self, name: &str) -> anyhow::Result<&InputArtifact> {
         match self.inputs(name)? {
-            [one] => Ok(&one.dir),
+            [one] => Ok(one),
             many => bail!("input `{name}` holds {} results, expected one", many.len()),
+        }
+    }
+
+    /// The single upstream result bound to `name`, or `None` when the pipeline left this
+    /// optional input unbound.
+    pub fn optional_input_artifact(&self, name: &str) -> anyhow::Result<Option<&InputArtifact>> {
+        if self.inputs.contains_key(name) {
+            self.input_artifact(name).map(Some)
+        } else {
+            Ok(None)
         }
     }
 

@@ -35,6 +35,7 @@ pub fn register_all(registry: &mut StageRegistry) {
     registry.register::<daa::dataset::Dataset>();
     registry.register::<daa::train::Train>();
     registry.register::<daa::precision_recall::PrecisionRecall>();
+    registry.register::<daa::report::Report>();
 }
 
 /// A registry with every kind.

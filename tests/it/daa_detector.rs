@@ -35,7 +35,6 @@ stages:
     kind: daa.simulate
     publish: true
     inputs: { encounters: encounters, controller: controller, model: train, world: world }
-    params: { reference: none }
 "#;
 
 #[test]

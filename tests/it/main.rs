@@ -5,6 +5,7 @@ mod caching; // reruns: cached, param edits, renames, early cutoff, --jobs
 mod cli; // commands, exit codes, plan/why/show/dag/stages/cache
 mod daa_data; // the DAA world and data sets
 mod daa_detector; // the detector trained and scored on a tiny budget
+mod daa_quick; // pipelines/daa-quick.yaml end to end, reruns after edits
 mod daa_references; // the closed loop's reference perceptions against the spec
 mod fingerprints; // snapshot of the committed pipelines' keys
 mod fuzz; // generated, mutated and raw pipeline files: never a panic or a hang

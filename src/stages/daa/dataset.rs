@@ -12,8 +12,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
-use crate::report::image::{GrayPanel, write_gray};
+use crate::report::image::{GrayPanel, outline_box, write_gray};
 use crate::report::table::write_table;
+use crate::stages::daa::artifacts::DataInfo;
 use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::{read_json, write_json};
 use crate::stages::params;
@@ -30,6 +31,16 @@ pub enum Sampler {
     Fov,
     /// On a collision course, in view or not (§4.3).
     State,
+}
+
+impl Sampler {
+    /// Its name in a pipeline file.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Sampler::Fov => "fov",
+            Sampler::State => "state",
+        }
+    }
 }
 
 /// Params of `daa.dataset`.
@@ -99,6 +110,15 @@ impl ImageSet {
     pub(crate) fn read(dir: &std::path::Path) -> anyhow::Result<ImageSet> {
         read_json(dir, FILE)
     }
+
+    /// How it was drawn.
+    pub(crate) fn info(&self) -> DataInfo {
+        DataInfo {
+            sampler: self.sampler,
+            size: self.images.len(),
+            seed: self.seed,
+        }
+    }
 }
 
 /// Draws `size` images (geometry, then shades, per image).
@@ -120,37 +140,29 @@ fn draw(world: &World, sampler: Sampler, size: usize, seed: u64) -> Vec<Image> {
 
 /// The image with its true box outlined in white (render resolution).
 fn outlined(world: &World, image: &Image) -> Vec<f64> {
-    let (w, h) = (world.params.width, world.params.height);
     let mut px: Vec<f64> = render(world, &image.view())
         .into_iter()
         .map(|b| f64::from(b) / 255.0)
         .collect();
     let l = image.label();
     if l.forward > 0.0 {
-        let s = w as f64 / camera::WIDTH;
-        let (x0, x1) = (
-            (l.xc - l.width / 2.0) * s - 2.0,
-            (l.xc + l.width / 2.0) * s + 2.0,
-        );
-        let (y0, y1) = (
-            (l.yc - l.height / 2.0) * s - 2.0,
-            (l.yc + l.height / 2.0) * s + 2.0,
-        );
-        for j in 0..h {
-            for i in 0..w {
-                let (x, y) = (i as f64, j as f64);
-                let inside = x >= x0 && x <= x1 && y >= y0 && y <= y1;
-                let edge = (x - x0).abs() < 1.0
-                    || (x - x1).abs() < 1.0
-                    || (y - y0).abs() < 1.0
-                    || (y - y1).abs() < 1.0;
-                if inside && edge {
-                    px[j * w + i] = 1.0;
-                }
-            }
-        }
+        let corners = box_corners(world, (l.xc, l.yc, l.width, l.height), 2.0);
+        outline_box(&mut px, world.params.width, corners, 1.0);
     }
     px
+}
+
+/// The corners of a full-resolution box `(xc, yc, width, height)` in render pixels, grown by
+/// `margin` pixels so the outline does not cover the target.
+pub(crate) fn box_corners(world: &World, b: (f64, f64, f64, f64), margin: f64) -> [f64; 4] {
+    let s = world.params.width as f64 / camera::WIDTH;
+    let (xc, yc, w, h) = b;
+    [
+        (xc - w / 2.0) * s - margin,
+        (yc - h / 2.0) * s - margin,
+        (xc + w / 2.0) * s + margin,
+        (yc + h / 2.0) * s + margin,
+    ]
 }
 
 impl Stage for Dataset {

@@ -2,14 +2,18 @@
 //! `risk_solve.rs` (`daa.risk_solve`), `detection_map.rs` (`daa.detection_map`),
 //! `risk_weights.rs` (`daa.risk_weights`), `encounters.rs` (`daa.encounters`),
 //! `simulate.rs` (`daa.simulate`), `world.rs` (`daa.world`), `dataset.rs` (`daa.dataset`), `train.rs` (`daa.train`),
-//! `precision_recall.rs` (`daa.precision_recall`).
+//! `precision_recall.rs` (`daa.precision_recall`), `report.rs` (`daa.report`, its text in
+//! `report_document.rs`); `artifacts.rs` holds the files they hand each other.
 
+pub(crate) mod artifacts;
 pub mod controller;
 pub mod dataset;
 pub mod detection_map;
 pub mod encounters;
 mod model_perception;
 pub mod precision_recall;
+pub mod report;
+mod report_document;
 pub mod risk_solve;
 pub mod risk_weights;
 pub mod simulate;

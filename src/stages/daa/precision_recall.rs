@@ -14,10 +14,10 @@ use crate::engine::{InputDecl, Stage, StageContext};
 use crate::learn::detector::{Detector, STRIDE};
 use crate::learn::threads::use_threads;
 use crate::report::table::write_table;
+use crate::stages::daa::artifacts::{MODEL_FILE, ModelRef, Scores};
 use crate::stages::daa::dataset::ImageSet;
 use crate::stages::daa::train::{Where, device};
 use crate::stages::daa::world::WorldStage;
-use crate::stages::json_file::write_json;
 use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, accepted, decode};
 use crate::systems::daa::render::{render, with_noise};
 
@@ -37,21 +37,9 @@ fn one() -> u64 {
     1
 }
 
-#[derive(Serialize)]
-struct Summary {
-    precision: f64,
-    recall: f64,
-    images: usize,
-    images_with_target: usize,
-    boxes: usize,
-    true_positives: usize,
-    confidence: f64,
-    noise_seed: u64,
-}
-
 impl Stage for PrecisionRecall {
     const KIND: &'static str = "daa.precision_recall";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DOC: &'static str = "precision and recall of a trained detector on a validation set";
     const INPUTS: &'static [InputDecl] = &[
         InputDecl::one("world", "the `daa.world`"),
@@ -63,7 +51,8 @@ impl Stage for PrecisionRecall {
         let device = device(self.device)?;
         let world = WorldStage::build(ctx.input("world")?)?;
         let set = ImageSet::read(ctx.input("data")?)?;
-        let model = Detector::load(&ctx.input("model")?.join("model.safetensors"), device)?;
+        let model_input = ctx.input_artifact("model")?;
+        let model = Detector::load(&model_input.dir.join(MODEL_FILE), device)?;
         let (w, h) = (world.params.width, world.params.height);
         let sigma = world.params.sigma;
         let frames: Vec<Vec<f32>> = ctx.parallel(|| {
@@ -119,19 +108,18 @@ impl Stage for PrecisionRecall {
             ],
         )?;
         let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
-        write_json(
-            ctx.out_dir(),
-            "summary.json",
-            &Summary {
-                precision: ratio(tp, boxes),
-                recall: ratio(tp, with_target),
-                images: set.images.len(),
-                images_with_target: with_target,
-                boxes,
-                true_positives: tp,
-                confidence: CONFIDENCE,
-                noise_seed: self.noise_seed,
-            },
-        )
+        Scores {
+            model: ModelRef::of(model_input)?,
+            data: set.info(),
+            precision: ratio(tp, boxes),
+            recall: ratio(tp, with_target),
+            images: set.images.len(),
+            images_with_target: with_target,
+            boxes,
+            true_positives: tp,
+            confidence: CONFIDENCE,
+            noise_seed: self.noise_seed,
+        }
+        .write(ctx.out_dir())
     }
 }

@@ -2,7 +2,8 @@
 //! evaluation controller, with a trained detector looking through the world's camera when a
 //! `model` (and its `world`) is bound, else with a reference perception: `none` (no alerts),
 //! `perfect`, or `bernoulli` (i.i.d. detections from the §3.7 error model). Writes the NMAC
-//! count (`summary.json`) and one row per encounter (`outcomes.{csv,parquet}`).
+//! count and the detections by range (`summary.json`), one row per encounter
+//! (`outcomes.{csv,parquet}`) and one per perceived frame (`frames.{csv,parquet}`).
 
 use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
@@ -11,12 +12,15 @@ use crate::engine::{InputDecl, Stage, StageContext};
 use crate::learn::detector::Detector;
 use crate::learn::threads::use_threads;
 use crate::report::table::write_table;
+use crate::stages::daa::artifacts::{Looker, LoopSummary, MODEL_FILE, ModelRef};
 use crate::stages::daa::encounters::EncounterSet;
 use crate::stages::daa::load_policy;
 use crate::stages::daa::model_perception::ModelPerception;
 use crate::stages::daa::world::WorldStage;
-use crate::stages::json_file::write_json;
-use crate::systems::daa::closed_loop::{Bernoulli, NoAlerts, Perception, Perfect, simulate};
+use crate::systems::daa::closed_loop::{
+    Bernoulli, NoAlerts, Outcome, Perception, Perfect, simulate,
+};
+use crate::systems::daa::detection_stats::{DetectionStats, median_first_detection, range_at};
 
 /// Which reference perception.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -34,8 +38,9 @@ pub enum Reference {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Simulate {
-    /// The reference perception (used when no `model` is bound).
-    pub reference: Reference,
+    /// The reference perception; leave it out when a `model` is bound.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Reference>,
     /// Seed of the vertical noise (stream e for encounter e), common to every perception.
     #[serde(default = "one")]
     pub noise_seed: u64,
@@ -49,21 +54,9 @@ fn one() -> u64 {
     1
 }
 
-/// What the run found.
-#[derive(Debug, Serialize)]
-struct Summary {
-    reference: Reference,
-    encounters: usize,
-    nmacs: usize,
-    perceived_frames: usize,
-    noise_seed: u64,
-    detect_seed: u64,
-    encounter_seed: u64,
-}
-
 impl Stage for Simulate {
     const KIND: &'static str = "daa.simulate";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DOC: &'static str = "flies the encounters in closed loop with a reference perception";
     const INPUTS: &'static [InputDecl] = &[
         InputDecl::one("encounters", "a `daa.encounters` set"),
@@ -81,13 +74,19 @@ impl Stage for Simulate {
         let policy =
             load_policy(ctx.input("controller")?).context("failed to read the controller")?;
         let encounters = set.encounters();
-        let outcomes = match ctx.optional_input("model")? {
-            Some(dir) => {
+        let model = ctx.optional_input_artifact("model")?;
+        let outcomes = match model {
+            Some(m) => {
+                if let Some(r) = self.reference {
+                    anyhow::bail!(
+                        "param `reference` ({r:?}) cannot be used with a bound `model`: the model is the perception"
+                    );
+                }
                 let world_dir = ctx
                     .optional_input("world")?
                     .context("input `world` must be bound with `model`")?;
                 let world = WorldStage::build(world_dir)?;
-                let model = Detector::load(&dir.join("model.safetensors"), tch::Device::Cpu)?;
+                let model = Detector::load(&m.dir.join(MODEL_FILE), tch::Device::Cpu)?;
                 use_threads(ctx.threads());
                 let pool = ctx.pool()?;
                 let mut perception = ModelPerception {
@@ -99,7 +98,10 @@ impl Stage for Simulate {
                 simulate(&encounters, 0, &policy, &mut perception, self.noise_seed)
             }
             None => {
-                let mut perception: Box<dyn Perception> = match self.reference {
+                let reference = self.reference.context(
+                    "param `reference` is missing: name a reference perception (none | perfect | bernoulli) or bind a `model`",
+                )?;
+                let mut perception: Box<dyn Perception> = match reference {
                     Reference::None => Box::new(NoAlerts),
                     Reference::Perfect => Box::new(Perfect),
                     Reference::Bernoulli => Box::new(Bernoulli {
@@ -115,57 +117,79 @@ impl Stage for Simulate {
                 )
             }
         };
-        let count = |f: fn(&bool) -> bool, v: &[bool]| v.iter().filter(|b| f(b)).count() as f64;
-        write_table(
-            ctx.out_dir(),
-            "outcomes",
-            vec![
-                ("encounter", (0..outcomes.len()).map(|e| e as f64).collect()),
-                (
-                    "nmac",
-                    outcomes
-                        .iter()
-                        .map(|o| f64::from(u8::from(o.nmac)))
-                        .collect(),
-                ),
-                (
-                    "alerts",
-                    outcomes
-                        .iter()
-                        .map(|o| o.actions.iter().filter(|&&a| a != 0.0).count() as f64)
-                        .collect(),
-                ),
-                (
-                    "perceived",
-                    outcomes
-                        .iter()
-                        .map(|o| count(|b| *b, &o.perceived))
-                        .collect(),
-                ),
-                (
-                    "detected",
-                    outcomes
-                        .iter()
-                        .map(|o| count(|b| *b, &o.detected))
-                        .collect(),
-                ),
-            ],
-        )?;
-        write_json(
-            ctx.out_dir(),
-            "summary.json",
-            &Summary {
-                reference: self.reference,
-                encounters: outcomes.len(),
-                nmacs: outcomes.iter().filter(|o| o.nmac).count(),
-                perceived_frames: outcomes
-                    .iter()
-                    .map(|o| o.perceived.iter().filter(|&&p| p).count())
-                    .sum(),
-                noise_seed: self.noise_seed,
-                detect_seed: self.detect_seed,
-                encounter_seed: set.seed,
+        write_outcomes(ctx.out_dir(), &outcomes)?;
+        write_frames(ctx.out_dir(), &outcomes)?;
+        LoopSummary {
+            perception: match model {
+                Some(m) => Looker::Model(ModelRef::of(m)?),
+                None => Looker::Reference {
+                    reference: self.reference.unwrap_or(Reference::None),
+                },
             },
-        )
+            encounters: outcomes.len(),
+            nmacs: outcomes.iter().filter(|o| o.nmac).count(),
+            perceived_frames: outcomes
+                .iter()
+                .map(|o| o.perceived.iter().filter(|&&p| p).count())
+                .sum(),
+            median_first_detection: Some(median_first_detection(&outcomes))
+                .filter(|r| r.is_finite()),
+            noise_seed: self.noise_seed,
+            detect_seed: self.detect_seed,
+            encounter_seed: set.seed,
+            detection: DetectionStats::of(&outcomes, RANGE_BIN),
+        }
+        .write(ctx.out_dir())
     }
+}
+
+/// Width of the range bins of the detection statistics, m.
+pub(crate) const RANGE_BIN: f64 = 100.0;
+
+/// One row per encounter: NMAC, alerts, frames perceived and detected.
+fn write_outcomes(dir: &std::path::Path, outcomes: &[Outcome]) -> anyhow::Result<()> {
+    let col = |f: &dyn Fn(&Outcome) -> f64| outcomes.iter().map(f).collect::<Vec<f64>>();
+    let flags = |v: &[bool]| v.iter().filter(|&&b| b).count() as f64;
+    write_table(
+        dir,
+        "outcomes",
+        vec![
+            ("encounter", (0..outcomes.len()).map(|e| e as f64).collect()),
+            ("nmac", col(&|o| f64::from(u8::from(o.nmac)))),
+            (
+                "alerts",
+                col(&|o| o.actions.iter().filter(|&&a| a != 0.0).count() as f64),
+            ),
+            ("perceived", col(&|o| flags(&o.perceived))),
+            ("detected", col(&|o| flags(&o.detected))),
+        ],
+    )
+}
+
+/// One row per perceived (rendered) frame: encounter, step, range and the answer.
+fn write_frames(dir: &std::path::Path, outcomes: &[Outcome]) -> anyhow::Result<()> {
+    let mut cols: [Vec<f64>; 4] = Default::default();
+    for (e, o) in outcomes.iter().enumerate() {
+        for t in (0..o.perceived.len()).filter(|&t| o.perceived[t]) {
+            for (c, v) in cols.iter_mut().zip([
+                e as f64,
+                t as f64,
+                range_at(o, t),
+                f64::from(u8::from(o.detected[t])),
+            ]) {
+                c.push(v);
+            }
+        }
+    }
+    let [encounter, step, range, detected] = cols;
+    write_table(
+        dir,
+        "frames",
+        vec![
+            ("encounter", encounter),
+            ("step", step),
+            ("range", range),
+            ("detected", detected),
+        ],
+    )
 }

@@ -12,9 +12,9 @@ use tch::Device;
 use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
 use crate::learn::detector::{Detector, STRIDE, Target, TrainOptions, TrainingSet};
 use crate::learn::threads::use_threads;
+use crate::stages::daa::artifacts::{MODEL_FILE, ModelInfo};
 use crate::stages::daa::dataset::{Image, ImageSet};
 use crate::stages::daa::world::WorldStage;
-use crate::stages::json_file::write_json;
 use crate::stages::params;
 use crate::systems::daa::camera;
 use crate::systems::daa::render::render;
@@ -101,18 +101,9 @@ pub(crate) fn device(w: Where) -> anyhow::Result<Device> {
     }
 }
 
-#[derive(Serialize)]
-struct Record<'a> {
-    params: &'a Train,
-    images: usize,
-    with_target: usize,
-    parameters: i64,
-    losses: Vec<f64>,
-}
-
 impl Stage for Train {
     const KIND: &'static str = "daa.train";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DOC: &'static str = "trains the DAA detector on a data set rendered from its world";
     const INPUTS: &'static [InputDecl] = &[
         InputDecl::one("world", "the `daa.world` the data set is rendered in"),
@@ -156,17 +147,14 @@ impl Stage for Train {
         };
         let epochs = self.epochs as u64;
         let losses = model.train(&data, &options, |e, _| ctx.progress(e as u64, epochs))?;
-        model.save(&ctx.out_dir().join("model.safetensors"))?;
-        write_json(
-            ctx.out_dir(),
-            "training.json",
-            &Record {
-                params: self,
-                images: frames.len(),
-                with_target: targets.iter().filter(|t| t.is_some()).count(),
-                parameters: model.parameters(),
-                losses,
-            },
-        )
+        model.save(&ctx.out_dir().join(MODEL_FILE))?;
+        ModelInfo {
+            params: self.clone(),
+            data: set.info(),
+            with_target: targets.iter().filter(|t| t.is_some()).count(),
+            parameters: model.parameters(),
+            losses,
+        }
+        .write(ctx.out_dir())
     }
 }

@@ -1,12 +1,13 @@
 //! Vision-based detect-and-avoid (spec §3–§5): the MDP, the controller solved by dynamic
 //! programming, the detection error model, the risk MDP, the marginal risk weights, the
 //! camera and its box labels, the synthetic world and its renderer, the encounter model
-//! and the closed loop.
+//! the closed loop and how perception fared in it.
 
 pub mod camera;
 pub mod closed_loop;
 pub mod controller;
 pub mod detection;
+pub mod detection_stats;
 pub mod detections;
 pub mod encounter;
 pub mod geometry;
