@@ -75,6 +75,9 @@ pub struct TrainOptions {
     pub sigma: f64,
 }
 
+/// Frames per forward pass in [`Detector::output_maps`].
+pub const FORWARD_CHUNK: usize = 16;
+
 /// The network.
 pub struct Detector {
     vs: nn::VarStore,
@@ -131,30 +134,34 @@ impl Detector {
     }
 
     /// Output maps of `frames` (each `height × width`, row-major), one `Vec` per frame in
-    /// the channel-major layout `systems::daa::detections::decode` reads.
+    /// the channel-major layout `systems::daa::detections::decode` reads. Frames go through
+    /// the network [`FORWARD_CHUNK`] at a time: the first layers' activations of a large
+    /// batch do not fit in cache, and on the CPU small chunks are several times faster.
     pub fn output_maps(
         &self,
         frames: &[Vec<f32>],
         height: i64,
         width: i64,
     ) -> anyhow::Result<Vec<Vec<f32>>> {
-        if frames.is_empty() {
-            return Ok(Vec::new());
-        }
         let pixels = usize::try_from(height * width).context("frame size")?;
         ensure!(
             frames.iter().all(|f| f.len() == pixels),
             "frames of {height} × {width}"
         );
-        let flat: Vec<f32> = frames.iter().flatten().copied().collect();
-        let b = i64::try_from(frames.len()).context("batch size")?;
-        let x = Tensor::from_slice(&flat)
-            .reshape([b, 1, height, width])
-            .to_device(self.vs.device());
-        let y = tch::no_grad(|| self.forward(&x)).to_device(Device::Cpu);
-        let per = y.numel() / frames.len();
-        let v = Vec::<f32>::try_from(y.reshape([-1])).context("failed to read the output maps")?;
-        Ok(v.chunks(per).map(<[f32]>::to_vec).collect())
+        let mut out = Vec::with_capacity(frames.len());
+        for chunk in frames.chunks(FORWARD_CHUNK) {
+            let flat: Vec<f32> = chunk.iter().flatten().copied().collect();
+            let b = i64::try_from(chunk.len()).context("batch size")?;
+            let x = Tensor::from_slice(&flat)
+                .reshape([b, 1, height, width])
+                .to_device(self.vs.device());
+            let y = tch::no_grad(|| self.forward(&x)).to_device(Device::Cpu);
+            let per = y.numel() / chunk.len();
+            let v =
+                Vec::<f32>::try_from(y.reshape([-1])).context("failed to read the output maps")?;
+            out.extend(v.chunks(per).map(<[f32]>::to_vec));
+        }
+        Ok(out)
     }
 
     /// Objectness BCE summed over cells plus smooth-L1 on (dx, dy, log w) at the positive

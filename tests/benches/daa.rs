@@ -2,9 +2,14 @@
 //! - building the world's textures (once per stage);
 //! - rendering one 320×176 frame with an intruder (goal ≤ 1 ms on one thread), and adding
 //!   its sensor noise;
+//! - the detector's forward pass per frame in batches of 256, on one and two threads, as one
+//!   tensor and as `output_maps` runs it (chunks of `FORWARD_CHUNK`);
+//! - one training epoch (forward, backward, Adam) on `PIPE_BENCH_EPOCH_IMAGES` images
+//!   (default 10 000; the PyTorch prototype took ≈ 100 CPU-s), on two threads;
 //! - one closed loop of 1000 encounters × 50 steps with the i.i.d. Bernoulli reference (the
-//!   controller and bookkeeping without rendering; the model's loop adds one render and one
-//!   forward per perceived frame).
+//!   controller and bookkeeping without rendering), and with an (untrained) detector on
+//!   `PIPE_BENCH_LOOP_ENCOUNTERS` encounters (default 100; scale the time by 10 for 1000):
+//!   one render, noise and forward per perceived frame, on two threads.
 //!
 //! Run: `cargo bench --bench daa`.
 
@@ -15,7 +20,9 @@ mod clock;
 use clock::cpu_seconds;
 
 use nalgebra::Vector3;
-use pipe::systems::daa::closed_loop::{Bernoulli, simulate};
+use pipe::learn::detector::{Detector, FORWARD_CHUNK, TrainOptions, TrainingSet};
+use pipe::learn::threads::use_threads;
+use pipe::systems::daa::closed_loop::{Bernoulli, Frame, Perception, simulate};
 use pipe::systems::daa::controller::Policy;
 use pipe::systems::daa::encounter::sample_encounters;
 use pipe::systems::daa::render::{Intruder, View, render, with_noise};
@@ -34,6 +41,53 @@ fn timed<T>(label: &str, per: usize, f: impl FnOnce() -> T) -> T {
         println!("{label:<40} {wall:>8.3} s wall {cpu:>8.3} s CPU   {per_ms:.4} ms each");
     }
     out
+}
+
+fn env_count(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// The detector looking at frames rendered from the encounter geometry, as the pipeline's
+/// `daa.simulate` does (the loop's cost, not its detections: the weights are untrained).
+struct Looking<'a> {
+    world: &'a World,
+    model: &'a Detector,
+    pool: &'a rayon::ThreadPool,
+}
+
+impl Perception for Looking<'_> {
+    fn detect(&mut self, frames: &[Frame]) -> Vec<bool> {
+        use rayon::prelude::*;
+        if frames.is_empty() {
+            return Vec::new();
+        }
+        let world = self.world;
+        let px: Vec<Vec<f32>> = self.pool.install(|| {
+            frames
+                .par_iter()
+                .map(|f| {
+                    let view = View {
+                        own: Vector3::new(f.own.xy.x, f.own.xy.y, f.own.z),
+                        heading_deg: -f.own.heading,
+                        intruder: Some(Intruder {
+                            position: Vector3::new(f.intruder.xy.x, f.intruder.xy.y, f.intruder.z),
+                            heading_deg: -f.intruder.heading,
+                            shades: [0.78, 0.22, 0.42],
+                        }),
+                    };
+                    with_noise(&render(world, &view), world.params.sigma, 1, f.step as u64)
+                })
+                .collect()
+        });
+        let maps = self
+            .model
+            .output_maps(&px, 176, 320)
+            .expect("320×176 frames");
+        maps.iter().map(|m| m[0] > 0.0).collect()
+    }
 }
 
 fn main() {
@@ -78,10 +132,87 @@ fn main() {
             .map(|(k, c)| with_noise(c, world.params.sigma, 1, k as u64))
             .collect::<Vec<_>>()
     });
+    let noisy: Vec<Vec<f32>> = (0..256)
+        .map(|k| with_noise(&clean[k % clean.len()], world.params.sigma, 1, k as u64))
+        .collect();
+    let model = Detector::new(1, tch::Device::Cpu);
+    for threads in [1, 2] {
+        use_threads(threads);
+        let _ = model.output_maps(&noisy, 176, 320).expect("warm-up");
+        let flat: Vec<f32> = noisy.iter().flatten().copied().collect();
+        let x = tch::Tensor::from_slice(&flat).reshape([256, 1, 176, 320]);
+        timed(
+            &format!("forward, one batch of 256, {threads} thread(s)"),
+            256 * 2,
+            || {
+                for _ in 0..2 {
+                    let _ = tch::no_grad(|| model.forward(&x));
+                }
+            },
+        );
+        timed(
+            &format!("output_maps, 256 in chunks of {FORWARD_CHUNK}, {threads} thr."),
+            256 * 4,
+            || {
+                for _ in 0..4 {
+                    let _ = model.output_maps(&noisy, 176, 320).expect("forward");
+                }
+            },
+        );
+    }
+    let n = env_count("PIPE_BENCH_EPOCH_IMAGES", 10_000);
+    let bytes: Vec<Vec<u8>> = (0..n).map(|k| clean[k % clean.len()].clone()).collect();
+    let targets = vec![None; n];
+    let mut trained = Detector::new(2, tch::Device::Cpu);
+    use_threads(2);
+    timed(&format!("training epoch, {n} images, 2 threads"), n, || {
+        trained
+            .train(
+                &TrainingSet {
+                    frames: &bytes,
+                    height: 176,
+                    width: 320,
+                    targets: &targets,
+                },
+                &TrainOptions {
+                    epochs: 1,
+                    batch_size: 32,
+                    max_lr: 2e-3,
+                    shuffle_seed: 1,
+                    noise_seed: 2,
+                    sigma: 0.01,
+                },
+                |_, _| {},
+            )
+            .expect("an epoch")
+    });
     let policy = Policy::solve(500.0);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
     let encounters = sample_encounters(&mut rng, 1000);
     timed("closed loop, 1000 encounters (Bernoulli)", 1000, || {
         simulate(&encounters, 0, &policy, &mut Bernoulli { seed: 1 }, 1)
     });
+    let m = env_count("PIPE_BENCH_LOOP_ENCOUNTERS", 100).min(encounters.len());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("two threads");
+    let mut looking = Looking {
+        world: &world,
+        model: &model,
+        pool: &pool,
+    };
+    let out = timed(
+        &format!("closed loop, {m} encounters (detector, 2 threads)"),
+        m,
+        || simulate(&encounters[..m], 0, &policy, &mut looking, 1),
+    );
+    let perceived: usize = out
+        .iter()
+        .map(|o| o.perceived.iter().filter(|&&p| p).count())
+        .sum();
+    #[expect(clippy::print_stdout, reason = "a benchmark reports on stdout")]
+    {
+        println!("  ({perceived} frames perceived)");
+    }
 }

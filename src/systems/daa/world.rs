@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::systems::daa::camera::{PixelRay, pixel_rays};
 
-/// The knobs of the world and its camera, with the prototype's defaults.
+/// The knobs of the world and its camera: the prototype's defaults, with the intruder's side
+/// shade calibrated once on the baseline (README, "Calibration").
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WorldParams {
@@ -52,7 +53,8 @@ pub struct WorldParams {
     pub shade_top: f64,
     /// Its bottom faces.
     pub shade_bottom: f64,
-    /// Its side faces.
+    /// Its side faces: 0.40, calibrated (the prototype's 0.55 gave recall 0.22 and 830
+    /// NMAC/1000 here; README, "Calibration").
     pub shade_side: f64,
     /// Per-image (per-encounter) jitter of each shade, ± uniform.
     pub shade_jitter: f64,
@@ -84,7 +86,7 @@ impl Default for WorldParams {
             cloud_detail: 0.05,
             shade_top: 0.78,
             shade_bottom: 0.22,
-            shade_side: 0.55,
+            shade_side: 0.40,
             shade_jitter: 0.08,
             sigma: 0.01,
             origin_height: 1578.9,
