@@ -135,8 +135,9 @@ impl Detector {
 
     /// Output maps of `frames` (each `height × width`, row-major), one `Vec` per frame in
     /// the channel-major layout `systems::daa::detections::decode` reads. Frames go through
-    /// the network [`FORWARD_CHUNK`] at a time: the first layers' activations of a large
-    /// batch do not fit in cache, and on the CPU small chunks are several times faster.
+    /// the network [`FORWARD_CHUNK`] at a time: on the CPU that is faster than one large
+    /// batch, whose first layers' activations do not stay in cache (1.6 against 2.6 ms per
+    /// frame on one thread; `cargo bench --bench daa`).
     pub fn output_maps(
         &self,
         frames: &[Vec<f32>],
