@@ -1,8 +1,8 @@
 //! `pipelines/daa-quick.yaml` end to end (the CI smoke test of `pipelines/daa.yaml`): every
 //! report file exists, perfect perception gives 0 NMACs, every number is finite and in
-//! range, a rerun executes nothing; more encounters rerun only the encounters, the closed
-//! loops and the report; a world param reruns the perception chain but not the controllers,
-//! the risk tables or the references.
+//! range, a rerun executes nothing and `pipe report` rebuilds the same bytes; more
+//! encounters rerun only the encounters, the closed loops and the report; a world param
+//! reruns the perception chain but not the controllers, the risk tables or the references.
 
 use crate::support::TestProject;
 
@@ -118,8 +118,18 @@ fn quick_daa_pipeline_reports_the_baseline_and_reruns_only_what_changed() {
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     assert!(html.contains("<img src=\"examples.png\""));
 
-    // Cached rerun.
+    // Cached rerun; the report rebuilt from the cache alone, byte for byte.
     assert!(p.run("daa-quick", &[]).success().ran().is_empty());
+    let before: Vec<(String, Vec<u8>)> =
+        ["designs.csv", "trials.parquet", "README.md", "examples.png"]
+            .iter()
+            .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
+            .collect();
+    std::fs::remove_dir_all(p.path().join("reports")).unwrap();
+    p.pipe(&["report", "pipelines/daa-quick.yaml"]).success();
+    for (f, bytes) in before {
+        assert_eq!(std::fs::read(dir.join(&f)).unwrap(), bytes, "{f} differs");
+    }
 
     // More encounters: the encounter set, every closed loop and the report; nothing else.
     let r = p
