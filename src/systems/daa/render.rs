@@ -379,3 +379,43 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod golden {
+    use super::*;
+    use crate::systems::daa::world::WorldParams;
+
+    /// A digest of frames over ranges from 60 m to 2 km, headings all round and intruders
+    /// above and below: any change to the renderer's output bytes changes it (and with it
+    /// every calibrated number of `pipelines/daa.yaml`).
+    #[test]
+    fn frames_render_to_the_recorded_bytes() {
+        let world = World::new(&WorldParams::default(), 1);
+        let mut all = blake3::Hasher::new();
+        for k in 0..40u32 {
+            let k = f64::from(k);
+            let h = k * 9.1;
+            let own = Vector3::new(k * 37.0, -k * 11.0, (k % 9.0) * 50.0 - 200.0);
+            let range = 60.0 + k * 50.0;
+            let view = View {
+                own,
+                heading_deg: h,
+                intruder: Some(Intruder {
+                    position: own
+                        + Vector3::new(
+                            h.to_radians().sin() * range,
+                            h.to_radians().cos() * range,
+                            (k % 7.0) * 20.0 - 60.0,
+                        ),
+                    heading_deg: k * 13.0,
+                    shades: [0.78, 0.22, 0.40],
+                }),
+            };
+            all.update(&render(&world, &view));
+        }
+        assert_eq!(
+            all.finalize().to_hex().as_str(),
+            "d5ec56db435c33bd0106e16abf556f7b67818e243daafb8a011d5b5076737f25"
+        );
+    }
+}
