@@ -11,6 +11,7 @@ use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Reduction, Tensor};
 
 use crate::learn::{glorot, training};
+use crate::systems::daa::detections::MAX_OFFSET;
 use crate::systems::daa::render::with_noise;
 
 /// (in channels, out channels, kernel, stride) of each layer.
@@ -27,8 +28,6 @@ pub const LAYERS: [(i64, i64, i64, i64); 7] = [
 pub const OBJECTNESS_BIAS: f32 = -5.0;
 /// Rendered pixels per output cell.
 pub const STRIDE: i64 = 16;
-/// Largest centre offset from the cell centre, cells (tanh · 0.75).
-pub const MAX_OFFSET: f32 = 0.75;
 
 /// The one intruder of a training image: the cell holding its centre and the regression
 /// targets there (offset from the cell centre in cells, log width in full-resolution px).
@@ -201,7 +200,7 @@ impl Detector {
             None,
             Reduction::Sum,
         );
-        let offsets = out.narrow(1, 1, 2).tanh() * f64::from(crate::learn::detector::MAX_OFFSET);
+        let offsets = out.narrow(1, 1, 2).tanh() * MAX_OFFSET;
         let pred = Tensor::cat(&[offsets, out.narrow(1, 3, 1)], 1);
         let box_loss = (pred.smooth_l1_loss(&reg, Reduction::None, 1.0) * &mask).sum(Kind::Float);
         #[expect(clippy::cast_precision_loss, reason = "batch sizes are small")]

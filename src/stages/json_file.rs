@@ -23,3 +23,19 @@ pub(crate) fn read_json<T: DeserializeOwned>(dir: &Path, name: &str) -> anyhow::
     serde_json::from_slice(&bytes)
         .with_context(|| format!("{} is not a valid {name}", path.display()))
 }
+
+/// A stage output that is one JSON file: its name defined once, read and written through it.
+pub(crate) trait JsonArtifact: Serialize + DeserializeOwned {
+    /// The file's name in its stage's output folder.
+    const FILE: &'static str;
+
+    /// Reads it from an upstream result's folder.
+    fn read(dir: &Path) -> anyhow::Result<Self> {
+        read_json(dir, Self::FILE)
+    }
+
+    /// Writes it into an output folder.
+    fn write(&self, dir: &Path) -> anyhow::Result<()> {
+        write_json(dir, Self::FILE, self)
+    }
+}

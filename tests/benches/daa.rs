@@ -9,7 +9,8 @@
 //! - one closed loop of 1000 encounters × 50 steps with the i.i.d. Bernoulli reference (the
 //!   controller and bookkeeping without rendering), and with an (untrained) detector on
 //!   `PIPE_BENCH_LOOP_ENCOUNTERS` encounters (default 100; scale the time by 10 for 1000):
-//!   one render, noise and forward per perceived frame, on two threads.
+//!   `daa.simulate`'s own perception (render, noise, forward, decode and corner test per
+//!   perceived frame), on two threads.
 //!
 //! Run: `cargo bench --bench daa`.
 
@@ -22,7 +23,8 @@ use clock::cpu_seconds;
 use nalgebra::Vector3;
 use pipe::learn::detector::{Detector, FORWARD_CHUNK, TrainOptions, TrainingSet};
 use pipe::learn::threads::use_threads;
-use pipe::systems::daa::closed_loop::{Bernoulli, Frame, Perception, simulate};
+use pipe::stages::daa::model_perception::ModelPerception;
+use pipe::systems::daa::closed_loop::{Bernoulli, simulate};
 use pipe::systems::daa::controller::Policy;
 use pipe::systems::daa::encounter::sample_encounters;
 use pipe::systems::daa::render::{Intruder, View, render, with_noise};
@@ -48,46 +50,6 @@ fn env_count(name: &str, default: usize) -> usize {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(default)
-}
-
-/// The detector looking at frames rendered from the encounter geometry, as the pipeline's
-/// `daa.simulate` does (the loop's cost, not its detections: the weights are untrained).
-struct Looking<'a> {
-    world: &'a World,
-    model: &'a Detector,
-    pool: &'a rayon::ThreadPool,
-}
-
-impl Perception for Looking<'_> {
-    fn detect(&mut self, frames: &[Frame]) -> Vec<bool> {
-        use rayon::prelude::*;
-        if frames.is_empty() {
-            return Vec::new();
-        }
-        let world = self.world;
-        let px: Vec<Vec<f32>> = self.pool.install(|| {
-            frames
-                .par_iter()
-                .map(|f| {
-                    let view = View {
-                        own: Vector3::new(f.own.xy.x, f.own.xy.y, f.own.z),
-                        heading_deg: -f.own.heading,
-                        intruder: Some(Intruder {
-                            position: Vector3::new(f.intruder.xy.x, f.intruder.xy.y, f.intruder.z),
-                            heading_deg: -f.intruder.heading,
-                            shades: [0.78, 0.22, 0.42],
-                        }),
-                    };
-                    with_noise(&render(world, &view), world.params.sigma, 1, f.step as u64)
-                })
-                .collect()
-        });
-        let maps = self
-            .model
-            .output_maps(&px, 176, 320)
-            .expect("320×176 frames");
-        maps.iter().map(|m| m[0] > 0.0).collect()
-    }
 }
 
 fn main() {
@@ -197,9 +159,10 @@ fn main() {
         .num_threads(2)
         .build()
         .expect("two threads");
-    let mut looking = Looking {
+    let mut looking = ModelPerception {
         world: &world,
         model: &model,
+        seed: 1,
         pool: &pool,
     };
     let out = timed(

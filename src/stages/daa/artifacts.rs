@@ -3,15 +3,13 @@
 //! on, a score or a closed loop says which model (instance and fingerprint) it measured, so
 //! the report can pair them and say how every number was produced.
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
 use crate::engine::InputArtifact;
 use crate::stages::daa::dataset::Sampler;
 use crate::stages::daa::simulate::Reference;
 use crate::stages::daa::train::Train;
-use crate::stages::json_file::{read_json, write_json};
+use crate::stages::json_file::JsonArtifact;
 use crate::systems::daa::detection_stats::DetectionStats;
 
 /// The trained detector's weights, beside `training.json`.
@@ -37,17 +35,11 @@ pub(crate) struct ModelInfo {
     pub(crate) losses: Vec<f64>,
 }
 
-const TRAINING: &str = "training.json";
+impl JsonArtifact for ModelInfo {
+    const FILE: &'static str = "training.json";
+}
 
 impl ModelInfo {
-    pub(crate) fn read(dir: &Path) -> anyhow::Result<ModelInfo> {
-        read_json(dir, TRAINING)
-    }
-
-    pub(crate) fn write(&self, dir: &Path) -> anyhow::Result<()> {
-        write_json(dir, TRAINING, self)
-    }
-
     /// The design this model belongs to.
     pub(crate) fn design(&self) -> &'static str {
         match self.data.sampler {
@@ -76,8 +68,6 @@ impl ModelRef {
     }
 }
 
-const SUMMARY: &str = "summary.json";
-
 /// `summary.json` of `daa.precision_recall`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct Scores {
@@ -93,14 +83,8 @@ pub(crate) struct Scores {
     pub(crate) data: DataInfo,
 }
 
-impl Scores {
-    pub(crate) fn read(dir: &Path) -> anyhow::Result<Scores> {
-        read_json(dir, SUMMARY)
-    }
-
-    pub(crate) fn write(&self, dir: &Path) -> anyhow::Result<()> {
-        write_json(dir, SUMMARY, self)
-    }
+impl JsonArtifact for Scores {
+    const FILE: &'static str = "summary.json";
 }
 
 /// What looked at the encounters.
@@ -128,12 +112,6 @@ pub(crate) struct LoopSummary {
     pub(crate) detection: DetectionStats,
 }
 
-impl LoopSummary {
-    pub(crate) fn read(dir: &Path) -> anyhow::Result<LoopSummary> {
-        read_json(dir, SUMMARY)
-    }
-
-    pub(crate) fn write(&self, dir: &Path) -> anyhow::Result<()> {
-        write_json(dir, SUMMARY, self)
-    }
+impl JsonArtifact for LoopSummary {
+    const FILE: &'static str = "summary.json";
 }

@@ -16,7 +16,7 @@ use crate::report::image::{GrayPanel, outline_box, write_gray};
 use crate::report::table::write_table;
 use crate::stages::daa::artifacts::DataInfo;
 use crate::stages::daa::world::WorldStage;
-use crate::stages::json_file::{read_json, write_json};
+use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
 use crate::systems::daa::camera::{self, Projection};
 use crate::systems::daa::geometry::{Geometry, sample_fov, sample_state_uniform};
@@ -103,14 +103,11 @@ pub(crate) struct ImageSet {
     pub(crate) images: Vec<Image>,
 }
 
-const FILE: &str = "dataset.json";
+impl crate::stages::json_file::JsonArtifact for ImageSet {
+    const FILE: &'static str = "dataset.json";
+}
 
 impl ImageSet {
-    /// Reads the set a dataset stage wrote.
-    pub(crate) fn read(dir: &std::path::Path) -> anyhow::Result<ImageSet> {
-        read_json(dir, FILE)
-    }
-
     /// How it was drawn.
     pub(crate) fn info(&self) -> DataInfo {
         DataInfo {
@@ -216,14 +213,11 @@ impl Stage for Dataset {
         if !panels.is_empty() {
             write_gray(ctx.out_dir(), "mosaic", &panels, 1)?;
         }
-        write_json(
-            ctx.out_dir(),
-            FILE,
-            &ImageSet {
-                sampler: self.sampler,
-                seed: self.seed,
-                images,
-            },
-        )
+        ImageSet {
+            sampler: self.sampler,
+            seed: self.seed,
+            images,
+        }
+        .write(ctx.out_dir())
     }
 }

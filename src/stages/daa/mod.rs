@@ -10,7 +10,7 @@ pub mod controller;
 pub mod dataset;
 pub mod detection_map;
 pub mod encounters;
-mod model_perception;
+pub mod model_perception;
 pub mod precision_recall;
 pub mod report;
 mod report_document;

@@ -19,13 +19,15 @@ use crate::systems::daa::render::{Intruder, View, render, with_noise};
 use crate::systems::daa::world::World;
 
 /// A detector looking through the world's camera.
-pub(crate) struct ModelPerception<'a> {
-    pub(crate) world: &'a World,
-    pub(crate) model: &'a Detector,
+pub struct ModelPerception<'a> {
+    /// The world it looks at.
+    pub world: &'a World,
+    /// The detector.
+    pub model: &'a Detector,
     /// Seeds the per-encounter shades and the per-frame sensor noise.
-    pub(crate) seed: u64,
+    pub seed: u64,
     /// Rendering runs on this pool (the stage's reservation).
-    pub(crate) pool: &'a rayon::ThreadPool,
+    pub pool: &'a rayon::ThreadPool,
 }
 
 fn enu(a: &Aircraft) -> Vector3<f64> {

@@ -18,6 +18,7 @@ use crate::stages::daa::artifacts::{MODEL_FILE, ModelRef, Scores};
 use crate::stages::daa::dataset::ImageSet;
 use crate::stages::daa::train::{Where, device};
 use crate::stages::daa::world::WorldStage;
+use crate::stages::json_file::JsonArtifact as _;
 use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, accepted, decode};
 use crate::systems::daa::render::{render, with_noise};
 
@@ -77,23 +78,21 @@ impl Stage for PrecisionRecall {
         );
         let mut rows: [Vec<f64>; 4] = Default::default();
         let (mut boxes, mut tp, mut with_target) = (0, 0, 0);
-        for (chunk, images) in frames.chunks(256).zip(set.images.chunks(256)) {
-            let maps = model.output_maps(chunk, hi, wi)?;
-            for (map, im) in maps.iter().zip(images) {
-                let found = decode(map, &grid, CONFIDENCE);
-                let l = im.label();
-                let hit = l.in_view() && accepted(&found, (l.xc, l.yc));
-                boxes += found.len();
-                tp += usize::from(hit);
-                with_target += usize::from(l.in_view());
-                for (c, v) in rows.iter_mut().zip([
-                    l.range,
-                    f64::from(u8::from(l.in_view())),
-                    found.len() as f64,
-                    f64::from(u8::from(hit)),
-                ]) {
-                    c.push(v);
-                }
+        let maps = model.output_maps(&frames, hi, wi)?;
+        for (map, im) in maps.iter().zip(&set.images) {
+            let found = decode(map, &grid, CONFIDENCE);
+            let l = im.label();
+            let hit = l.in_view() && accepted(&found, (l.xc, l.yc));
+            boxes += found.len();
+            tp += usize::from(hit);
+            with_target += usize::from(l.in_view());
+            for (c, v) in rows.iter_mut().zip([
+                l.range,
+                f64::from(u8::from(l.in_view())),
+                found.len() as f64,
+                f64::from(u8::from(hit)),
+            ]) {
+                c.push(v);
             }
         }
         let [range, in_view, found, hit] = rows;

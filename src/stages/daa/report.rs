@@ -25,6 +25,7 @@ use crate::stages::daa::dataset::{ImageSet, box_corners};
 use crate::stages::daa::report_document::document;
 use crate::stages::daa::simulate::{RANGE_BIN, Reference};
 use crate::stages::daa::world::WorldStage;
+use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
 use crate::systems::daa::detection_stats::{DetectionStats, RangeBin};
 use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, decode};
@@ -276,7 +277,6 @@ fn pooled<'a>(
 
 fn designs(trials: &[Trial], band: [f64; 2]) -> anyhow::Result<Vec<Design>> {
     let mut names: Vec<&'static str> = trials.iter().map(|t| t.model.info.design()).collect();
-    names.dedup();
     names.sort_by_key(|n| {
         ["baseline", "risk loss", "risk data", "both"]
             .iter()

@@ -17,6 +17,7 @@ use crate::stages::daa::encounters::EncounterSet;
 use crate::stages::daa::load_policy;
 use crate::stages::daa::model_perception::ModelPerception;
 use crate::stages::daa::world::WorldStage;
+use crate::stages::json_file::JsonArtifact as _;
 use crate::systems::daa::closed_loop::{
     Bernoulli, NoAlerts, Outcome, Perception, Perfect, simulate,
 };

@@ -15,6 +15,7 @@ use crate::learn::threads::use_threads;
 use crate::stages::daa::artifacts::{MODEL_FILE, ModelInfo};
 use crate::stages::daa::dataset::{Image, ImageSet};
 use crate::stages::daa::world::WorldStage;
+use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
 use crate::systems::daa::camera;
 use crate::systems::daa::render::render;

@@ -253,24 +253,20 @@ fn value_noise(w: usize, h: usize, cx: usize, cy: usize, rng: &mut ChaCha8Rng) -
     let lattice: Vec<f64> = (0..cx * cy).map(|_| rng.random::<f64>()).collect();
     let smooth = |t: f64| t * t * (3.0 - 2.0 * t);
     let mut out = vec![0.0; w * h];
-    for y in 0..h {
-        let gy = y as f64 * cy as f64 / h as f64;
+    // The lattice cell of grid coordinate g and the smoothed fraction within it.
+    let cell = |g: f64| {
         #[expect(
             clippy::cast_possible_truncation,
             clippy::cast_sign_loss,
             reason = "in range"
         )]
-        let y0 = gy.floor() as usize;
-        let fy = smooth(gy - gy.floor());
+        let i = g.floor() as usize;
+        (i, smooth(g - g.floor()))
+    };
+    for y in 0..h {
+        let (y0, fy) = cell(y as f64 * cy as f64 / h as f64);
         for x in 0..w {
-            let gx = x as f64 * cx as f64 / w as f64;
-            #[expect(
-                clippy::cast_possible_truncation,
-                clippy::cast_sign_loss,
-                reason = "in range"
-            )]
-            let x0 = gx.floor() as usize;
-            let fx = smooth(gx - gx.floor());
+            let (x0, fx) = cell(x as f64 * cx as f64 / w as f64);
             let l = |i: usize, j: usize| lattice[(j % cy) * cx + (i % cx)];
             let top = l(x0, y0) * (1.0 - fx) + l(x0 + 1, y0) * fx;
             let bottom = l(x0, y0 + 1) * (1.0 - fx) + l(x0 + 1, y0 + 1) * fx;
