@@ -1,8 +1,21 @@
 # The shape of pipelines/daa.yaml with small budgets: a 160×96 world, 2 trials of 96
-# training images × 2 epochs, 40 validation images, 30 encounters, and the references on
-# the same 30 encounters. A smoke test of the whole chain in well under a minute on 2 cores;
-# its numbers are not the paper's experiment.
+# training images × 2 epochs for each of the four designs, 40 validation images, 2 blocks of
+# 15 encounters, 600 state-uniform images for the error-model refit. A smoke test of the
+# whole chain in well under a minute on 2 cores; its numbers are not the paper's experiment.
 #   pipe run pipelines/daa-quick.yaml     # report under reports/daa-quick/report/
+#
+# What pipelines/daa.yaml does: The controllers (hmax 300 for the risk tables, 500 for evaluation),
+# both risk tables and the latent ḣ/a_prev weights of the design tables; the synthetic
+# camera's world; per trial (3) a 10 000-image FOV-uniform data set and a 10 000-image
+# risk-driven one (§3.9), each image labelled with its risks (§3.10); one detector per
+# (data, λ, trial): λ = 0 on FOV data is the baseline, λ > 0 the risk loss (§3.11), the risk
+# data alone, and both. Every model is scored on the same 1000 validation images and flown on
+# the same 1000 encounters in blocks of 100 (each step's risk kept for the CDF of §5.7),
+# beside the reference perceptions; the first baseline's detections refit the error model
+# (§3.7); the report compares all of it with the paper.
+# More λ: add values to `lambda` (only the new trainings, their evaluations and the report
+# run). More encounters: raise `range` of `encounters` (only the new blocks run).
+# The world's parameters are frozen at their calibrated defaults (README, "Calibration").
 version: 1
 stages:
   controller_300:
@@ -17,6 +30,10 @@ stages:
   risk_tables:
     kind: daa.risk_solve
     inputs: { controller: controller }
+  risk_weights_300:
+    kind: daa.risk_weights
+    inputs: { controller: controller_300, tables: risk_tables_300 }
+    params: { episodes: 2000, seed: 1 }
 
   world:
     kind: daa.world
@@ -27,27 +44,34 @@ stages:
     params: { sampler: fov, size: 40, seed: 7 }
   data:
     kind: daa.dataset
-    inputs: { world: world }
-    params: { sampler: fov, size: 96 }
-    matrix: { seed: &trials [1, 2] }
-  baseline:
+    inputs:
+      { world: world, controller: controller_300, tables: risk_tables_300, weights: risk_weights_300 }
+    params: { size: 96 }
+    matrix: { sampler: [fov, risk], seed: &trials [1, 2] }
+  risk_labels:
+    kind: daa.risk_labels
+    inputs:
+      { data: data, controller: controller_300, tables: risk_tables_300, weights: risk_weights_300 }
+  detector:
     kind: daa.train
-    inputs: { world: world, data: data }
+    inputs: { world: world, data: data, risk: risk_labels }
     params: { epochs: 2, batch_size: 16 }
-    matrix: { seed: *trials }
+    matrix: { seed: *trials, lambda: [0, 0.1] }
   scores:
     kind: daa.precision_recall
-    inputs: { world: world, model: baseline, data: validation }
+    inputs: { world: world, model: detector, data: validation }
 
   encounters:
     kind: daa.encounters
-    params: { count: 30, seed: 13 }
+    params: { count: 15, seed: 13 }
+    matrix: { block: { range: 2 } }
   loop:
     kind: daa.simulate
-    inputs: { encounters: encounters, controller: controller, model: baseline, world: world }
+    inputs:
+      { encounters: encounters, controller: controller, tables: risk_tables, model: detector, world: world }
   references:
     kind: daa.simulate
-    inputs: { encounters: encounters, controller: controller }
+    inputs: { encounters: encounters, controller: controller, tables: risk_tables }
     matrix:
       include:
         - { reference: none, detect_seed: 1 }
@@ -55,6 +79,18 @@ stages:
         - { reference: bernoulli, detect_seed: 1 }
         - { reference: bernoulli, detect_seed: 2 }
         - { reference: bernoulli, detect_seed: 3 }
+
+  state_data:
+    kind: daa.dataset
+    inputs: { world: world }
+    params: { sampler: state, size: 600, seed: 21 }
+  error_model:
+    kind: daa.error_model
+    inputs:
+      world: world
+      model: { pick: detector, where: { sampler: fov, lambda: 0, seed: 1 } }
+      data: state_data
+    params: { epochs: 40, batch_size: 256 }
 
   report:
     kind: daa.report
@@ -64,4 +100,5 @@ stages:
       references: references
       world: world
       examples: validation
-      model: baseline
+      model: { pick: detector, where: { sampler: fov, lambda: 0, seed: 1 } }
+      error_model: error_model

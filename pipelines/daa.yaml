@@ -1,10 +1,16 @@
-# Detect and avoid with perception in the loop (spec §4–§5): the paper's baseline end to end.
-# The controllers (hmax 300 for the risk tables, 500 for evaluation), the risk tables, the
-# synthetic camera's world, the 1000-image FOV-uniform validation set shared by every model,
-# 3 baseline trials (each with its own 10 000-image FOV-uniform data set and init seed),
-# precision/recall of each, each flown on the same 1000 encounters in closed loop, the three
-# reference perceptions, and the report.
+# Detect and avoid with perception in the loop (spec §3.8–§3.11, §4–§5): the paper's four
+# designs end to end. The controllers (hmax 300 for the risk tables, 500 for evaluation),
+# both risk tables and the latent ḣ/a_prev weights of the design tables; the synthetic
+# camera's world; per trial (3) a 10 000-image FOV-uniform data set and a 10 000-image
+# risk-driven one (§3.9), each image labelled with its risks (§3.10); one detector per
+# (data, λ, trial): λ = 0 on FOV data is the baseline, λ > 0 the risk loss (§3.11), the risk
+# data alone, and both. Every model is scored on the same 1000 validation images and flown on
+# the same 1000 encounters in blocks of 100 (each step's risk kept for the CDF of §5.7),
+# beside the reference perceptions; the first baseline's detections refit the error model
+# (§3.7); the report compares all of it with the paper.
 #   pipe run pipelines/daa.yaml     # report under reports/daa/report/
+# More λ: add values to `lambda` (only the new trainings, their evaluations and the report
+# run). More encounters: raise `range` of `encounters` (only the new blocks run).
 # The world's parameters are frozen at their calibrated defaults (README, "Calibration").
 version: 1
 stages:
@@ -20,6 +26,10 @@ stages:
   risk_tables:
     kind: daa.risk_solve
     inputs: { controller: controller }
+  risk_weights_300:
+    kind: daa.risk_weights
+    inputs: { controller: controller_300, tables: risk_tables_300 }
+    params: { episodes: 10000, seed: 1 }
 
   world:
     kind: daa.world
@@ -30,27 +40,34 @@ stages:
     params: { sampler: fov, size: 1000, seed: 7 }
   data:
     kind: daa.dataset
-    inputs: { world: world }
-    params: { sampler: fov, size: 10000 }
-    matrix: { seed: &trials [1, 2, 3] }
-  baseline:
+    inputs:
+      { world: world, controller: controller_300, tables: risk_tables_300, weights: risk_weights_300 }
+    params: { size: 10000 }
+    matrix: { sampler: [fov, risk], seed: &trials [1, 2, 3] }
+  risk_labels:
+    kind: daa.risk_labels
+    inputs:
+      { data: data, controller: controller_300, tables: risk_tables_300, weights: risk_weights_300 }
+  detector:
     kind: daa.train
-    inputs: { world: world, data: data }
+    inputs: { world: world, data: data, risk: risk_labels }
     params: { epochs: 5, batch_size: 32 }
-    matrix: { seed: *trials }
+    matrix: { seed: *trials, lambda: [0, 0.1] }
   scores:
     kind: daa.precision_recall
-    inputs: { world: world, model: baseline, data: validation }
+    inputs: { world: world, model: detector, data: validation }
 
   encounters:
     kind: daa.encounters
-    params: { count: 1000, seed: 13 }
+    params: { count: 100, seed: 13 }
+    matrix: { block: { range: 10 } }
   loop:
     kind: daa.simulate
-    inputs: { encounters: encounters, controller: controller, model: baseline, world: world }
+    inputs:
+      { encounters: encounters, controller: controller, tables: risk_tables, model: detector, world: world }
   references:
     kind: daa.simulate
-    inputs: { encounters: encounters, controller: controller }
+    inputs: { encounters: encounters, controller: controller, tables: risk_tables }
     matrix:
       include:
         - { reference: none, detect_seed: 1 }
@@ -58,6 +75,17 @@ stages:
         - { reference: bernoulli, detect_seed: 1 }
         - { reference: bernoulli, detect_seed: 2 }
         - { reference: bernoulli, detect_seed: 3 }
+
+  state_data:
+    kind: daa.dataset
+    inputs: { world: world }
+    params: { sampler: state, size: 10000, seed: 21 }
+  error_model:
+    kind: daa.error_model
+    inputs:
+      world: world
+      model: { pick: detector, where: { sampler: fov, lambda: 0, seed: 1 } }
+      data: state_data
 
   report:
     kind: daa.report
@@ -67,4 +95,5 @@ stages:
       references: references
       world: world
       examples: validation
-      model: baseline
+      model: { pick: detector, where: { sampler: fov, lambda: 0, seed: 1 } }
+      error_model: error_model

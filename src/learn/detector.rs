@@ -55,6 +55,8 @@ pub struct TrainingSet<'a> {
     pub width: i64,
     /// One target per frame.
     pub targets: &'a [Option<Target>],
+    /// Per frame, the risks (ρ(detected), ρ(missed)) of the risk-sensitive loss (§3.11).
+    pub risks: Option<&'a [[f32; 2]]>,
 }
 
 /// How to train.
@@ -72,6 +74,17 @@ pub struct TrainOptions {
     pub noise_seed: u64,
     /// Sensor noise σ.
     pub sigma: f64,
+    /// λ of the risk term (0: the plain loss; needs `risks` when > 0).
+    pub lambda: f64,
+}
+
+/// The risk term of one batch: λ and each image's (ρ(detected), ρ(missed)).
+#[derive(Clone, Copy, Debug)]
+pub struct RiskTerm<'a> {
+    /// The weight of the term.
+    pub lambda: f64,
+    /// One pair per image of the batch.
+    pub risks: &'a [[f32; 2]],
 }
 
 /// Frames per forward pass in [`Detector::output_maps`].
@@ -166,7 +179,10 @@ impl Detector {
 
     /// Objectness BCE summed over cells plus smooth-L1 on (dx, dy, log w) at the positive
     /// cell, both averaged over the batch: the loss of `out` `[B, 4, R, C]` against `targets`.
-    pub fn loss(out: &Tensor, targets: &[Option<Target>]) -> Tensor {
+    /// With a [`RiskTerm`], λ·t·(p̂·ρ(detected) + (1 − p̂)·ρ(missed)) is added at every cell
+    /// (t = 1 at the positive cell, 0 elsewhere; p̂ = σ(objectness)), summed and averaged
+    /// over the batch as the BCE is (§3.11 with YOLO's IoU target replaced by 1).
+    pub fn loss(out: &Tensor, targets: &[Option<Target>], risk: Option<RiskTerm<'_>>) -> Tensor {
         let size = out.size();
         let (b, rows, cols) = (size[0], size[2], size[3]);
         let cells = usize::try_from(rows * cols).expect("grid size");
@@ -203,9 +219,21 @@ impl Detector {
         let offsets = out.narrow(1, 1, 2).tanh() * MAX_OFFSET;
         let pred = Tensor::cat(&[offsets, out.narrow(1, 3, 1)], 1);
         let box_loss = (pred.smooth_l1_loss(&reg, Reduction::None, 1.0) * &mask).sum(Kind::Float);
+        let mut total = bce + box_loss;
+        if let Some(r) = risk {
+            assert_eq!(r.risks.len(), n, "one risk pair per image");
+            let column = |k: usize| {
+                let v: Vec<f32> = r.risks.iter().map(|p| p[k]).collect();
+                Tensor::from_slice(&v).reshape([b, 1, 1]).to_device(device)
+            };
+            let (detected, missed) = (column(0), column(1));
+            let p = out.select(1, 0).sigmoid();
+            let expected: Tensor = &p * detected + (1.0 - &p) * missed;
+            total += (expected * &object).sum(Kind::Float) * r.lambda;
+        }
         #[expect(clippy::cast_precision_loss, reason = "batch sizes are small")]
         let b = b as f64;
-        (bce + box_loss) / b
+        total / b
     }
 
     /// Trains with Adam on the one-cycle schedule, shuffled batches and fresh sensor noise
@@ -220,6 +248,15 @@ impl Detector {
         ensure!(
             n > 0 && data.targets.len() == n,
             "need one target per frame"
+        );
+        ensure!(
+            data.risks.is_none_or(|r| r.len() == n),
+            "need one risk pair per frame"
+        );
+        ensure!(
+            options.lambda == 0.0 || data.risks.is_some(),
+            "the risk term (λ = {}) needs risks for the frames",
+            options.lambda
         );
         let pixels = usize::try_from(data.height * data.width).context("frame size")?;
         ensure!(
@@ -253,7 +290,15 @@ impl Detector {
                     .to_device(self.vs.device());
                 let targets: Vec<Option<Target>> = idx.iter().map(|&i| data.targets[i]).collect();
                 opt.set_lr(training::one_cycle(options.max_lr, steps, step));
-                let loss = Detector::loss(&self.forward(&x), &targets);
+                let risks: Vec<[f32; 2]> = data
+                    .risks
+                    .map(|r| idx.iter().map(|&i| r[i]).collect())
+                    .unwrap_or_default();
+                let term = (options.lambda != 0.0).then_some(RiskTerm {
+                    lambda: options.lambda,
+                    risks: &risks,
+                });
+                let loss = Detector::loss(&self.forward(&x), &targets, term);
                 opt.backward_step(&loss);
                 #[expect(clippy::cast_precision_loss, reason = "batch sizes are small")]
                 let w = idx.len() as f64;
@@ -411,6 +456,7 @@ mod tests {
             height: h as i64,
             width: w as i64,
             targets: &targets,
+            risks: None,
         };
         let options = TrainOptions {
             epochs: 12,
@@ -419,6 +465,7 @@ mod tests {
             shuffle_seed: 1,
             noise_seed: 2,
             sigma: 0.01,
+            lambda: 0.0,
         };
         crate::learn::threads::use_threads(1);
         let mut a = Detector::new(5, Device::Cpu);
@@ -434,6 +481,57 @@ mod tests {
         let obj = &map[0][..12];
         let best = (0..12).max_by(|&i, &j| obj[i].total_cmp(&obj[j])).unwrap();
         assert_eq!(best, 0, "{obj:?}");
+    }
+
+    /// The risk term's value and gradient against a hand computation on a 1 × 2 grid.
+    #[test]
+    fn the_risk_term_matches_a_hand_computation() {
+        // Two images, a 1 × 2 grid; logits of channel 0 are (o00, o01) and (o10, o11).
+        let logits = [0.3f32, -1.2, 2.0, 0.5];
+        let mut raw = vec![0.0f32; 2 * 4 * 2];
+        for i in 0..2 {
+            for c in 0..2 {
+                raw[i * 8 + c] = logits[i * 2 + c];
+            }
+        }
+        let target = |col| Target {
+            row: 0,
+            col,
+            dx: 0.0,
+            dy: 0.0,
+            log_width: 0.0,
+        };
+        let targets = [Some(target(1)), None];
+        let risks = [[2.0f32, 7.0], [1.0, 9.0]];
+        let plain = |out: &Tensor| Detector::loss(out, &targets, None).double_value(&[]);
+        let out = Tensor::from_slice(&raw)
+            .reshape([2, 4, 1, 2])
+            .set_requires_grad(true);
+        let lambda = 0.5;
+        let with = Detector::loss(
+            &out,
+            &targets,
+            Some(RiskTerm {
+                lambda,
+                risks: &risks,
+            }),
+        );
+        // Only image 0's positive cell (o01 = −1.2) carries the term.
+        let p = 1.0 / (1.0 + (1.2f64).exp());
+        let term = lambda * (p * 2.0 + (1.0 - p) * 7.0) / 2.0;
+        let base = plain(&out.detach());
+        assert!((with.double_value(&[]) - base - term).abs() < 1e-5);
+        with.backward();
+        let g = Vec::<f32>::try_from(out.grad().reshape([-1])).unwrap();
+        // d/do01: BCE (p − 1)/B plus λ·(dr − ndr)·p(1 − p)/B.
+        let want = (p - 1.0) / 2.0 + lambda * (2.0 - 7.0) * p * (1.0 - p) / 2.0;
+        assert!((f64::from(g[1]) - want).abs() < 1e-5, "{} vs {want}", g[1]);
+        // A cell without a target gets the BCE gradient only: σ(o)/B.
+        let q = 1.0 / (1.0 + (-0.3f64).exp());
+        assert!((f64::from(g[0]) - q / 2.0).abs() < 1e-5, "{}", g[0]);
+        // Image 1 has no target: nothing of its risks enters.
+        let r = 1.0 / (1.0 + (-2.0f64).exp());
+        assert!((f64::from(g[8]) - r / 2.0).abs() < 1e-5, "{}", g[8]);
     }
 
     #[test]

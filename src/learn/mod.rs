@@ -2,6 +2,7 @@
 //! control. Nothing else in the crate names `tch`.
 
 pub mod detector;
+pub mod error_model_fit;
 mod glorot;
 pub mod mlp;
 pub mod perception;

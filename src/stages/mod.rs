@@ -33,6 +33,8 @@ pub fn register_all(registry: &mut StageRegistry) {
     registry.register::<daa::simulate::Simulate>();
     registry.register::<daa::world::WorldStage>();
     registry.register::<daa::dataset::Dataset>();
+    registry.register::<daa::risk_labels::RiskLabels>();
+    registry.register::<daa::error_model::ErrorModelFit>();
     registry.register::<daa::train::Train>();
     registry.register::<daa::precision_recall::PrecisionRecall>();
     registry.register::<daa::report::Report>();

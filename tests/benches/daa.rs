@@ -135,6 +135,7 @@ fn main() {
                     height: 176,
                     width: 320,
                     targets: &targets,
+                    risks: None,
                 },
                 &TrainOptions {
                     epochs: 1,
@@ -143,6 +144,7 @@ fn main() {
                     shuffle_seed: 1,
                     noise_seed: 2,
                     sigma: 0.01,
+                    lambda: 0.0,
                 },
                 |_, _| {},
             )

@@ -28,6 +28,7 @@ pub(crate) struct RawStage<'n> {
 /// One `inputs:` entry.
 pub(crate) struct RawInput {
     pub(crate) name: String,
+    pub(crate) loc: Loc,
     pub(crate) upstream: String,
     pub(crate) bind: Bind,
 }
@@ -36,6 +37,11 @@ pub(crate) struct RawInput {
 pub(crate) enum Bind {
     /// Exactly one, matched on shared axes.
     One,
+    /// Exactly one among those with the given axis values (which do not fan out the
+    /// consumer), matched on the remaining shared axes.
+    Pick {
+        with: Vec<(String, serde_json::Value, Loc)>,
+    },
     /// All that agree outside `over` (all of them when `over` is absent).
     Gather { over: Option<Vec<(String, Loc)>> },
 }
@@ -45,6 +51,14 @@ fn project(row: &Row, keys: &BTreeSet<String>) -> String {
     let parts: Vec<(&String, &serde_json::Value)> =
         row.iter().filter(|(k, _)| keys.contains(*k)).collect();
     serde_json::to_string(&parts).expect("rows serialize")
+}
+
+/// Whether two axis values are equal (numbers by value: `0` and `0.0` are the same).
+fn same_value(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+    match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
 }
 
 /// Orders rows by their values, axis by axis (numbers numerically), so that a gathered
@@ -133,8 +147,43 @@ pub(crate) fn expand(
                 ok = false;
                 continue;
             };
+            let mut candidates: Vec<usize> = up.instances.clone();
             let kept: BTreeSet<String> = match &input.bind {
                 Bind::One => up.keys.clone(),
+                Bind::Pick { with } => {
+                    for (axis, _, loc) in with {
+                        if !up.keys.contains(axis) {
+                            problems.push(Problem::new(
+                                *loc,
+                                format!(
+                                    "`where` names `{axis}`, which is not an axis of stage `{}`",
+                                    input.upstream
+                                ),
+                            ));
+                            ok = false;
+                        }
+                    }
+                    candidates.retain(|&u| {
+                        with.iter().all(|(axis, v, _)| {
+                            instances[u]
+                                .axes
+                                .get(axis)
+                                .is_some_and(|a| same_value(a, v))
+                        })
+                    });
+                    if ok && candidates.is_empty() {
+                        problems.push(Problem::new(
+                            input.loc,
+                            format!(
+                                "`where` of input `{}` matches no instance of stage `{}`",
+                                input.name, input.upstream
+                            ),
+                        ));
+                        ok = false;
+                    }
+                    let pinned: BTreeSet<String> = with.iter().map(|(a, _, _)| a.clone()).collect();
+                    up.keys.difference(&pinned).cloned().collect()
+                }
                 Bind::Gather { over } => {
                     let over: BTreeSet<String> = match over {
                         None => up.keys.clone(),
@@ -158,7 +207,7 @@ pub(crate) fn expand(
                 }
             };
             let mut by_kept: HashMap<String, Vec<usize>> = HashMap::new();
-            for &u in &up.instances {
+            for &u in &candidates {
                 by_kept
                     .entry(project(&instances[u].axes, &kept))
                     .or_default()
@@ -168,7 +217,7 @@ pub(crate) fn expand(
             let shared: BTreeSet<String> = keys.intersection(&kept).cloned().collect();
             let mut index: HashMap<String, Vec<Row>> = HashMap::new();
             let mut seen = BTreeSet::new();
-            for &u in &up.instances {
+            for &u in &candidates {
                 let projected: Row = instances[u]
                     .axes
                     .iter()

@@ -52,7 +52,7 @@ impl Override {
 const TOP_FIELDS: &[&str] = &["version", "stages"];
 const STAGE_FIELDS: &[&str] = &["kind", "params", "inputs", "matrix", "resources", "publish"];
 const RESOURCE_FIELDS: &[&str] = &["threads", "gpu"];
-const GATHER_FIELDS: &[&str] = &["gather", "over"];
+const GATHER_FIELDS: &[&str] = &["gather", "over", "pick", "where"];
 
 /// The most instances a pipeline may expand to unless the caller allows more.
 pub const DEFAULT_MAX_INSTANCES: usize = 1_000_000;
@@ -530,6 +530,7 @@ fn read_inputs(
         }
         out.push(RawInput {
             name: key.name.clone(),
+            loc: value.loc,
             upstream,
             bind,
         });
@@ -545,7 +546,7 @@ fn quoted(names: &[&str]) -> String {
         .join(", ")
 }
 
-/// `upstream` or `{gather: upstream, over: [axis, ..]}`.
+/// `upstream`, `{gather: upstream, over: [axis, ..]}` or `{pick: upstream, where: {axis: v}}`.
 fn read_binding(
     value: &Node,
     many: bool,
@@ -561,6 +562,9 @@ fn read_binding(
                 Bind::One
             },
         )),
+        Value::Map(entries) if entries.iter().any(|(k, _)| k.name == "pick") => {
+            read_pick(value, entries, problems)
+        }
         Value::Map(entries) => {
             let mut upstream = None;
             let mut over = None;
@@ -597,6 +601,53 @@ fn read_binding(
             None
         }
     }
+}
+
+/// `{pick: upstream, where: {axis: value, ..}}`: the one upstream instance with those values.
+fn read_pick(
+    value: &Node,
+    entries: &[(crate::engine::pipeline::yaml::Key, Node)],
+    problems: &mut Vec<Problem>,
+) -> Option<(String, Loc, Bind)> {
+    let mut upstream = None;
+    let mut with = None;
+    for (k, v) in entries {
+        match k.name.as_str() {
+            "pick" => match v.as_str() {
+                Some(s) => upstream = Some((s.to_string(), v.loc)),
+                None => problems.push(Problem::new(
+                    v.loc,
+                    format!("`pick` names a stage id, found {}", v.describe()),
+                )),
+            },
+            "where" => match v.as_map() {
+                Some(m) if !m.is_empty() => {
+                    with = Some(
+                        m.iter()
+                            .map(|(axis, val)| (axis.name.clone(), val.to_json(), axis.loc))
+                            .collect::<Vec<_>>(),
+                    );
+                }
+                _ => problems.push(
+                    Problem::new(
+                        v.loc,
+                        format!("`where` maps axis names to values, found {}", v.describe()),
+                    )
+                    .hint("write `{ pick: train, where: { seed: 1 } }`"),
+                ),
+            },
+            _ => problems.push(unknown_field(k, GATHER_FIELDS, "an input binding")),
+        }
+    }
+    let (name, loc) = upstream?;
+    let Some(with) = with else {
+        problems.push(
+            Problem::new(value.loc, "a picking input needs `where: { axis: value }`")
+                .hint("write `{ pick: train, where: { seed: 1 } }`"),
+        );
+        return None;
+    };
+    Some((name, loc, Bind::Pick { with }))
 }
 
 fn read_axis_list(node: &Node, problems: &mut Vec<Problem>) -> Option<Vec<(String, Loc)>> {

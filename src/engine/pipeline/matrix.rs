@@ -8,6 +8,7 @@
 //!   zip: { seed: [1, 2], data_seed: [11, 12] }   # move together: (1, 11), (2, 12)
 //!   exclude: [{ alpha: 0, lambda: 10 }]          # drops every row that matches
 //!   include: [{ alpha: 0.99, lambda: 1, seed: 1, data_seed: 11 }]   # a full row
+//!   block: { range: 10 }                         # the integers 0, 1, …, 9 ([start, end] too)
 //! ```
 //! An axis name is a param path (`grid.theta` binds a nested param). Every row has the same
 //! axes, so instance names and fan-out stay unambiguous.
@@ -290,6 +291,12 @@ fn read_axis(
         problems.push(axis_binds_nothing(name, loc, fields, kind));
         return None;
     }
+    if let Some(entries) = value.as_map()
+        && let [(key, bounds)] = entries
+        && key.name == "range"
+    {
+        return read_range(name, bounds, problems);
+    }
     let Value::Seq(items) = &value.value else {
         problems.push(
             Problem::new(
@@ -299,7 +306,9 @@ fn read_axis(
                     value.describe()
                 ),
             )
-            .hint(format!("write `{name}: [a, b, c]`")),
+            .hint(format!(
+                "write `{name}: [a, b, c]`, or `{name}: {{ range: 10 }}` for 0, 1, …, 9"
+            )),
         );
         return None;
     };
@@ -338,6 +347,55 @@ fn read_axis(
         values.push(v);
     }
     Some(values)
+}
+
+/// The most values one `range` axis may give (the pipeline's instance limit applies too).
+const RANGE_MAX: i64 = 100_000;
+
+/// `range: n` (0, 1, …, n − 1) or `range: [start, end]` (start, …, end − 1): integers.
+fn read_range(
+    name: &str,
+    bounds: &Node,
+    problems: &mut Vec<Problem>,
+) -> Option<Vec<serde_json::Value>> {
+    let pair = match &bounds.value {
+        Value::Int(n) => Some((0, *n)),
+        Value::Seq(items) => match items.as_slice() {
+            [a, b] => match (&a.value, &b.value) {
+                (Value::Int(a), Value::Int(b)) => Some((*a, *b)),
+                _ => None,
+            },
+            _ => None,
+        },
+        _ => None,
+    };
+    let Some((start, end)) = pair else {
+        problems.push(
+            Problem::new(
+                bounds.loc,
+                format!(
+                    "`range` of matrix axis `{name}` must be an integer n or a pair [start, end] of integers, found {}",
+                    bounds.describe()
+                ),
+            )
+            .hint(format!("write `{name}: {{ range: 10 }}` or `{name}: {{ range: [10, 20] }}`")),
+        );
+        return None;
+    };
+    if end <= start || end - start > RANGE_MAX {
+        problems.push(
+            Problem::new(
+                bounds.loc,
+                format!(
+                    "`range` of matrix axis `{name}` gives {} values; it must give 1 to {RANGE_MAX}",
+                    end.saturating_sub(start).max(0)
+                ),
+            )
+            .hint("the range is half-open: [start, end) with start < end"),
+        );
+        return None;
+    }
+    Some((start..end).map(serde_json::Value::from).collect())
 }
 
 fn is_scalar(n: &Node) -> bool {
@@ -422,5 +480,32 @@ mod tests {
         assert!(parse_matrix(&node, &["alpha"], "k", &mut problems).is_none());
         assert_eq!(problems.len(), 1);
         assert!(problems[0].message.contains("binds no param"));
+    }
+
+    #[test]
+    fn ranges_give_integers_and_bad_ranges_are_reported() {
+        let r = rows("{a: {range: 3}, b: {range: [10, 12]}}");
+        assert_eq!(r.len(), 6);
+        assert_eq!(r[0]["a"], 0);
+        assert_eq!(r[5]["a"], 2);
+        assert_eq!(r[1]["b"], 11);
+        for bad in [
+            "{a: {range: 0}}",
+            "{a: {range: [5, 2]}}",
+            "{a: {range: 1.5}}",
+            "{a: {range: [1]}}",
+            "{a: {range: 1000000}}",
+        ] {
+            let node = parse(bad).unwrap();
+            let mut problems = Vec::new();
+            assert!(
+                parse_matrix(&node, &["a"], "k", &mut problems).is_none(),
+                "{bad}"
+            );
+            assert!(
+                problems[0].message.contains("`range`"),
+                "{bad}: {problems:?}"
+            );
+        }
     }
 }

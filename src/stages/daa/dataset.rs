@@ -1,6 +1,9 @@
 //! Stage kind `daa.dataset`: a detector data set as geometries and labels, not pixels
 //! (10 000 images would be 563 MB; consumers render them in memory from the world). Samplers:
-//! `fov` (§4.2, the baseline and validation sets) and `state` (§4.3, the error-model set).
+//! `fov` (§4.2, the baseline and validation sets), `state` (§4.3, the error-model set) and
+//! `risk` (§3.9: FOV-uniform proposals accepted by the marginal risk weight w(h, τ)/15 + 0.01
+//! of the design tables bound as `controller`, `tables`, `weights`; CVaR level `alpha`; the
+//! other samplers leave those inputs unused, so one stage can sweep `sampler: [fov, risk]`).
 //! Each image also gets its intruder shades (the world's defaults ± jitter), so rendering it
 //! again gives the same bytes. Writes `dataset.json`, `labels.{csv,parquet}` (§4.5 box at full
 //! resolution, whether the centre is in view) and `mosaic.png`: the first images with their
@@ -14,13 +17,16 @@ use serde::{Deserialize, Serialize};
 use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
 use crate::report::image::{GrayPanel, outline_box, write_gray};
 use crate::report::table::write_table;
+use crate::risk::weight::WeightRule;
 use crate::stages::daa::artifacts::DataInfo;
+use crate::stages::daa::design_risk::{self, DesignRisk, design_hmax, is_design_hmax};
 use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
 use crate::systems::daa::camera::{self, Projection};
 use crate::systems::daa::geometry::{Geometry, sample_fov, sample_state_uniform};
 use crate::systems::daa::render::{Intruder, View, render};
+use crate::systems::daa::risk_sampler::{Weigher, WeightMap, sample_risk_states};
 use crate::systems::daa::world::World;
 
 /// Which geometries.
@@ -31,6 +37,8 @@ pub enum Sampler {
     Fov,
     /// On a collision course, in view or not (§4.3).
     State,
+    /// FOV-uniform, accepted by risk weight (§3.9).
+    Risk,
 }
 
 impl Sampler {
@@ -39,6 +47,7 @@ impl Sampler {
         match self {
             Sampler::Fov => "fov",
             Sampler::State => "state",
+            Sampler::Risk => "risk",
         }
     }
 }
@@ -56,6 +65,17 @@ pub struct Dataset {
     /// Images shown in `mosaic.png`.
     #[serde(default = "eight")]
     pub mosaic: usize,
+    /// CVaR level of the risk weight (`risk` only; 0 as the paper).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub alpha: f64,
+    /// The hmax the bound tables must be solved for (`risk` only).
+    #[serde(default = "design_hmax", skip_serializing_if = "is_design_hmax")]
+    pub hmax: f64,
+}
+
+#[expect(clippy::trivially_copy_pass_by_ref, reason = "serde's signature")]
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 fn eight() -> usize {
@@ -101,6 +121,9 @@ pub(crate) struct ImageSet {
     pub(crate) sampler: Sampler,
     pub(crate) seed: u64,
     pub(crate) images: Vec<Image>,
+    /// Proposals the risk sampler drew to accept the images.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(crate) proposals: Option<usize>,
 }
 
 impl crate::stages::json_file::JsonArtifact for ImageSet {
@@ -124,7 +147,7 @@ fn draw(world: &World, sampler: Sampler, size: usize, seed: u64) -> Vec<Image> {
     (0..size)
         .map(|_| {
             let geometry = match sampler {
-                Sampler::Fov => sample_fov(&mut rng),
+                Sampler::Fov | Sampler::Risk => sample_fov(&mut rng),
                 Sampler::State => sample_state_uniform(&mut rng),
             };
             Image {
@@ -133,6 +156,23 @@ fn draw(world: &World, sampler: Sampler, size: usize, seed: u64) -> Vec<Image> {
             }
         })
         .collect()
+}
+
+/// Draws `size` risk-weighted geometries, then each one's shades; returns the proposals too.
+fn draw_risk(world: &World, weigher: &Weigher<'_>, size: usize, seed: u64) -> (Vec<Image>, usize) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    // Stream 1: a risk set and a FOV set of one seed share no draws.
+    rng.set_stream(1);
+    let accepted = sample_risk_states(&mut rng, size, weigher);
+    let images = accepted
+        .samples
+        .iter()
+        .map(|s| Image {
+            geometry: s.geometry,
+            shades: world.params.jittered_shades(&mut rng),
+        })
+        .collect();
+    (images, accepted.proposals)
 }
 
 /// The image with its true box outlined in white (render resolution).
@@ -167,15 +207,56 @@ impl Stage for Dataset {
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "draws detector images as geometries and labels (sampler fov | state)";
-    const INPUTS: &'static [InputDecl] = &[InputDecl::one("world", "a `daa.world`")];
+    const INPUTS: &'static [InputDecl] = &[
+        InputDecl::one("world", "a `daa.world`"),
+        design_risk::CONTROLLER.optional(),
+        design_risk::TABLES.optional(),
+        design_risk::WEIGHTS.optional(),
+    ];
 
     fn validate(&self) -> Vec<ParamIssue> {
-        params::issues([params::at_least("size", self.size, 1)])
+        let mut out = params::issues([
+            params::at_least("size", self.size, 1),
+            params::alpha("alpha", self.alpha),
+            params::positive("hmax", self.hmax),
+        ]);
+        if self.sampler != Sampler::Risk && self.alpha != 0.0 {
+            out.push(ParamIssue::new(
+                "alpha",
+                format!(
+                    "weighs risk-driven proposals; sampler `{}` draws none (use sampler `risk`)",
+                    self.sampler.name()
+                ),
+            ));
+        }
+        out
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let world = WorldStage::build(ctx.input("world")?)?;
-        let images = draw(&world, self.sampler, self.size, self.seed);
+        let (images, proposals) = if self.sampler == Sampler::Risk {
+            let risk = DesignRisk::load(ctx, self.hmax)?;
+            let marginal = risk.marginal();
+            let weigher = if self.alpha == 0.0 {
+                Weigher::Table(WeightMap::new(&marginal, WeightRule::MaxMinusMin))
+            } else {
+                Weigher::Exact {
+                    marginal: &marginal,
+                    alpha: self.alpha,
+                    rule: WeightRule::MaxMinusMin,
+                }
+            };
+            let (images, proposals) = draw_risk(&world, &weigher, self.size, self.seed);
+            ctx.log(&format!(
+                "accepted {} of {proposals} proposals ({:.1} %)",
+                images.len(),
+                100.0 * images.len() as f64 / proposals as f64
+            ))?;
+            (images, Some(proposals))
+        } else {
+            // Bound risk inputs are unused here (a matrix over `sampler` binds them to all).
+            (draw(&world, self.sampler, self.size, self.seed), None)
+        };
         let labels: Vec<Projection> = images.iter().map(Image::label).collect();
         let col = |f: fn(&Projection) -> f64| labels.iter().map(f).collect();
         write_table(
@@ -217,6 +298,7 @@ impl Stage for Dataset {
             sampler: self.sampler,
             seed: self.seed,
             images,
+            proposals,
         }
         .write(ctx.out_dir())
     }

@@ -1,9 +1,13 @@
-//! Stage kind `daa.encounters`: the closed loop's encounter set (§5.1–5.3), `count`
-//! encounters drawn from one seed. The file `encounters.json` holds each encounter's features
-//! and placement (consumers rebuild the tracks); `encounters.{csv,parquet}` list them.
+//! Stage kind `daa.encounters`: one block of the closed loop's encounter set (§5.1–5.3):
+//! `count` encounters drawn from stream `block` of one seed, numbered from `block · count`.
+//! Block b is always the same encounters, so a matrix over `block` makes the Monte Carlo
+//! incremental: more blocks add encounters and leave the flown ones cached. The file
+//! `encounters.json` holds each encounter's features and placement (consumers rebuild the
+//! tracks); `encounters.{csv,parquet}` list them.
 
 use std::path::Path;
 
+use anyhow::Context as _;
 use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -18,16 +22,27 @@ use crate::systems::daa::encounter::{Encounter, Features, Placement, placed, sam
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Encounters {
-    /// How many encounters.
+    /// How many encounters (in this block).
     pub count: usize,
     /// The seed they are drawn from.
     pub seed: u64,
+    /// Which block (stream of the seed) of `count` encounters.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub block: u64,
+}
+
+#[expect(clippy::trivially_copy_pass_by_ref, reason = "serde's signature")]
+fn is_zero(x: &u64) -> bool {
+    *x == 0
 }
 
 /// The artifact: what was drawn, and from what.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct EncounterSet {
     pub(crate) seed: u64,
+    /// The number of the first encounter (its noise and perception streams).
+    #[serde(default)]
+    pub(crate) first: usize,
     pub(crate) draws: Vec<(Features, Placement)>,
 }
 
@@ -56,8 +71,15 @@ impl Stage for Encounters {
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        rng.set_stream(self.block);
+        let first = usize::try_from(self.block)
+            .ok()
+            .and_then(|b| b.checked_mul(self.count))
+            .filter(|f| f.checked_add(self.count).is_some())
+            .context("param `block` times `count` overflows the encounter numbers")?;
         let set = EncounterSet {
             seed: self.seed,
+            first,
             draws: sample_draws(&mut rng, self.count),
         };
         write_json(ctx.out_dir(), FILE, &set)?;

@@ -2,18 +2,23 @@
 //! `risk_solve.rs` (`daa.risk_solve`), `detection_map.rs` (`daa.detection_map`),
 //! `risk_weights.rs` (`daa.risk_weights`), `encounters.rs` (`daa.encounters`),
 //! `simulate.rs` (`daa.simulate`), `world.rs` (`daa.world`), `dataset.rs` (`daa.dataset`), `train.rs` (`daa.train`),
+//! `risk_labels.rs` (`daa.risk_labels`), `error_model.rs` (`daa.error_model`),
 //! `precision_recall.rs` (`daa.precision_recall`), `report.rs` (`daa.report`, its text in
-//! `report_document.rs`); `artifacts.rs` holds the files they hand each other.
+//! `report_document.rs`); `artifacts.rs` holds the files they hand each other and
+//! `design_risk.rs` the design tables the risk-driven stages share.
 
 pub(crate) mod artifacts;
 pub mod controller;
 pub mod dataset;
+mod design_risk;
 pub mod detection_map;
 pub mod encounters;
+pub mod error_model;
 pub mod model_perception;
 pub mod precision_recall;
 pub mod report;
 mod report_document;
+pub mod risk_labels;
 pub mod risk_solve;
 pub mod risk_weights;
 pub mod simulate;

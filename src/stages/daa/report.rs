@@ -20,7 +20,9 @@ use crate::report::bars::Bar;
 use crate::report::image::{GrayPanel, outline_box, write_gray};
 use crate::report::lines::{LineFigure, Series, write_lines};
 use crate::report::table::{Values, write_columns};
-use crate::stages::daa::artifacts::{Looker, LoopSummary, MODEL_FILE, ModelRef, Scores};
+use crate::stages::daa::artifacts::{
+    Design as DesignKey, Looker, LoopSummary, MODEL_FILE, ModelRef, Scores,
+};
 use crate::stages::daa::dataset::{ImageSet, box_corners};
 use crate::stages::daa::report_document::document;
 use crate::stages::daa::simulate::{RANGE_BIN, Reference};
@@ -54,7 +56,8 @@ fn band() -> [f64; 2] {
 pub(crate) struct Trial {
     pub(crate) model: ModelRef,
     pub(crate) scores: Option<(String, Scores)>,
-    pub(crate) closed_loop: Option<(String, LoopSummary)>,
+    /// The closed loop, its blocks pooled, and the instances that flew them.
+    pub(crate) closed_loop: Option<(Vec<String>, LoopSummary)>,
 }
 
 impl Trial {
@@ -99,7 +102,8 @@ pub(crate) struct Design {
 
 /// A reference perception's closed loop.
 pub(crate) struct ReferenceRun {
-    pub(crate) instance: String,
+    /// The instances that flew its blocks.
+    pub(crate) instances: Vec<String>,
     pub(crate) reference: Reference,
     pub(crate) summary: LoopSummary,
 }
@@ -127,6 +131,11 @@ impl Stage for Report {
         InputDecl::many(
             "model",
             "`daa.train` results: the first one's boxes are drawn on the examples",
+        )
+        .optional(),
+        InputDecl::one(
+            "error_model",
+            "a `daa.error_model` refit, drawn beside the authors' p_detect",
         )
         .optional(),
     ];
@@ -222,12 +231,19 @@ fn read_trials(ctx: &StageContext<'_>) -> anyhow::Result<Vec<Trial>> {
                     scores: None,
                     closed_loop: None,
                 });
-            anyhow::ensure!(
-                t.closed_loop.is_none(),
-                "input `loops` holds two closed loops of model `{}`",
-                m.instance
-            );
-            t.closed_loop = Some((a.instance.clone(), l));
+            match &mut t.closed_loop {
+                None => t.closed_loop = Some((vec![a.instance.clone()], l)),
+                Some((names, pooled)) => {
+                    pooled.merge(&l).map_err(|e| {
+                        anyhow::anyhow!(
+                            "input `loops`: `{}` of model `{}`: {e}",
+                            a.instance,
+                            m.instance
+                        )
+                    })?;
+                    names.push(a.instance.clone());
+                }
+            }
         }
     }
     let mut trials: Vec<Trial> = by_model.into_values().collect();
@@ -239,24 +255,32 @@ fn read_references(ctx: &StageContext<'_>) -> anyhow::Result<Vec<ReferenceRun>> 
     if !ctx.input_names().any(|n| n == "references") {
         return Ok(Vec::new());
     }
-    let mut runs = ctx
-        .inputs("references")?
-        .iter()
-        .map(|a| {
-            let summary = LoopSummary::read(&a.dir)?;
-            let Looker::Reference { reference } = summary.perception else {
-                anyhow::bail!(
-                    "input `references` gathers `{}`, which flew a trained model: bind it as `loops`",
-                    a.instance
-                );
-            };
-            Ok(ReferenceRun {
-                instance: a.instance.clone(),
+    let mut runs: Vec<ReferenceRun> = Vec::new();
+    for a in ctx.inputs("references")? {
+        let summary = LoopSummary::read(&a.dir)?;
+        let Looker::Reference { reference } = summary.perception else {
+            anyhow::bail!(
+                "input `references` gathers `{}`, which flew a trained model: bind it as `loops`",
+                a.instance
+            );
+        };
+        match runs
+            .iter_mut()
+            .find(|r| r.summary.flyer() == summary.flyer())
+        {
+            Some(r) => {
+                r.summary
+                    .merge(&summary)
+                    .map_err(|e| anyhow::anyhow!("input `references`: `{}`: {e}", a.instance))?;
+                r.instances.push(a.instance.clone());
+            }
+            None => runs.push(ReferenceRun {
+                instances: vec![a.instance.clone()],
                 reference,
                 summary,
-            })
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
+            }),
+        }
+    }
     runs.sort_by_key(|r| (r.reference as u8, r.summary.detect_seed));
     Ok(runs)
 }
@@ -276,18 +300,14 @@ fn pooled<'a>(
 }
 
 fn designs(trials: &[Trial], band: [f64; 2]) -> anyhow::Result<Vec<Design>> {
-    let mut names: Vec<&'static str> = trials.iter().map(|t| t.model.info.design()).collect();
-    names.sort_by_key(|n| {
-        ["baseline", "risk loss", "risk data", "both"]
-            .iter()
-            .position(|p| p == n)
-    });
+    let mut names: Vec<DesignKey> = trials.iter().map(|t| t.model.info.design()).collect();
+    names.sort_by_key(DesignKey::order);
     names.dedup();
     names
         .into_iter()
-        .map(|name| {
+        .map(|key| {
             let ids: Vec<usize> = (0..trials.len())
-                .filter(|&i| trials[i].model.info.design() == name)
+                .filter(|&i| trials[i].model.info.design() == key)
                 .collect();
             let of = |f: &dyn Fn(&Trial) -> Option<f64>| {
                 Bar::of_samples(
@@ -301,7 +321,7 @@ fn designs(trials: &[Trial], band: [f64; 2]) -> anyhow::Result<Vec<Design>> {
                     .filter_map(|&i| trials[i].closed_loop.as_ref().map(|(_, l)| &l.detection)),
             )?;
             Ok(Design {
-                name: name.to_string(),
+                name: key.name(),
                 nmacs: of(&Trial::nmac_rate),
                 precision: of(&|t| t.scores.as_ref().map(|(_, s)| s.precision)),
                 recall: of(&|t| t.scores.as_ref().map(|(_, s)| s.recall)),
@@ -314,7 +334,7 @@ fn designs(trials: &[Trial], band: [f64; 2]) -> anyhow::Result<Vec<Design>> {
                     .map(|d| d.within(band[0], band[1]))
                     .unwrap_or_default(),
                 detection,
-                paper: paper(name),
+                paper: paper(key.kind),
                 trials: ids,
             })
         })
@@ -395,7 +415,7 @@ fn write_trials(out: &std::path::Path, trials: &[Trial]) -> anyhow::Result<()> {
     let cols: Vec<(&str, Values)> = vec![
         (
             "design",
-            text(trials.iter().map(|t| t.model.info.design().to_string())),
+            text(trials.iter().map(|t| t.model.info.design().name())),
         ),
         (
             "model",
@@ -459,7 +479,7 @@ fn write_trials(out: &std::path::Path, trials: &[Trial]) -> anyhow::Result<()> {
             text(trials.iter().map(|t| {
                 t.closed_loop
                     .as_ref()
-                    .map(|(i, _)| i.clone())
+                    .map(|(i, _)| i.join(" "))
                     .unwrap_or_default()
             })),
         ),
@@ -490,7 +510,10 @@ fn write_references(out: &std::path::Path, refs: &[ReferenceRun]) -> anyhow::Res
             "spec",
             text(refs.iter().map(|r| expected(r.reference).0.to_string())),
         ),
-        ("instance", text(refs.iter().map(|r| r.instance.clone()))),
+        (
+            "instances",
+            text(refs.iter().map(|r| r.instances.join(" "))),
+        ),
     ];
     write_columns(out, "references", cols)
 }

@@ -178,7 +178,7 @@ pub(crate) fn document(
                         format!("{} / {}", r.summary.nmacs, r.summary.encounters),
                         format!("{:.0}", per_1000(&r.summary)),
                         expected(r.reference).0.into(),
-                        format!("`{}`", r.instance),
+                        format!("`{}`", r.instances.join("`, `")),
                     ]
                 })
                 .collect(),
@@ -211,7 +211,7 @@ pub(crate) fn document(
             .map(|t| {
                 let l = t.closed_loop.as_ref().map(|(_, l)| l);
                 vec![
-                    t.model.info.design().into(),
+                    t.model.info.design().name(),
                     format!("`{}`", t.model.instance),
                     t.model.info.data.seed.to_string(),
                     t.model.info.params.seed.to_string(),

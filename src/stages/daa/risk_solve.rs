@@ -1,5 +1,6 @@
 //! Stage kind `daa.risk_solve`: the distributional DP of the DAA risk MDP (§3.5–3.6) under
-//! a solved controller. Writes the distributions of every τ layer (`tables.json` +
+//! a solved controller, with the authors' error model π_e or a `daa.error_model` refit bound
+//! as `error_model`. Writes the distributions of every τ layer (`tables.json` +
 //! `tables.f64`) and the expected cost given missed / detected at every grid state.
 
 use serde::{Deserialize, Serialize};
@@ -10,7 +11,10 @@ use crate::risk::atoms::CostAtoms;
 use crate::risk::cvar::expectation;
 use crate::risk::dp::{Keep, RiskMdp as _, solve};
 use crate::risk::solution_io::save;
+use crate::stages::daa::error_model::FittedErrorModel;
 use crate::stages::daa::load_policy;
+use crate::stages::json_file::JsonArtifact as _;
+use crate::systems::daa::detection::ErrorModel;
 use crate::systems::daa::risk_mdp::DaaRiskMdp;
 
 /// Params of `daa.risk_solve` (none: the grid is the controller's).
@@ -23,12 +27,22 @@ impl Stage for RiskSolve {
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "solves the DAA risk MDP for detection errors (tables.f64, expected_cost)";
-    const INPUTS: &'static [InputDecl] =
-        &[InputDecl::one("controller", "a `daa.controller` result")];
+    const INPUTS: &'static [InputDecl] = &[
+        InputDecl::one("controller", "a `daa.controller` result"),
+        InputDecl::one(
+            "error_model",
+            "a `daa.error_model` refit to use as π_e (default: the authors' weights)",
+        )
+        .optional(),
+    ];
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let policy = load_policy(ctx.input("controller")?)?;
-        let mdp = DaaRiskMdp::new(&policy);
+        let errors = match ctx.optional_input("error_model")? {
+            Some(dir) => FittedErrorModel::read(dir)?.model,
+            None => ErrorModel::authors(),
+        };
+        let mdp = DaaRiskMdp::with_errors(&policy, errors);
         let solution = ctx.parallel(|| solve(&mdp, &CostAtoms::daa(), Keep::All))?;
         let g = mdp.grid();
         let cuts = (0..g.dims()).map(|d| g.cuts(d).to_vec()).collect();

@@ -2,16 +2,21 @@
 //! evaluation controller, with a trained detector looking through the world's camera when a
 //! `model` (and its `world`) is bound, else with a reference perception: `none` (no alerts),
 //! `perfect`, or `bernoulli` (i.i.d. detections from the §3.7 error model). Writes the NMAC
-//! count and the detections by range (`summary.json`), one row per encounter
-//! (`outcomes.{csv,parquet}`) and one per perceived frame (`frames.{csv,parquet}`).
+//! count, which encounters were NMACs and the detections by range (`summary.json`), one row
+//! per encounter (`outcomes.{csv,parquet}`) and one per perceived frame
+//! (`frames.{csv,parquet}`). With the evaluation risk tables bound as `tables`, every step's
+//! risk (§5.7) too: `steps.{csv,parquet}` and its CDF in the summary. Encounters are numbered
+//! as their block numbers them, so a block flies the same noise in any split.
 
 use anyhow::Context as _;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, Stage, StageContext};
 use crate::learn::detector::Detector;
 use crate::learn::threads::use_threads;
 use crate::report::table::write_table;
+use crate::risk::solution_io::load;
 use crate::stages::daa::artifacts::{Looker, LoopSummary, MODEL_FILE, ModelRef};
 use crate::stages::daa::encounters::EncounterSet;
 use crate::stages::daa::load_policy;
@@ -21,7 +26,10 @@ use crate::stages::json_file::JsonArtifact as _;
 use crate::systems::daa::closed_loop::{
     Bernoulli, NoAlerts, Outcome, Perception, Perfect, simulate,
 };
-use crate::systems::daa::detection_stats::{DetectionStats, median_first_detection, range_at};
+use crate::systems::daa::detection_stats::{
+    DetectionStats, first_detections, median_first_detection, range_at,
+};
+use crate::systems::daa::step_risk::{RiskCdf, StepRisk, step_risks};
 
 /// Which reference perception.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -57,7 +65,7 @@ fn one() -> u64 {
 
 impl Stage for Simulate {
     const KIND: &'static str = "daa.simulate";
-    const VERSION: u32 = 2;
+    const VERSION: u32 = 3;
     const DOC: &'static str = "flies the encounters in closed loop with a reference perception";
     const INPUTS: &'static [InputDecl] = &[
         InputDecl::one("encounters", "a `daa.encounters` set"),
@@ -66,6 +74,11 @@ impl Stage for Simulate {
         InputDecl::one(
             "world",
             "the `daa.world` the detector looks through (with `model`)",
+        )
+        .optional(),
+        InputDecl::one(
+            "tables",
+            "the `daa.risk_solve` of the evaluation controller: each step's risk (§5.7)",
         )
         .optional(),
     ];
@@ -96,7 +109,13 @@ impl Stage for Simulate {
                     seed: self.detect_seed,
                     pool: &pool,
                 };
-                simulate(&encounters, 0, &policy, &mut perception, self.noise_seed)
+                simulate(
+                    &encounters,
+                    set.first,
+                    &policy,
+                    &mut perception,
+                    self.noise_seed,
+                )
             }
             None => {
                 let reference = self.reference.context(
@@ -111,15 +130,36 @@ impl Stage for Simulate {
                 };
                 simulate(
                     &encounters,
-                    0,
+                    set.first,
                     &policy,
                     perception.as_mut(),
                     self.noise_seed,
                 )
             }
         };
-        write_outcomes(ctx.out_dir(), &outcomes)?;
-        write_frames(ctx.out_dir(), &outcomes)?;
+        write_outcomes(ctx.out_dir(), set.first, &outcomes)?;
+        write_frames(ctx.out_dir(), set.first, &outcomes)?;
+        let risk_cdf = match ctx.optional_input("tables")? {
+            Some(dir) => {
+                let (saved, solution) =
+                    load(dir, "tables").context("failed to read input `tables`")?;
+                let tables_hmax = saved.state_cuts.first().and_then(|c| c.last()).copied();
+                let hmax = policy.grid.cuts(0).last().copied();
+                anyhow::ensure!(
+                    tables_hmax == hmax,
+                    "input `tables` was solved for hmax {tables_hmax:?}, but input `controller` has hmax {hmax:?}: bind the risk tables of the evaluation controller"
+                );
+                let risks: Vec<Vec<StepRisk>> = ctx.parallel(|| {
+                    outcomes
+                        .par_iter()
+                        .map(|o| step_risks(&solution, &policy, o))
+                        .collect()
+                })?;
+                write_steps(ctx.out_dir(), set.first, &outcomes, &risks)?;
+                Some(RiskCdf::of(&risks.concat()))
+            }
+            None => None,
+        };
         LoopSummary {
             perception: match model {
                 Some(m) => Looker::Model(ModelRef::of(m)?),
@@ -128,13 +168,20 @@ impl Stage for Simulate {
                 },
             },
             encounters: outcomes.len(),
+            first_encounter: set.first,
             nmacs: outcomes.iter().filter(|o| o.nmac).count(),
+            nmac_encounters: (0..outcomes.len())
+                .filter(|&e| outcomes[e].nmac)
+                .map(|e| set.first + e)
+                .collect(),
             perceived_frames: outcomes
                 .iter()
                 .map(|o| o.perceived.iter().filter(|&&p| p).count())
                 .sum(),
             median_first_detection: Some(median_first_detection(&outcomes))
                 .filter(|r| r.is_finite()),
+            first_detections: first_detections(&outcomes),
+            risk_cdf,
             noise_seed: self.noise_seed,
             detect_seed: self.detect_seed,
             encounter_seed: set.seed,
@@ -148,14 +195,17 @@ impl Stage for Simulate {
 pub(crate) const RANGE_BIN: f64 = 100.0;
 
 /// One row per encounter: NMAC, alerts, frames perceived and detected.
-fn write_outcomes(dir: &std::path::Path, outcomes: &[Outcome]) -> anyhow::Result<()> {
+fn write_outcomes(dir: &std::path::Path, first: usize, outcomes: &[Outcome]) -> anyhow::Result<()> {
     let col = |f: &dyn Fn(&Outcome) -> f64| outcomes.iter().map(f).collect::<Vec<f64>>();
     let flags = |v: &[bool]| v.iter().filter(|&&b| b).count() as f64;
     write_table(
         dir,
         "outcomes",
         vec![
-            ("encounter", (0..outcomes.len()).map(|e| e as f64).collect()),
+            (
+                "encounter",
+                (0..outcomes.len()).map(|e| (first + e) as f64).collect(),
+            ),
             ("nmac", col(&|o| f64::from(u8::from(o.nmac)))),
             (
                 "alerts",
@@ -168,12 +218,12 @@ fn write_outcomes(dir: &std::path::Path, outcomes: &[Outcome]) -> anyhow::Result
 }
 
 /// One row per perceived (rendered) frame: encounter, step, range and the answer.
-fn write_frames(dir: &std::path::Path, outcomes: &[Outcome]) -> anyhow::Result<()> {
+fn write_frames(dir: &std::path::Path, first: usize, outcomes: &[Outcome]) -> anyhow::Result<()> {
     let mut cols: [Vec<f64>; 4] = Default::default();
     for (e, o) in outcomes.iter().enumerate() {
         for t in (0..o.perceived.len()).filter(|&t| o.perceived[t]) {
             for (c, v) in cols.iter_mut().zip([
-                e as f64,
+                (first + e) as f64,
                 t as f64,
                 range_at(o, t),
                 f64::from(u8::from(o.detected[t])),
@@ -193,4 +243,48 @@ fn write_frames(dir: &std::path::Path, outcomes: &[Outcome]) -> anyhow::Result<(
             ("detected", detected),
         ],
     )
+}
+
+/// One row per step: the controller state, the action, the answer and both risks (§5.7).
+fn write_steps(
+    dir: &std::path::Path,
+    first: usize,
+    outcomes: &[Outcome],
+    risks: &[Vec<StepRisk>],
+) -> anyhow::Result<()> {
+    let mut cols: [Vec<f64>; 11] = Default::default();
+    for (e, (o, rs)) in outcomes.iter().zip(risks).enumerate() {
+        for (t, r) in rs.iter().enumerate() {
+            let [h, dh, a_prev, tau] = r.state;
+            for (c, v) in cols.iter_mut().zip([
+                (first + e) as f64,
+                t as f64,
+                h,
+                dh,
+                a_prev,
+                tau,
+                o.actions[t],
+                f64::from(u8::from(o.perceived[t])),
+                f64::from(u8::from(o.detected[t])),
+                r.proxy,
+                r.flagged,
+            ]) {
+                c.push(v);
+            }
+        }
+    }
+    let names = [
+        "encounter",
+        "step",
+        "h",
+        "dh",
+        "a_prev",
+        "tau",
+        "action",
+        "perceived",
+        "detected",
+        "risk_proxy",
+        "risk_detected",
+    ];
+    write_table(dir, "steps", names.into_iter().zip(cols).collect())
 }

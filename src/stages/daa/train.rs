@@ -2,7 +2,10 @@
 //! rendered in memory from its `daa.world`: Adam on the one-cycle schedule, batch 32, 5
 //! epochs by default, fresh sensor noise of the world's σ per image and epoch. Seeded and
 //! deterministic on CPU; threads from the stage's reservation; `device: cuda` trains the same
-//! model on a GPU. Writes `model.safetensors` and `training.json` (losses per epoch).
+//! model on a GPU. With `lambda` > 0 and a `daa.risk_labels` of the same data set bound as
+//! `risk`, the objectness loss gains the risk term λ·(p̂·ρ(detected) + (1 − p̂)·ρ(missed)) at
+//! each image's target cell (§3.11). Writes `model.safetensors` and `training.json` (losses
+//! per epoch).
 
 use anyhow::{Context as _, bail};
 use rayon::prelude::*;
@@ -14,6 +17,7 @@ use crate::learn::detector::{Detector, STRIDE, Target, TrainOptions, TrainingSet
 use crate::learn::threads::use_threads;
 use crate::stages::daa::artifacts::{MODEL_FILE, ModelInfo};
 use crate::stages::daa::dataset::{Image, ImageSet};
+use crate::stages::daa::risk_labels::RiskLabelSet;
 use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
@@ -50,6 +54,14 @@ pub struct Train {
     /// `cpu` or `cuda`.
     #[serde(default)]
     pub device: Where,
+    /// λ of the risk-sensitive loss (0: the plain loss).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lambda: f64,
+}
+
+#[expect(clippy::trivially_copy_pass_by_ref, reason = "serde's signature")]
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 fn five() -> usize {
@@ -109,6 +121,11 @@ impl Stage for Train {
     const INPUTS: &'static [InputDecl] = &[
         InputDecl::one("world", "the `daa.world` the data set is rendered in"),
         InputDecl::one("data", "a `daa.dataset`"),
+        InputDecl::one(
+            "risk",
+            "the `daa.risk_labels` of `data`, for the risk loss (`lambda` > 0)",
+        )
+        .optional(),
     ];
 
     fn validate(&self) -> Vec<ParamIssue> {
@@ -116,6 +133,7 @@ impl Stage for Train {
             params::at_least("epochs", self.epochs, 1),
             params::at_least("batch_size", self.batch_size, 1),
             params::positive("max_lr", self.max_lr),
+            params::non_negative("lambda", self.lambda),
         ])
     }
 
@@ -130,6 +148,24 @@ impl Stage for Train {
                 .collect()
         })?;
         let targets: Vec<Option<Target>> = set.images.iter().map(|im| target(&world, im)).collect();
+        let risk = match ctx.optional_input("risk")? {
+            Some(dir) => {
+                let labels = RiskLabelSet::read(dir)?;
+                anyhow::ensure!(
+                    labels.data == set.info() && labels.labels.len() == set.images.len(),
+                    "input `risk` labels the data set {:?}, but input `data` is {:?}: bind the `daa.risk_labels` of this data set",
+                    labels.data,
+                    set.info()
+                );
+                Some(labels)
+            }
+            None if self.lambda > 0.0 => bail!(
+                "param `lambda` is {}, but input `risk` is not bound: the risk loss needs the `daa.risk_labels` of the data set",
+                self.lambda
+            ),
+            None => None,
+        };
+        let pairs = risk.as_ref().map(RiskLabelSet::pairs);
         use_threads(ctx.threads());
         let mut model = Detector::new(self.seed, device);
         let data = TrainingSet {
@@ -137,6 +173,7 @@ impl Stage for Train {
             height: i64::try_from(world.params.height).context("height")?,
             width: i64::try_from(world.params.width).context("width")?,
             targets: &targets,
+            risks: pairs.as_deref(),
         };
         let options = TrainOptions {
             epochs: self.epochs,
@@ -145,6 +182,7 @@ impl Stage for Train {
             shuffle_seed: self.seed,
             noise_seed: self.seed.wrapping_add(1),
             sigma: world.params.sigma,
+            lambda: self.lambda,
         };
         let epochs = self.epochs as u64;
         let losses = model.train(&data, &options, |e, _| ctx.progress(e as u64, epochs))?;
@@ -153,6 +191,7 @@ impl Stage for Train {
             params: self.clone(),
             data: set.info(),
             with_target: targets.iter().filter(|t| t.is_some()).count(),
+            risk_labels: risk.map(|r| r.latent),
             parameters: model.parameters(),
             losses,
         }

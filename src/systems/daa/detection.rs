@@ -1,10 +1,14 @@
 //! The nominal detection error model p_detect(|h|, τ) (§3.7): a 2-10-1 ReLU/sigmoid network
-//! of raw (|h| in m, τ in s), with the authors' weights, evaluated in f32 as they did.
+//! of raw (|h| in m, τ in s), evaluated in f32 as the authors did. [`ErrorModel::authors`]
+//! holds their weights (which reproduce the paper's risk tables); a refit to our own detector
+//! (`learn::error_model_fit`) is an [`ErrorModel`] too.
 
 #![expect(
     clippy::excessive_precision,
     reason = "the authors' weights, digit for digit"
 )]
+
+use serde::{Deserialize, Serialize};
 
 const W1: [[f32; 2]; 10] = [
     [0.342_231_69, -0.150_134_33],
@@ -44,16 +48,49 @@ const W2: [f32; 10] = [
 ];
 const B2: f32 = 0.974_362_37;
 
-/// Probability that the intruder is detected at relative altitude `h` and time `tau`.
-#[expect(clippy::cast_possible_truncation, reason = "the network runs in f32")]
-pub fn p_detect(h: f64, tau: f64) -> f64 {
-    let x = [h.abs() as f32, tau as f32];
-    let mut z = B2;
-    for i in 0..10 {
-        let a = (W1[i][0] * x[0] + W1[i][1] * x[1] + B1[i]).max(0.0);
-        z += W2[i] * a;
+/// Hidden units of the network.
+pub const HIDDEN: usize = 10;
+
+/// The weights of a 2-10-1 detection model: z = ReLU(W1·[|h|, τ] + b1), p = σ(W2·z + b2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ErrorModel {
+    /// Row i: (w_i,|h|, w_i,τ).
+    pub w1: [[f32; 2]; HIDDEN],
+    /// Hidden biases.
+    pub b1: [f32; HIDDEN],
+    /// Output weights.
+    pub w2: [f32; HIDDEN],
+    /// Output bias.
+    pub b2: f32,
+}
+
+impl ErrorModel {
+    /// The authors' fitted weights (§3.7).
+    pub fn authors() -> ErrorModel {
+        ErrorModel {
+            w1: W1,
+            b1: B1,
+            w2: W2,
+            b2: B2,
+        }
     }
-    f64::from(1.0 / (1.0 + (-z).exp()))
+
+    /// Probability that the intruder is detected at relative altitude `h` and time `tau`.
+    #[expect(clippy::cast_possible_truncation, reason = "the network runs in f32")]
+    pub fn p(&self, h: f64, tau: f64) -> f64 {
+        let x = [h.abs() as f32, tau as f32];
+        let mut z = self.b2;
+        for i in 0..HIDDEN {
+            let a = (self.w1[i][0] * x[0] + self.w1[i][1] * x[1] + self.b1[i]).max(0.0);
+            z += self.w2[i] * a;
+        }
+        f64::from(1.0 / (1.0 + (-z).exp()))
+    }
+}
+
+/// The authors' p_detect(|h|, τ).
+pub fn p_detect(h: f64, tau: f64) -> f64 {
+    ErrorModel::authors().p(h, tau)
 }
 
 #[cfg(test)]

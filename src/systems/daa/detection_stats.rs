@@ -153,19 +153,28 @@ impl DetectionStats {
 
 /// The median range at which each encounter was first detected (NaN if none ever was).
 pub fn median_first_detection(outcomes: &[Outcome]) -> f64 {
-    let mut first: Vec<f64> = outcomes
+    median(first_detections(outcomes))
+}
+
+/// The range of each encounter's first detection (encounters never detected left out).
+pub fn first_detections(outcomes: &[Outcome]) -> Vec<f64> {
+    outcomes
         .iter()
         .filter_map(|o| o.detected.iter().position(|&d| d).map(|t| range_at(o, t)))
-        .collect();
-    if first.is_empty() {
+        .collect()
+}
+
+/// The median of `values` (NaN when empty).
+pub fn median(mut values: Vec<f64>) -> f64 {
+    if values.is_empty() {
         return f64::NAN;
     }
-    first.sort_by(f64::total_cmp);
-    let n = first.len();
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
     if n % 2 == 1 {
-        first[n / 2]
+        values[n / 2]
     } else {
-        (first[n / 2 - 1] + first[n / 2]) / 2.0
+        (values[n / 2 - 1] + values[n / 2]) / 2.0
     }
 }
 

@@ -14,6 +14,8 @@ pub mod geometry;
 pub mod marginal;
 pub mod mdp;
 pub mod render;
+pub mod risk_labels;
 pub mod risk_mdp;
 pub mod risk_sampler;
+pub mod step_risk;
 pub mod world;

@@ -7,19 +7,26 @@
 use crate::risk::dp::{RiskMdp, Successor};
 use crate::risk::grid::RectangleGrid;
 use crate::systems::daa::controller::{Policy, TAU_MAX};
-use crate::systems::daa::detection::p_detect;
+use crate::systems::daa::detection::ErrorModel;
 use crate::systems::daa::mdp::transition;
 
 /// The DAA's risk MDP under a solved controller.
 pub struct DaaRiskMdp<'a> {
     /// The controller (its grid's h range is the risk grid's).
     pub policy: &'a Policy,
+    /// π_e: the probability of detection at each state.
+    pub errors: ErrorModel,
     layer_grid: RectangleGrid,
 }
 
 impl<'a> DaaRiskMdp<'a> {
-    /// The risk MDP on `policy`'s grid.
+    /// The risk MDP on `policy`'s grid with the authors' error model.
     pub fn new(policy: &'a Policy) -> DaaRiskMdp<'a> {
+        DaaRiskMdp::with_errors(policy, ErrorModel::authors())
+    }
+
+    /// The risk MDP on `policy`'s grid with the error model `errors`.
+    pub fn with_errors(policy: &'a Policy, errors: ErrorModel) -> DaaRiskMdp<'a> {
         let g = &policy.grid;
         let layer_grid = RectangleGrid::new(vec![
             g.cuts(0).to_vec(),
@@ -27,7 +34,11 @@ impl<'a> DaaRiskMdp<'a> {
             g.cuts(2).to_vec(),
         ])
         .expect("valid grid");
-        DaaRiskMdp { policy, layer_grid }
+        DaaRiskMdp {
+            policy,
+            errors,
+            layer_grid,
+        }
     }
 
     /// The error grid: x ∈ [0, 1].
@@ -55,7 +66,7 @@ impl RiskMdp for DaaRiskMdp<'_> {
     }
 
     fn error_probs(&self, layer: usize, state: &[f64], out: &mut [f64]) {
-        let p = p_detect(state[0], tau_of(layer));
+        let p = self.errors.p(state[0], tau_of(layer));
         out[0] = 1.0 - p;
         out[1] = p;
     }
@@ -87,6 +98,9 @@ mod tests {
     use crate::risk::tables::rho_across_layers;
     use crate::risk::weight::WeightRule;
     use crate::systems::daa::marginal::{MarginalRisk, latent_weights};
+    use crate::systems::daa::mdp::ACTIONS;
+    use crate::systems::daa::risk_labels::{self, Latent};
+    use crate::systems::daa::risk_sampler::{BASELINE, SCALE, Weigher, sample_risk_states};
 
     /// Golden values of spec §3.13 (independent numpy reproduction, hmax = 300).
     #[test]
@@ -160,7 +174,8 @@ mod tests {
             assert!((map.weight(h, tau) - direct).abs() < 1e-9, "({h}, {tau})");
         }
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(2);
-        let acc = crate::systems::daa::risk_sampler::sample_risk_states(&mut rng, 500, &map);
+        let map = Weigher::Table(map);
+        let acc = sample_risk_states(&mut rng, 500, &map);
         assert_eq!(acc.samples.len(), 500);
         // Acceptance favours risky states: accepted ones weigh more than proposals do.
         let mean = |v: &[f64]| v.iter().sum::<f64>() / f64::from(u32::try_from(v.len()).unwrap());
@@ -178,7 +193,51 @@ mod tests {
             mean(&accepted),
             mean(&proposed)
         );
+        // The acceptance rule: P(accept) = E[min(1, w/15 + 0.01)] over proposals.
+        let p_accept = proposed
+            .iter()
+            .map(|w| (w * SCALE + BASELINE).min(1.0))
+            .sum::<f64>()
+            / 2000.0;
+        let rate = 500.0 / f64::from(u32::try_from(acc.proposals).unwrap());
+        assert!(
+            (rate - p_accept).abs() < 0.25 * p_accept,
+            "acceptance {rate} vs {p_accept}"
+        );
+        // The exact path agrees with the table at α = 0 and gives a CVaR weight at α ≠ 0.
+        let exact = |alpha| Weigher::Exact {
+            marginal: &marginal,
+            alpha,
+            rule: WeightRule::MaxMinusMin,
+        };
+        for (h, tau) in [(0.0, 9.0), (37.5, 12.3), (10.0, 55.0)] {
+            assert!((exact(0.0).weight(h, tau) - map.weight(h, tau)).abs() < 1e-9);
+        }
+        assert!((exact(0.5).weight(0.0, 9.0) - map.weight(0.0, 9.0)).abs() > 1e-3);
         // The spec gives 0 / 0 to three decimals.
         assert!(marginal.weight(300.0, 10.0, 0.0, WeightRule::MaxMinusMin) < 1e-3);
+
+        // Risk labels (§3.10): the tables at the drawn state, rounded to 6 decimals.
+        let c = |s: [f64; 4], x| risk_labels::expected_cost(&sol, &policy, s, x);
+        assert!((c([0.0, 0.0, 0.0, 10.0], 0.0) - 140.9643).abs() < 1e-4);
+        assert!((c([-50.0, 0.0, 0.0, 12.0], 1.0) - 77.0669).abs() < 1e-4);
+        assert_eq!(c([0.0, 0.0, 0.0, 80.0], 1.0), c([0.0, 0.0, 0.0, 40.0], 1.0));
+        let mut still = 0;
+        for s in acc.samples.iter().take(200) {
+            let l = risk_labels::label(&marginal, &s.geometry, Latent::Draw, &mut rng);
+            assert_eq!(l.h, s.geometry.u0 - s.geometry.u1);
+            assert!(l.tau <= 40.0 && l.dh.fract() == 0.0 && l.dh.abs() <= 10.0);
+            assert!(ACTIONS.contains(&l.a_prev));
+            let s4 = [l.h, l.dh, l.a_prev, l.tau];
+            assert!((l.detected - c(s4, 1.0)).abs() <= 5e-7);
+            assert!((l.missed - c(s4, 0.0)).abs() <= 5e-7);
+            assert!((0.0..=150.0).contains(&l.detected) && (0.0..=150.0).contains(&l.missed));
+            still += usize::from(l.dh == 0.0);
+            let m = risk_labels::label(&marginal, &s.geometry, Latent::Marginal, &mut rng);
+            assert!(m.dh.is_nan());
+            assert!((m.missed - marginal.rho(m.h, m.tau, 0.0, 0.0)).abs() <= 5e-7);
+        }
+        // ḣ = 0 is drawn about as often as its latent weight (0.72).
+        assert!((100..=190).contains(&still), "{still} of 200");
     }
 }

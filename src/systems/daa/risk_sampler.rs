@@ -1,10 +1,11 @@
 //! Risk-driven DAA data (§3.9): FOV-uniform geometries accepted by their marginal risk
 //! weight, u < w(h, τ)/15 + 0.01, with (h, τ) drawn by the design-time map of each.
 //!
-//! The weight is tabulated on the controller's (h, τ) cuts first: at α = 0 the marginal
-//! risks are multilinear in (h, τ) between cuts, so interpolating the tabulated risks and
-//! then taking the weight is exact, and far cheaper than mixing distributions for each of
-//! the ~10⁵ proposals.
+//! At α = 0 the weight is tabulated on the controller's (h, τ) cuts first: the marginal
+//! risks are then multilinear in (h, τ) between cuts, so interpolating the tabulated risks
+//! and then taking the weight is exact, and far cheaper than mixing distributions for each of
+//! the ~10⁵ proposals. CVaR at α ≠ 0 is not linear in the mixture, so [`Weigher::Exact`]
+//! mixes and takes the CVaR at every proposal.
 
 use rand::Rng;
 
@@ -57,6 +58,38 @@ impl WeightMap {
     }
 }
 
+/// How a proposal's weight is computed.
+pub enum Weigher<'a> {
+    /// Tabulated expected risks (exact at α = 0).
+    Table(WeightMap),
+    /// The marginal CVaR at `alpha`, mixed at each (h, τ).
+    Exact {
+        /// The marginal risk.
+        marginal: &'a MarginalRisk<'a>,
+        /// CVaR level.
+        alpha: f64,
+        /// Which weight.
+        rule: WeightRule,
+    },
+}
+
+impl Weigher<'_> {
+    /// w(h, τ), τ clamped to the grid's last cut.
+    pub fn weight(&self, h: f64, tau: f64) -> f64 {
+        match self {
+            Weigher::Table(map) => map.weight(h, tau),
+            Weigher::Exact {
+                marginal,
+                alpha,
+                rule,
+            } => {
+                let last = marginal.policy.grid.cuts(3).last().copied().unwrap_or(40.0);
+                marginal.weight(h, tau.min(last), *alpha, *rule)
+            }
+        }
+    }
+}
+
 /// An accepted state: its geometry and the (h, τ) it was weighed at.
 #[derive(Clone, Copy, Debug)]
 pub struct RiskState {
@@ -72,7 +105,7 @@ pub struct RiskState {
 pub fn sample_risk_states<R: Rng>(
     rng: &mut R,
     n: usize,
-    weights: &WeightMap,
+    weights: &Weigher<'_>,
 ) -> Accepted<RiskState> {
     rejection_sample(
         rng,
