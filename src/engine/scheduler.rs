@@ -1,4 +1,8 @@
-//! The local executor: a dependency-counting ready queue over a rayon pool.
+//! The local executor: a dependency-counting ready queue, each started instance on a thread
+//! of its own (plain threads, not a rayon pool: a stage that waits on a rayon pool of its
+//! own — `StageContext::parallel`, polars — would otherwise let the waiting worker steal the
+//! next queued instance and run it nested inside its own, holding both slots and delaying
+//! its completion until the stolen one ends).
 //!
 //! An instance becomes ready when all its inputs have results; its key is then computed
 //! and the store checked inline (cached instances complete without taking a slot). Misses
@@ -229,18 +233,13 @@ pub(crate) fn execute_pipeline(
         }
     }
 
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .thread_name(|i| format!("pipe-worker-{i}"))
-        .build()
-        .expect("a thread pool");
     let (tx, rx) = mpsc::channel::<(usize, Outcome)>();
     let mut free_slots = jobs;
     let mut gpu_free = true;
     let mut running = 0usize;
     let mut held: BTreeMap<usize, (usize, bool)> = BTreeMap::new();
 
-    pool.in_place_scope(|scope| {
+    std::thread::scope(|scope| {
         loop {
             if crate::engine::interrupt::requested().is_some() {
                 run.stopping = true;
@@ -278,10 +277,13 @@ pub(crate) fn execute_pipeline(
                     pipeline_dir: &pipeline.dir,
                 };
                 let tx = tx.clone();
-                scope.spawn(move |_| {
-                    let outcome = execute(job, store, observer);
-                    let _ = tx.send((i, outcome));
-                });
+                std::thread::Builder::new()
+                    .name(format!("pipe-worker-{i}"))
+                    .spawn_scoped(scope, move || {
+                        let outcome = execute(job, store, observer);
+                        let _ = tx.send((i, outcome));
+                    })
+                    .expect("a worker thread");
             }
             if running == 0 {
                 break;

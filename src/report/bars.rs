@@ -56,6 +56,8 @@ pub struct BarFigure<'a> {
     pub y_label: &'a str,
     /// y range.
     pub y_range: (f64, f64),
+    /// Decimals of the y tick labels.
+    pub y_digits: usize,
     /// Legend names of the two series.
     pub series: (&'a str, &'a str),
     /// The panels.
@@ -108,7 +110,7 @@ impl Figure for BarFigure<'_> {
                     labels.get(i as usize).cloned().unwrap_or_default()
                 })
                 .y_desc(f.y_label)
-                .y_label_formatter(&|y: &f64| format!("{y:.0}"))
+                .y_label_formatter(&|y: &f64| format!("{y:.digits$}", digits = f.y_digits))
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;

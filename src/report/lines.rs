@@ -17,6 +17,9 @@ pub struct Series<'a> {
     pub points: &'a [(f64, f64)],
     /// A reference (e.g. a model's prediction): drawn thin, with crosses.
     pub reference: bool,
+    /// Palette index (default: the series' position), so a series and its reference can
+    /// share a colour.
+    pub color: Option<usize>,
 }
 
 /// A chart.
@@ -78,7 +81,7 @@ impl Figure for LineFigure<'_> {
             .draw()
             .map_err(e)?;
         for (i, s) in f.series.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
+            let color = Palette99::pick(s.color.unwrap_or(i)).to_rgba();
             // A reference is drawn thin, with crosses.
             let style = ShapeStyle {
                 color,

@@ -8,4 +8,5 @@ mod font;
 pub mod heatmap;
 pub mod image;
 pub mod lines;
+pub mod paired;
 pub mod table;

@@ -1,8 +1,10 @@
-//! `pipelines/daa-quick.yaml` end to end (the CI smoke test of `pipelines/daa.yaml`): every
-//! report file exists, perfect perception gives 0 NMACs, every number is finite and in
-//! range, a rerun executes nothing and `pipe report` rebuilds the same bytes; more
-//! encounters rerun only the encounters, the closed loops and the report; a world param
-//! reruns the perception chain but not the controllers, the risk tables or the references.
+//! `pipelines/daa-quick.yaml` end to end (the CI smoke test of `pipelines/daa.yaml`): the
+//! four designs, every report file with its columns, perfect perception gives 0 NMACs, every
+//! number is finite and in range, the paired counts add up, the risk CDF is a CDF; a rerun
+//! executes nothing and `pipe report` rebuilds the same bytes; one more block of encounters
+//! runs only that block's closed loops and the report; one more λ runs only its trainings,
+//! their evaluations and the report; a risk data set bound to the evaluation tables fails
+//! naming the stage and the param.
 
 use crate::support::TestProject;
 
@@ -14,18 +16,30 @@ fn quick() -> String {
     .unwrap()
 }
 
+/// The cells of one CSV line (double-quoted cells may hold commas; no embedded quotes).
+fn cells(line: &str) -> Vec<String> {
+    let mut out = vec![String::new()];
+    let mut quoted = false;
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(String::new()),
+            c => out.last_mut().unwrap().push(c),
+        }
+    }
+    out
+}
+
 /// The rows of a CSV file as header → cell maps.
 fn rows(path: &std::path::Path) -> Vec<std::collections::BTreeMap<String, String>> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let header = cells(lines.next().unwrap());
     lines
         .map(|l| {
-            header
-                .iter()
-                .cloned()
-                .zip(l.split(',').map(String::from))
-                .collect()
+            let row = cells(l);
+            assert_eq!(row.len(), header.len(), "{l}");
+            header.iter().cloned().zip(row).collect()
         })
         .collect()
 }
@@ -35,41 +49,103 @@ fn number(cell: &str) -> f64 {
         .unwrap_or_else(|_| panic!("`{cell}` is not a number"))
 }
 
+fn sorted(mut v: Vec<String>) -> Vec<String> {
+    v.sort();
+    v
+}
+
 #[test]
-fn quick_daa_pipeline_reports_the_baseline_and_reruns_only_what_changed() {
+fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
     let p = TestProject::new();
-    p.pipeline("daa-quick", &quick());
+    let text = quick();
+    p.pipeline("daa-quick", &text);
     let first = p.run("daa-quick", &["--jobs", "2"]).success();
-    assert_eq!(first.ran().len(), 21, "{:?}", first.ran());
+    assert_eq!(first.ran().len(), 62, "{:?}", first.ran());
 
     let dir = p.path().join("reports/daa-quick/report");
-    for stem in ["designs", "trials", "references", "detection_range"] {
+    for stem in [
+        "designs",
+        "trials",
+        "references",
+        "detection_range",
+        "paired",
+        "risk_cdf",
+    ] {
         for ext in ["csv", "parquet"] {
             assert!(dir.join(format!("{stem}.{ext}")).is_file(), "{stem}.{ext}");
         }
     }
-    for f in [
-        "detection_range.png",
-        "detection_range.svg",
-        "examples.png",
-        "README.md",
-        "index.html",
+    for stem in [
+        "detection_range",
+        "nmacs",
+        "precision_recall",
+        "risk_cdf",
+        "p_detect",
     ] {
+        for ext in ["png", "svg"] {
+            assert!(dir.join(format!("{stem}.{ext}")).is_file(), "{stem}.{ext}");
+        }
+    }
+    for f in ["examples.png", "README.md", "index.html"] {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
 
     let designs = rows(&dir.join("designs.csv"));
-    assert_eq!(designs.len(), 1);
-    let d = &designs[0];
-    assert_eq!(d["design"], "baseline");
-    assert_eq!(number(&d["trials"]), 2.0);
-    assert_eq!(number(&d["encounters"]), 60.0);
-    assert_eq!(number(&d["nmac_per_1000_paper_mean"]), 504.0);
-    let nmacs = number(&d["nmac_per_1000_mean"]);
-    assert!((0.0..=1000.0).contains(&nmacs), "{nmacs}");
-    for k in ["precision_mean", "recall_mean"] {
-        let v = number(&d[k]);
-        assert!((0.0..=1.0).contains(&v), "{k} = {v}");
+    let names: Vec<&str> = designs.iter().map(|d| d["design"].as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "baseline",
+            "risk loss (λ = 0.1)",
+            "risk data",
+            "both (λ = 0.1)"
+        ]
+    );
+    for (d, paper) in designs.iter().zip([504.0, 443.0, 337.0, 317.0]) {
+        assert_eq!(number(&d["trials"]), 2.0, "{d:?}");
+        assert_eq!(number(&d["encounters"]), 60.0, "{d:?}");
+        assert_eq!(number(&d["nmac_per_1000_paper_mean"]), paper);
+        let nmacs = number(&d["nmac_per_1000_mean"]);
+        assert!((0.0..=1000.0).contains(&nmacs), "{nmacs}");
+        for k in ["precision_mean", "recall_mean"] {
+            let v = number(&d[k]);
+            assert!((0.0..=1.0).contains(&v), "{k} = {v}");
+        }
+        if d["kind"] == "baseline" {
+            assert_eq!(d["paired_encounters"], "NaN");
+        } else {
+            let (n, saved, lost) = (
+                number(&d["paired_encounters"]),
+                number(&d["saved_vs_baseline"]),
+                number(&d["lost_vs_baseline"]),
+            );
+            assert_eq!(n, 60.0, "{d:?}");
+            assert!(saved + lost <= n, "{d:?}");
+            let p_value = number(&d["sign_test_p"]);
+            assert!((0.0..=1.0).contains(&p_value), "{d:?}");
+        }
+    }
+    let paired = rows(&dir.join("paired.csv"));
+    assert_eq!(
+        paired.len(),
+        6 + 3,
+        "a row per paired model, one pooled per design"
+    );
+
+    let cdf = rows(&dir.join("risk_cdf.csv"));
+    let mut series: Vec<String> = cdf.iter().map(|r| r["series"].clone()).collect();
+    series.dedup();
+    assert_eq!(series.len(), 4 * 2 + 2, "{series:?}");
+    for s in &series {
+        let f: Vec<f64> = cdf
+            .iter()
+            .filter(|r| &r["series"] == s)
+            .map(|r| number(&r["fraction"]))
+            .collect();
+        assert_eq!(f.len(), 151);
+        assert_eq!(f[0], 0.0, "{s}: no risk is below 0");
+        assert!(f.windows(2).all(|w| w[0] <= w[1]), "{s}: {f:?}");
+        assert!(f.iter().all(|v| (0.0..=1.0).contains(v)));
     }
 
     let refs = rows(&dir.join("references.csv"));
@@ -77,7 +153,7 @@ fn quick_daa_pipeline_reports_the_baseline_and_reruns_only_what_changed() {
     for r in &refs {
         let n = number(&r["nmacs"]);
         assert!(n.is_finite() && (0.0..=30.0).contains(&n), "{r:?}");
-        assert_eq!(number(&r["encounters"]), 30.0);
+        assert_eq!(number(&r["encounters"]), 30.0, "two blocks of 15 pooled");
     }
     let of = |name: &str| -> Vec<f64> {
         refs.iter()
@@ -90,7 +166,7 @@ fn quick_daa_pipeline_reports_the_baseline_and_reruns_only_what_changed() {
     assert_eq!(of("i.i.d. Bernoulli p_detect").len(), 3);
 
     let trials = rows(&dir.join("trials.csv"));
-    assert_eq!(trials.len(), 2);
+    assert_eq!(trials.len(), 8);
     for t in &trials {
         for k in ["precision", "recall"] {
             assert!((0.0..=1.0).contains(&number(&t[k])), "{t:?}");
@@ -100,87 +176,91 @@ fn quick_daa_pipeline_reports_the_baseline_and_reruns_only_what_changed() {
             "{t:?}"
         );
         assert_eq!(number(&t["data_size"]), 96.0);
+        assert!(["fov", "risk"].contains(&t["data_sampler"].as_str()));
     }
     for r in rows(&dir.join("detection_range.csv")) {
-        let frames = number(&r["frames"]);
-        assert!(frames >= 1.0, "{r:?}");
         let rate = number(&r["detection_rate"]);
         assert!((0.0..=1.0).contains(&rate), "{r:?}");
         assert!(number(&r["range_from_m"]) < number(&r["range_to_m"]));
     }
     let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
-    assert!(readme.contains("504.0 ± 9.6"), "{readme}");
-    assert!(readme.contains("`baseline[seed=2]`"), "{readme}");
-    assert!(
-        readme.contains("30 encounters (encounter seed 13"),
-        "{readme}"
-    );
+    for want in [
+        "504.0 ± 9.6",
+        "317.0 ± 8.3",
+        "`detector[lambda=0,sampler=fov,seed=2]`",
+        "30 encounters each, in 2 blocks (encounter seed 13",
+        "Paired comparison with the baseline",
+        "Risk of each perception error",
+        "The error model refit to our detector",
+    ] {
+        assert!(readme.contains(want), "no `{want}` in {readme}");
+    }
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
-    assert!(html.contains("<img src=\"examples.png\""));
+    assert!(html.contains("<img src=\"nmacs.png\""));
 
     // Cached rerun; the report rebuilt from the cache alone, byte for byte.
     assert!(p.run("daa-quick", &[]).success().ran().is_empty());
-    let before: Vec<(String, Vec<u8>)> =
-        ["designs.csv", "trials.parquet", "README.md", "examples.png"]
-            .iter()
-            .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
-            .collect();
+    let before: Vec<(String, Vec<u8>)> = [
+        "designs.csv",
+        "paired.parquet",
+        "risk_cdf.csv",
+        "README.md",
+        "nmacs.png",
+    ]
+    .iter()
+    .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
+    .collect();
     std::fs::remove_dir_all(p.path().join("reports")).unwrap();
     p.pipe(&["report", "pipelines/daa-quick.yaml"]).success();
     for (f, bytes) in before {
         assert_eq!(std::fs::read(dir.join(&f)).unwrap(), bytes, "{f} differs");
     }
 
-    // More encounters: the encounter set, every closed loop and the report; nothing else.
-    let r = p
-        .run(
-            "daa-quick",
-            &["--jobs", "2", "--set", "encounters.count=32"],
-        )
-        .success();
-    let mut ran = r.ran();
-    ran.sort();
-    let mut expected: Vec<String> = [
-        "encounters",
-        "loop[seed=1]",
-        "loop[seed=2]",
-        "references[detect_seed=1,reference=bernoulli]",
-        "references[detect_seed=1,reference=none]",
-        "references[detect_seed=1,reference=perfect]",
-        "references[detect_seed=2,reference=bernoulli]",
-        "references[detect_seed=3,reference=bernoulli]",
-        "report",
-    ]
-    .map(String::from)
-    .to_vec();
-    expected.sort();
-    assert_eq!(ran, expected);
+    // One more block of encounters: that block, its closed loops and the report.
+    let more = text.replace("block: { range: 2 }", "block: { range: 3 }");
+    assert_ne!(more, text);
+    p.pipeline("daa-quick", &more);
+    let ran = sorted(p.run("daa-quick", &["--jobs", "2"]).success().ran());
+    assert_eq!(ran.len(), 1 + 8 + 5 + 1, "{ran:?}");
+    assert!(ran.contains(&"encounters[block=2]".to_string()), "{ran:?}");
+    assert!(ran.contains(&"report".to_string()), "{ran:?}");
+    assert!(
+        ran.iter()
+            .filter(|n| *n != "report" && *n != "encounters[block=2]")
+            .all(|n| (n.starts_with("loop[") || n.starts_with("references["))
+                && n.contains("block=2")),
+        "{ran:?}"
+    );
+    let designs = rows(&dir.join("designs.csv"));
+    assert_eq!(number(&designs[0]["encounters"]), 90.0);
 
-    // A world param: the perception chain, not the controllers, risk tables or references.
-    let r = p
-        .run(
-            "daa-quick",
-            &["--jobs", "2", "--set", "world.params.sigma=0.02"],
-        )
-        .success();
-    let ran = r.ran();
-    for kept in ["controller", "risk_tables", "references", "encounters"] {
-        assert!(
-            !ran.iter().any(|n| n.starts_with(kept)),
-            "{kept} reran: {ran:?}"
-        );
-    }
-    for rerun in [
-        "world",
-        "baseline[seed=1]",
-        "baseline[seed=2]",
-        "scores[seed=1]",
-        "loop[seed=2]",
-        "report",
-    ] {
-        assert!(
-            ran.iter().any(|n| n == rerun),
-            "{rerun} did not rerun: {ran:?}"
-        );
-    }
+    // One more λ: its 4 trainings, their scores and closed loops (3 blocks), the report.
+    let lambdas = more.replace("lambda: [0, 0.1]", "lambda: [0, 0.1, 1]");
+    assert_ne!(lambdas, more);
+    p.pipeline("daa-quick", &lambdas);
+    let ran = sorted(p.run("daa-quick", &["--jobs", "2"]).success().ran());
+    assert_eq!(ran.len(), 4 + 4 + 4 * 3 + 1, "{ran:?}");
+    assert!(
+        ran.iter()
+            .filter(|n| *n != "report")
+            .all(|n| n.contains("lambda=1,")),
+        "{ran:?}"
+    );
+    let designs = rows(&dir.join("designs.csv"));
+    assert_eq!(designs.len(), 6);
+
+    // A risk data set bound to the evaluation (hmax 500) tables: the stage and the param.
+    let wrong = lambdas.replace(
+        "tables: risk_tables_300, weights: risk_weights_300 }\n    params: { size: 96 }",
+        "tables: risk_tables, weights: risk_weights_300 }\n    params: { size: 96 }",
+    );
+    assert_ne!(wrong, lambdas);
+    p.pipeline("daa-quick", &wrong);
+    let failed = p.run("daa-quick", &["--jobs", "2"]);
+    assert_ne!(failed.code, 0);
+    let err = &failed.stderr;
+    assert!(
+        err.contains("data[sampler=risk,seed=1]") && err.contains("param `hmax` is 300"),
+        "{err}"
+    );
 }

@@ -100,6 +100,7 @@ pub(crate) fn write_comparison(dir: &std::path::Path, fitted: &ErrorModel) -> an
             name,
             points: p,
             reference: i % 2 == 1,
+            color: Some(i / 2),
         })
         .collect();
     write_lines(

@@ -17,14 +17,17 @@ use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
 use crate::learn::detector::{Detector, STRIDE};
 use crate::learn::threads::use_threads;
 use crate::report::bars::Bar;
+use crate::report::bars::{BarFigure, BarPanel, write_bars};
 use crate::report::image::{GrayPanel, outline_box, write_gray};
 use crate::report::lines::{LineFigure, Series, write_lines};
+use crate::report::paired::Discordant;
 use crate::report::table::{Values, write_columns};
 use crate::stages::daa::artifacts::{
     Design as DesignKey, Looker, LoopSummary, MODEL_FILE, ModelRef, Scores,
 };
 use crate::stages::daa::dataset::{ImageSet, box_corners};
-use crate::stages::daa::report_document::document;
+use crate::stages::daa::error_model::{FittedErrorModel, write_comparison};
+use crate::stages::daa::report_document::{Contents, document};
 use crate::stages::daa::simulate::{RANGE_BIN, Reference};
 use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::JsonArtifact as _;
@@ -32,6 +35,7 @@ use crate::stages::params;
 use crate::systems::daa::detection_stats::{DetectionStats, RangeBin};
 use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, decode};
 use crate::systems::daa::render::{render, with_noise};
+use crate::systems::daa::step_risk::{CDF_MAX, RiskCdf};
 
 /// Params of `daa.report`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -58,6 +62,8 @@ pub(crate) struct Trial {
     pub(crate) scores: Option<(String, Scores)>,
     /// The closed loop, its blocks pooled, and the instances that flew them.
     pub(crate) closed_loop: Option<(Vec<String>, LoopSummary)>,
+    /// The encounters its blocks flew, as (first, count).
+    pub(crate) flown: Vec<(usize, usize)>,
 }
 
 impl Trial {
@@ -89,6 +95,7 @@ pub(crate) fn paper(design: &str) -> Option<[Bar; 3]> {
 
 /// One design: its trials aggregated.
 pub(crate) struct Design {
+    pub(crate) key: DesignKey,
     pub(crate) name: String,
     pub(crate) trials: Vec<usize>,
     pub(crate) nmacs: Bar,
@@ -98,6 +105,10 @@ pub(crate) struct Design {
     pub(crate) detection: Option<DetectionStats>,
     pub(crate) persistence: RangeBin,
     pub(crate) paper: Option<[Bar; 3]>,
+    /// Against the baseline on the same encounters, pooled over paired trials.
+    pub(crate) paired: Option<Discordant>,
+    /// Every step's risk of its models, pooled.
+    pub(crate) risk_cdf: Option<RiskCdf>,
 }
 
 /// A reference perception's closed loop.
@@ -119,7 +130,7 @@ pub(crate) fn expected(r: Reference) -> (&'static str, (f64, f64)) {
 
 impl Stage for Report {
     const KIND: &'static str = "daa.report";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DOC: &'static str =
         "NMACs, precision/recall and detection by range per DAA design, with the paper's values";
     const INPUTS: &'static [InputDecl] = &[
@@ -162,9 +173,27 @@ impl Stage for Report {
             !trials.is_empty() || !references.is_empty(),
             "bind at least one of the inputs `scores`, `loops`, `references`"
         );
-        let designs = designs(&trials, self.persistence_band)?;
+        let mut designs = designs(&trials, self.persistence_band)?;
+        let pairs = pairings(&trials, &designs);
+        for p in &pairs {
+            designs[p.design]
+                .paired
+                .get_or_insert_with(Discordant::default)
+                .add(p.discordant);
+        }
         let out = ctx.out_dir().to_path_buf();
         write_designs(&out, &designs)?;
+        write_paired(&out, &trials, &designs, &pairs)?;
+        write_outcome_figures(&out, &designs)?;
+        write_risk_cdf(&out, &designs, &references)?;
+        let refit = match ctx.optional_input("error_model")? {
+            Some(dir) => {
+                let f = FittedErrorModel::read(dir)?;
+                write_comparison(&out, &f.model)?;
+                Some((ctx.input_artifact("error_model")?.instance.clone(), f))
+            }
+            None => None,
+        };
         write_trials(&out, &trials)?;
         write_references(&out, &references)?;
         let bernoulli = pooled(
@@ -175,14 +204,16 @@ impl Stage for Report {
         )?;
         write_detection_range(&out, &designs, bernoulli.as_ref())?;
         let examples = self.write_examples(ctx)?;
-        let doc = document(
-            &trials,
-            &designs,
-            &references,
-            bernoulli.as_ref(),
-            self.persistence_band,
+        let doc = document(&Contents {
+            trials: &trials,
+            designs: &designs,
+            pairs: &pairs,
+            references: &references,
+            bernoulli: bernoulli.as_ref(),
+            band: self.persistence_band,
             examples,
-        );
+            refit: refit.as_ref(),
+        });
         std::fs::write(out.join("README.md"), doc.markdown())?;
         std::fs::write(out.join("index.html"), doc.html())?;
         ctx.log(&format!(
@@ -206,6 +237,7 @@ fn read_trials(ctx: &StageContext<'_>) -> anyhow::Result<Vec<Trial>> {
                     model: s.model.clone(),
                     scores: None,
                     closed_loop: None,
+                    flown: Vec::new(),
                 });
             anyhow::ensure!(
                 t.scores.is_none(),
@@ -230,7 +262,9 @@ fn read_trials(ctx: &StageContext<'_>) -> anyhow::Result<Vec<Trial>> {
                     model: m.clone(),
                     scores: None,
                     closed_loop: None,
+                    flown: Vec::new(),
                 });
+            t.flown.push((l.first_encounter, l.encounters));
             match &mut t.closed_loop {
                 None => t.closed_loop = Some((vec![a.instance.clone()], l)),
                 Some((names, pooled)) => {
@@ -320,8 +354,19 @@ fn designs(trials: &[Trial], band: [f64; 2]) -> anyhow::Result<Vec<Design>> {
                 ids.iter()
                     .filter_map(|&i| trials[i].closed_loop.as_ref().map(|(_, l)| &l.detection)),
             )?;
+            let mut risk_cdf: Option<RiskCdf> = None;
+            for &i in &ids {
+                if let Some((_, l)) = &trials[i].closed_loop
+                    && let Some(c) = &l.risk_cdf
+                {
+                    risk_cdf.get_or_insert_with(RiskCdf::default).add(c);
+                }
+            }
             Ok(Design {
+                key,
                 name: key.name(),
+                paired: None,
+                risk_cdf,
                 nmacs: of(&Trial::nmac_rate),
                 precision: of(&|t| t.scores.as_ref().map(|(_, s)| s.precision)),
                 recall: of(&|t| t.scores.as_ref().map(|(_, s)| s.recall)),
@@ -360,6 +405,11 @@ fn write_designs(out: &std::path::Path, designs: &[Design]) -> anyhow::Result<()
             "design".into(),
             text(designs.iter().map(|d| d.name.clone())),
         ),
+        (
+            "kind".into(),
+            text(designs.iter().map(|d| d.key.kind.to_string())),
+        ),
+        ("lambda".into(), num(designs.iter().map(|d| d.key.lambda))),
         (
             "trials".into(),
             num(designs.iter().map(|d| d.trials.len() as f64)),
@@ -404,6 +454,15 @@ fn write_designs(out: &std::path::Path, designs: &[Design]) -> anyhow::Result<()
         "detection_rate_in_band".into(),
         num(designs.iter().map(|d| d.persistence.rate())),
     ));
+    let paired = |f: fn(&Discordant) -> f64| {
+        num(designs
+            .iter()
+            .map(move |d| d.paired.as_ref().map_or(f64::NAN, f)))
+    };
+    cols.push(("paired_encounters".into(), paired(|p| p.common as f64)));
+    cols.push(("saved_vs_baseline".into(), paired(|p| p.saved as f64)));
+    cols.push(("lost_vs_baseline".into(), paired(|p| p.lost as f64)));
+    cols.push(("sign_test_p".into(), paired(Discordant::p_value)));
     write_columns(out, "designs", cols)
 }
 
@@ -434,8 +493,20 @@ fn write_trials(out: &std::path::Path, trials: &[Trial]) -> anyhow::Result<()> {
             num(trials.iter().map(|t| t.model.info.data.size as f64)),
         ),
         (
+            "data_sampler",
+            text(
+                trials
+                    .iter()
+                    .map(|t| t.model.info.data.sampler.name().to_string()),
+            ),
+        ),
+        (
             "train_seed",
             num(trials.iter().map(|t| t.model.info.params.seed as f64)),
+        ),
+        (
+            "lambda",
+            num(trials.iter().map(|t| t.model.info.params.lambda)),
         ),
         (
             "precision",
@@ -587,6 +658,7 @@ fn write_detection_range(
             name,
             points: p,
             reference: bernoulli.is_some() && i == named.len() - 1,
+            color: None,
         })
         .collect();
     let far = named
@@ -704,4 +776,251 @@ impl Report {
             }
         )))
     }
+}
+
+/// One trial of a design beside the baseline trial with the same init seed.
+pub(crate) struct Pairing {
+    pub(crate) design: usize,
+    pub(crate) trial: usize,
+    pub(crate) baseline: usize,
+    pub(crate) discordant: Discordant,
+}
+
+/// The encounters a trial flew.
+fn flown(t: &Trial) -> std::collections::BTreeSet<usize> {
+    t.flown.iter().flat_map(|&(a, n)| a..a + n).collect()
+}
+
+/// Pairs every non-baseline trial with the baseline trial of its init seed, over the
+/// encounters both flew with the same encounter, noise and detector seeds.
+fn pairings(trials: &[Trial], designs: &[Design]) -> Vec<Pairing> {
+    let Some(base) = designs.iter().find(|d| d.key.kind == "baseline") else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (di, d) in designs.iter().enumerate() {
+        if d.key.kind == "baseline" {
+            continue;
+        }
+        for &ti in &d.trials {
+            let t = &trials[ti];
+            let Some(bi) = base
+                .trials
+                .iter()
+                .copied()
+                .find(|&b| trials[b].model.info.params.seed == t.model.info.params.seed)
+            else {
+                continue;
+            };
+            let (Some((_, a)), Some((_, b))) = (&trials[bi].closed_loop, &t.closed_loop) else {
+                continue;
+            };
+            if (a.encounter_seed, a.noise_seed, a.detect_seed)
+                != (b.encounter_seed, b.noise_seed, b.detect_seed)
+            {
+                continue;
+            }
+            let common: Vec<usize> = flown(&trials[bi])
+                .intersection(&flown(t))
+                .copied()
+                .collect();
+            let flags = |l: &LoopSummary| {
+                let set: std::collections::BTreeSet<usize> =
+                    l.nmac_encounters.iter().copied().collect();
+                common
+                    .iter()
+                    .map(|e| set.contains(e))
+                    .collect::<Vec<bool>>()
+            };
+            out.push(Pairing {
+                design: di,
+                trial: ti,
+                baseline: bi,
+                discordant: Discordant::of(&flags(a), &flags(b)),
+            });
+        }
+    }
+    out
+}
+
+/// `paired.{csv,parquet}`: one row per paired trial, then one pooled row per design.
+fn write_paired(
+    out: &std::path::Path,
+    trials: &[Trial],
+    designs: &[Design],
+    pairs: &[Pairing],
+) -> anyhow::Result<()> {
+    let mut rows: Vec<(String, String, String, Discordant)> = pairs
+        .iter()
+        .map(|p| {
+            (
+                designs[p.design].name.clone(),
+                trials[p.trial].model.instance.clone(),
+                trials[p.baseline].model.instance.clone(),
+                p.discordant,
+            )
+        })
+        .collect();
+    for d in designs {
+        if let Some(p) = d.paired {
+            rows.push((d.name.clone(), "all".into(), "all".into(), p));
+        }
+    }
+    write_columns(
+        out,
+        "paired",
+        vec![
+            ("design", text(rows.iter().map(|r| r.0.clone()))),
+            ("model", text(rows.iter().map(|r| r.1.clone()))),
+            ("baseline_model", text(rows.iter().map(|r| r.2.clone()))),
+            ("encounters", num(rows.iter().map(|r| r.3.common as f64))),
+            ("saved", num(rows.iter().map(|r| r.3.saved as f64))),
+            ("lost", num(rows.iter().map(|r| r.3.lost as f64))),
+            ("sign_test_p", num(rows.iter().map(|r| r.3.p_value()))),
+        ],
+    )
+}
+
+/// `nmacs.{png,svg}` and `precision_recall.{png,svg}`: ours beside the paper's, per design.
+fn write_outcome_figures(out: &std::path::Path, designs: &[Design]) -> anyhow::Result<()> {
+    if designs.is_empty() {
+        return Ok(());
+    }
+    let labels: Vec<String> = designs.iter().map(|d| d.name.clone()).collect();
+    let nan = Bar {
+        mean: f64::NAN,
+        se: f64::NAN,
+    };
+    let paper = |k: usize| -> Vec<Bar> {
+        designs
+            .iter()
+            .map(|d| d.paper.map_or(nan, |p| p[k]))
+            .collect()
+    };
+    let nmacs: Vec<Bar> = designs.iter().map(|d| d.nmacs).collect();
+    write_bars(
+        out,
+        "nmacs",
+        &BarFigure {
+            y_label: "NMACs per 1000 encounters",
+            y_range: (0.0, 1000.0),
+            y_digits: 0,
+            series: ("this run (mean ± s.e. over trials)", "paper"),
+            panels: &[BarPanel {
+                title: "Near mid-air collisions",
+                labels: &labels,
+                ours: &nmacs,
+                reference: &paper(0),
+            }],
+        },
+    )?;
+    let precision: Vec<Bar> = designs.iter().map(|d| d.precision).collect();
+    let recall: Vec<Bar> = designs.iter().map(|d| d.recall).collect();
+    write_bars(
+        out,
+        "precision_recall",
+        &BarFigure {
+            y_label: "on the validation set",
+            y_range: (0.0, 1.0),
+            y_digits: 1,
+            series: ("this run", "paper"),
+            panels: &[
+                BarPanel {
+                    title: "Precision",
+                    labels: &labels,
+                    ours: &precision,
+                    reference: &paper(1),
+                },
+                BarPanel {
+                    title: "Recall",
+                    labels: &labels,
+                    ours: &recall,
+                    reference: &paper(2),
+                },
+            ],
+        },
+    )
+}
+
+/// `risk_cdf.{csv,parquet,png,svg}`: the fraction of steps whose risk is below x (§5.7), per
+/// design (the a ≠ 0 proxy and the detection flags) and for the references.
+fn write_risk_cdf(
+    out: &std::path::Path,
+    designs: &[Design],
+    references: &[ReferenceRun],
+) -> anyhow::Result<()> {
+    // (name, drawn as a reference, palette index, fractions)
+    let mut named: Vec<(String, bool, usize, Vec<f64>)> = Vec::new();
+    for (k, d) in designs.iter().enumerate() {
+        if let Some(c) = &d.risk_cdf {
+            named.push((d.name.clone(), false, k, c.fractions(false)));
+            named.push((
+                format!("{}: detection flags", d.name),
+                true,
+                k,
+                c.fractions(true),
+            ));
+        }
+    }
+    for r in [Reference::Perfect, Reference::None] {
+        let mut pooled: Option<RiskCdf> = None;
+        for run in references.iter().filter(|x| x.reference == r) {
+            if let Some(c) = &run.summary.risk_cdf {
+                pooled.get_or_insert_with(RiskCdf::default).add(c);
+            }
+        }
+        if let Some(c) = pooled {
+            let k = designs.len() + named.len();
+            named.push((reference_name(r).to_string(), true, k, c.fractions(false)));
+        }
+    }
+    if named.is_empty() {
+        return Ok(());
+    }
+    let xs: Vec<f64> = (0..=CDF_MAX).map(|x| x as f64).collect();
+    let mut series_col = Vec::new();
+    let mut x_col = Vec::new();
+    let mut f_col = Vec::new();
+    for (name, _, _, f) in &named {
+        for (x, v) in xs.iter().zip(f) {
+            series_col.push(name.clone());
+            x_col.push(*x);
+            f_col.push(*v);
+        }
+    }
+    write_columns(
+        out,
+        "risk_cdf",
+        vec![
+            ("series", Values::Text(series_col)),
+            ("risk_below", Values::Num(x_col)),
+            ("fraction", Values::Num(f_col)),
+        ],
+    )?;
+    let points: Vec<Vec<(f64, f64)>> = named
+        .iter()
+        .map(|(_, _, _, f)| xs.iter().copied().zip(f.iter().copied()).collect())
+        .collect();
+    let series: Vec<Series<'_>> = named
+        .iter()
+        .zip(&points)
+        .map(|((name, reference, color, _), p)| Series {
+            name,
+            points: p,
+            reference: *reference,
+            color: Some(*color),
+        })
+        .collect();
+    write_lines(
+        out,
+        "risk_cdf",
+        &LineFigure {
+            title: "Risk of each perception error (expected cost, hmax 500 tables)",
+            x_label: "ρ(s_t, x_t)",
+            y_label: "fraction of steps with risk below",
+            x_range: (0.0, CDF_MAX as f64),
+            y_range: (0.0, 1.0),
+            series: &series,
+        },
+    )
 }

@@ -262,6 +262,7 @@ impl Stage for Report {
             &BarFigure {
                 y_label: "mean time to failure (steps)",
                 y_range: (0.0, 640.0),
+                y_digits: 0,
                 series: ("this run", "paper"),
                 panels: &panels,
             },
