@@ -1,6 +1,6 @@
 //! The local executor: a dependency-counting ready queue, each started instance on a thread
 //! of its own (plain threads, not a rayon pool: a stage that waits on a rayon pool of its
-//! own — `StageContext::parallel`, polars — would otherwise let the waiting worker steal the
+//! own — `StageContext::parallel`, a library's pool — would otherwise let the waiting worker steal the
 //! next queued instance and run it nested inside its own, holding both slots and delaying
 //! its completion until the stolen one ends).
 //!

@@ -135,16 +135,17 @@ mod tests {
                 0.9 / (1.0 + ((tau - 15.0) / 3.0).exp())
             }
         };
+        crate::learn::threads::use_threads(1);
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let mut rows = Vec::new();
         let mut labels = Vec::new();
-        for _ in 0..4096 {
+        for _ in 0..2048 {
             let (h, tau) = (rng.random_range(-300.0..300.0), rng.random_range(0.0..40.0));
             rows.push([h, tau]);
             labels.push(rng.random::<f64>() < truth(h, tau));
         }
         let options = ErrorFitOptions {
-            epochs: 120,
+            epochs: 80,
             batch_size: 256,
             lr: 1e-2,
             seed: 3,

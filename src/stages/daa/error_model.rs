@@ -51,13 +51,13 @@ fn one() -> u64 {
     1
 }
 fn epochs() -> usize {
-    250
+    ErrorFitOptions::default().epochs
 }
 fn batch() -> usize {
-    512
+    ErrorFitOptions::default().batch_size
 }
 fn lr() -> f64 {
-    1e-3
+    ErrorFitOptions::default().lr
 }
 
 /// `error_model.json`.
