@@ -36,6 +36,8 @@ pub struct LineFigure<'a> {
     pub y_range: (f64, f64),
     /// The series.
     pub series: &'a [Series<'a>],
+    /// The legend in the lower right corner instead of the upper right.
+    pub legend_below: bool,
 }
 
 /// Runs of consecutive points with a finite y.
@@ -111,7 +113,11 @@ impl Figure for LineFigure<'_> {
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(if f.legend_below {
+                SeriesLabelPosition::LowerRight
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))

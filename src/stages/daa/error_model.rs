@@ -113,6 +113,7 @@ pub(crate) fn write_comparison(dir: &std::path::Path, fitted: &ErrorModel) -> an
             x_range: (0.0, 40.0),
             y_range: (0.0, 1.0),
             series: &series,
+            legend_below: false,
         },
     )
 }

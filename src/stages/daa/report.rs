@@ -676,6 +676,7 @@ fn write_detection_range(
             x_range: (0.0, far),
             y_range: (0.0, 1.0),
             series: &series,
+            legend_below: false,
         },
     )
 }
@@ -1021,6 +1022,7 @@ fn write_risk_cdf(
             x_range: (0.0, CDF_MAX as f64),
             y_range: (0.0, 1.0),
             series: &series,
+            legend_below: true,
         },
     )
 }
