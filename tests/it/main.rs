@@ -12,6 +12,7 @@ mod fuzz; // generated, mutated and raw pipeline files: never a panic or a hang
 mod integrity; // private inputs, immutable blobs, odd entries, paths, keys, signals
 mod invalid_pipelines; // one fixture per mistake → message with file:line:column
 mod matrix; // sweeps: expansion, fan-out, gathering, adding values
+mod nesting; // instances never run inside one another
 mod pendulum; // pipelines/pendulum-quick.yaml end to end, pipe report
 mod risk; // the distributional DP against Monte Carlo
 mod risk_tables; // pipelines/risk-tables.yaml end to end
