@@ -92,6 +92,12 @@ stages:
       data: state_data
     params: { epochs: 40, batch_size: 256 }
 
+  # The design risk tables solved with the refit instead of the authors' p_detect (not used
+  # by the designs above, which follow the paper; compare with risk_tables_300).
+  risk_tables_refit:
+    kind: daa.risk_solve
+    inputs: { controller: controller_300, error_model: error_model }
+
   report:
     kind: daa.report
     inputs:

@@ -87,6 +87,12 @@ stages:
       model: { pick: detector, where: { sampler: fov, lambda: 0, seed: 1 } }
       data: state_data
 
+  # The design risk tables solved with the refit instead of the authors' p_detect (not used
+  # by the designs above, which follow the paper; compare with risk_tables_300).
+  risk_tables_refit:
+    kind: daa.risk_solve
+    inputs: { controller: controller_300, error_model: error_model }
+
   report:
     kind: daa.report
     inputs:

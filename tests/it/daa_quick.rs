@@ -60,7 +60,7 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
     let text = quick();
     p.pipeline("daa-quick", &text);
     let first = p.run("daa-quick", &["--jobs", "2"]).success();
-    assert_eq!(first.ran().len(), 62, "{:?}", first.ran());
+    assert_eq!(first.ran().len(), 63, "{:?}", first.ran());
 
     let dir = p.path().join("reports/daa-quick/report");
     for stem in [
@@ -197,6 +197,24 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
     }
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     assert!(html.contains("<img src=\"nmacs.png\""));
+
+    // The design tables solved with the refit error model differ from the authors'.
+    let tables = |instance: &str| {
+        let shown = p
+            .pipe(&["show", "pipelines/daa-quick.yaml", instance])
+            .success();
+        let dir = shown
+            .stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("outputs "))
+            .and_then(|l| {
+                l.split_once('(')
+                    .map(|(_, d)| d.trim_end_matches(')').to_string())
+            })
+            .unwrap_or_else(|| panic!("no outputs in {}", shown.stdout));
+        std::fs::read(std::path::Path::new(&dir).join("expected_cost.csv")).unwrap()
+    };
+    assert_ne!(tables("risk_tables_refit"), tables("risk_tables_300"));
 
     // Cached rerun; the report rebuilt from the cache alone, byte for byte.
     assert!(p.run("daa-quick", &[]).success().ran().is_empty());
