@@ -7,6 +7,12 @@ pub(crate) fn issues<const N: usize>(checks: [Option<ParamIssue>; N]) -> Vec<Par
     checks.into_iter().flatten().collect()
 }
 
+/// Whether a param holds its type's default (for `skip_serializing_if`, so a param added
+/// with its default leaves existing fingerprints as they were).
+pub(crate) fn is_default<T: Default + PartialEq>(x: &T) -> bool {
+    *x == T::default()
+}
+
 /// α must lie in [−1, 1].
 pub(crate) fn alpha(path: &str, alpha: f64) -> Option<ParamIssue> {
     (!(-1.0..=1.0).contains(&alpha))

@@ -66,16 +66,11 @@ pub struct Dataset {
     #[serde(default = "eight")]
     pub mosaic: usize,
     /// CVaR level of the risk weight (`risk` only; 0 as the paper).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "params::is_default")]
     pub alpha: f64,
     /// The hmax the bound tables must be solved for (`risk` only).
     #[serde(default = "design_hmax", skip_serializing_if = "is_design_hmax")]
     pub hmax: f64,
-}
-
-#[expect(clippy::trivially_copy_pass_by_ref, reason = "serde's signature")]
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
 }
 
 fn eight() -> usize {

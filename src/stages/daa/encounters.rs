@@ -27,13 +27,8 @@ pub struct Encounters {
     /// The seed they are drawn from.
     pub seed: u64,
     /// Which block (stream of the seed) of `count` encounters.
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "params::is_default")]
     pub block: u64,
-}
-
-#[expect(clippy::trivially_copy_pass_by_ref, reason = "serde's signature")]
-fn is_zero(x: &u64) -> bool {
-    *x == 0
 }
 
 /// The artifact: what was drawn, and from what.

@@ -55,13 +55,8 @@ pub struct Train {
     #[serde(default)]
     pub device: Where,
     /// λ of the risk-sensitive loss (0: the plain loss).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "params::is_default")]
     pub lambda: f64,
-}
-
-#[expect(clippy::trivially_copy_pass_by_ref, reason = "serde's signature")]
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
 }
 
 fn five() -> usize {
