@@ -201,7 +201,7 @@ impl Stage for Dataset {
     const KIND: &'static str = "daa.dataset";
     const VERSION: u32 = 1;
     const DOC: &'static str =
-        "draws detector images as geometries and labels (sampler fov | state)";
+        "draws detector images as geometries and labels (sampler fov | state | risk)";
     const INPUTS: &'static [InputDecl] = &[
         InputDecl::one("world", "a `daa.world`"),
         design_risk::CONTROLLER.optional(),

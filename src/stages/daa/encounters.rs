@@ -58,7 +58,7 @@ impl EncounterSet {
 impl Stage for Encounters {
     const KIND: &'static str = "daa.encounters";
     const VERSION: u32 = 1;
-    const DOC: &'static str = "draws the closed loop's straight-line encounters";
+    const DOC: &'static str = "draws one block of the closed loop's straight-line encounters";
 
     fn validate(&self) -> Vec<ParamIssue> {
         params::issues([params::at_least("count", self.count, 1)])

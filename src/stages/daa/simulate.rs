@@ -66,7 +66,7 @@ fn one() -> u64 {
 impl Stage for Simulate {
     const KIND: &'static str = "daa.simulate";
     const VERSION: u32 = 3;
-    const DOC: &'static str = "flies the encounters in closed loop with a reference perception";
+    const DOC: &'static str = "flies a block of encounters in closed loop with a trained detector or a reference perception";
     const INPUTS: &'static [InputDecl] = &[
         InputDecl::one("encounters", "a `daa.encounters` set"),
         InputDecl::one("controller", "the evaluation `daa.controller` (hmax 500)"),

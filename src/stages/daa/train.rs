@@ -112,7 +112,8 @@ pub(crate) fn device(w: Where) -> anyhow::Result<Device> {
 impl Stage for Train {
     const KIND: &'static str = "daa.train";
     const VERSION: u32 = 2;
-    const DOC: &'static str = "trains the DAA detector on a data set rendered from its world";
+    const DOC: &'static str =
+        "trains the DAA detector on a data set rendered from its world (risk loss with `lambda`)";
     const INPUTS: &'static [InputDecl] = &[
         InputDecl::one("world", "the `daa.world` the data set is rendered in"),
         InputDecl::one("data", "a `daa.dataset`"),
