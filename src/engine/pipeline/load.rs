@@ -52,7 +52,8 @@ impl Override {
 const TOP_FIELDS: &[&str] = &["version", "stages"];
 const STAGE_FIELDS: &[&str] = &["kind", "params", "inputs", "matrix", "resources", "publish"];
 const RESOURCE_FIELDS: &[&str] = &["threads", "gpu"];
-const GATHER_FIELDS: &[&str] = &["gather", "over", "pick", "where"];
+const GATHER_FIELDS: &[&str] = &["gather", "over"];
+const PICK_FIELDS: &[&str] = &["pick", "where"];
 
 /// The most instances a pipeline may expand to unless the caller allows more.
 pub const DEFAULT_MAX_INSTANCES: usize = 1_000_000;
@@ -570,13 +571,7 @@ fn read_binding(
             let mut over = None;
             for (k, v) in entries {
                 match k.name.as_str() {
-                    "gather" => match v.as_str() {
-                        Some(s) => upstream = Some((s.to_string(), v.loc)),
-                        None => problems.push(Problem::new(
-                            v.loc,
-                            format!("`gather` names a stage id, found {}", v.describe()),
-                        )),
-                    },
+                    "gather" => upstream = stage_id("gather", v, problems),
                     "over" => over = read_axis_list(v, problems),
                     _ => problems.push(unknown_field(k, GATHER_FIELDS, "an input binding")),
                 }
@@ -603,6 +598,20 @@ fn read_binding(
     }
 }
 
+/// The stage id under `key` of a binding.
+fn stage_id(key: &str, v: &Node, problems: &mut Vec<Problem>) -> Option<(String, Loc)> {
+    match v.as_str() {
+        Some(s) => Some((s.to_string(), v.loc)),
+        None => {
+            problems.push(Problem::new(
+                v.loc,
+                format!("`{key}` names a stage id, found {}", v.describe()),
+            ));
+            None
+        }
+    }
+}
+
 /// `{pick: upstream, where: {axis: value, ..}}`: the one upstream instance with those values.
 fn read_pick(
     value: &Node,
@@ -613,13 +622,7 @@ fn read_pick(
     let mut with = None;
     for (k, v) in entries {
         match k.name.as_str() {
-            "pick" => match v.as_str() {
-                Some(s) => upstream = Some((s.to_string(), v.loc)),
-                None => problems.push(Problem::new(
-                    v.loc,
-                    format!("`pick` names a stage id, found {}", v.describe()),
-                )),
-            },
+            "pick" => upstream = stage_id("pick", v, problems),
             "where" => match v.as_map() {
                 Some(m) if !m.is_empty() => {
                     with = Some(
@@ -636,7 +639,7 @@ fn read_pick(
                     .hint("write `{ pick: train, where: { seed: 1 } }`"),
                 ),
             },
-            _ => problems.push(unknown_field(k, GATHER_FIELDS, "an input binding")),
+            _ => problems.push(unknown_field(k, PICK_FIELDS, "an input binding")),
         }
     }
     let (name, loc) = upstream?;

@@ -7,9 +7,8 @@ use anyhow::{Context as _, bail};
 
 use crate::engine::{InputDecl, StageContext};
 use crate::risk::dp::Solution;
-use crate::risk::solution_io::load;
-use crate::stages::daa::load_policy;
-use crate::stages::json_file::read_json;
+use crate::stages::daa::{load_policy, load_tables};
+use crate::stages::json_file::JsonArtifact as _;
 use crate::systems::daa::controller::Policy;
 use crate::systems::daa::marginal::{LatentWeights, MarginalRisk};
 
@@ -35,10 +34,6 @@ pub(crate) struct DesignRisk {
     pub(crate) hmax: f64,
 }
 
-fn hmax_of(cuts: &[f64]) -> f64 {
-    cuts.last().copied().unwrap_or(f64::NAN)
-}
-
 impl DesignRisk {
     /// Loads the inputs; `hmax` is the stage's param of that name.
     pub(crate) fn load(ctx: &StageContext<'_>, hmax: f64) -> anyhow::Result<DesignRisk> {
@@ -52,20 +47,17 @@ impl DesignRisk {
                 .with_context(|| missing("controller"))?,
         )
         .context("failed to read input `controller`")?;
-        let (saved, solution) = load(
+        let (solution, tables_hmax) = load_tables(
             ctx.optional_input("tables")?
                 .with_context(|| missing("tables"))?,
-            "tables",
         )
         .context("failed to read input `tables`")?;
-        let latent: LatentWeights = read_json(
+        let latent = LatentWeights::read(
             ctx.optional_input("weights")?
                 .with_context(|| missing("weights"))?,
-            "latent_weights.json",
         )
         .context("failed to read input `weights`")?;
-        let controller_hmax = hmax_of(policy.grid.cuts(0));
-        let tables_hmax = saved.state_cuts.first().map_or(f64::NAN, |c| hmax_of(c));
+        let controller_hmax = policy.hmax();
         if tables_hmax != hmax {
             bail!(
                 "param `hmax` is {hmax}, but input `tables` was solved for hmax {tables_hmax}: the risk-driven data and labels use the design tables (hmax 300, spec §6.16); bind the `daa.risk_solve` of the hmax {hmax} controller"

@@ -146,11 +146,9 @@ impl Stage for ErrorModelFit {
             "input `data` was drawn by sampler `{}`; the error model is fitted on state-uniform images (sampler `state`, §4.3), which put intruders out of view too",
             set.sampler.name()
         );
-        let detector_ref = ModelRef::of(ctx.input_artifact("model")?)?;
-        let detector = Detector::load(
-            &ctx.input_artifact("model")?.dir.join(MODEL_FILE),
-            tch::Device::Cpu,
-        )?;
+        let bound = ctx.input_artifact("model")?;
+        let detector_ref = ModelRef::of(bound)?;
+        let detector = Detector::load(&bound.dir.join(MODEL_FILE), tch::Device::Cpu)?;
         let p = &world.params;
         let seed = self.seed;
         let frames: Vec<Vec<f32>> = ctx.parallel(|| {
@@ -183,6 +181,7 @@ impl Stage for ErrorModelFit {
                 seed,
             },
         )?;
+        let authors = ErrorModel::authors();
         write_table(
             ctx.out_dir(),
             "detections",
@@ -199,9 +198,7 @@ impl Stage for ErrorModelFit {
                 ),
                 (
                     "p_authors",
-                    rows.iter()
-                        .map(|r| ErrorModel::authors().p(r[0], r[1]))
-                        .collect(),
+                    rows.iter().map(|r| authors.p(r[0], r[1])).collect(),
                 ),
             ],
         )?;

@@ -29,8 +29,21 @@ use std::path::Path;
 
 use anyhow::Context as _;
 
-use crate::risk::solution_io::{read_f64s, write_f64s};
+use crate::risk::dp::Solution;
+use crate::risk::solution_io::{load, read_f64s, write_f64s};
 use crate::systems::daa::controller::Policy;
+
+/// Loads a `daa.risk_solve`'s tables and the hmax their grid was solved for.
+pub(crate) fn load_tables(dir: &Path) -> anyhow::Result<(Solution, f64)> {
+    let (saved, solution) = load(dir, "tables")?;
+    let hmax = saved
+        .state_cuts
+        .first()
+        .and_then(|c| c.last())
+        .copied()
+        .unwrap_or(f64::NAN);
+    Ok((solution, hmax))
+}
 
 /// Saves a policy as `policy.json` (its hmax) and `policy.f64` (Q, one table per action).
 pub(crate) fn save_policy(dir: &Path, hmax: f64, policy: &Policy) -> anyhow::Result<()> {

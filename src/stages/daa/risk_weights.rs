@@ -2,7 +2,6 @@
 //! (§3.8), the marginal risk given missed / detected and the weight map over (τ, h)
 //! (§3.9, paper fig. `daa_rw`).
 
-use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
@@ -12,8 +11,13 @@ use crate::risk::grid::linspace;
 use crate::risk::solution_io::load;
 use crate::risk::weight::WeightRule;
 use crate::stages::daa::load_policy;
+use crate::stages::json_file::JsonArtifact;
 use crate::stages::params;
-use crate::systems::daa::marginal::{MarginalRisk, latent_weights};
+use crate::systems::daa::marginal::{LatentWeights, MarginalRisk, latent_weights};
+
+impl JsonArtifact for LatentWeights {
+    const FILE: &'static str = "latent_weights.json";
+}
 
 fn default_rule() -> WeightRule {
     WeightRule::MaxMinusMin
@@ -59,18 +63,14 @@ impl Stage for RiskWeights {
         let policy = load_policy(ctx.input("controller")?)?;
         let (_, solution) = load(ctx.input("tables")?, "tables")?;
         let latent = latent_weights(&policy, self.episodes, self.seed);
-        std::fs::write(
-            ctx.out_dir().join("latent_weights.json"),
-            serde_json::to_vec_pretty(&latent)?,
-        )
-        .context("failed to write latent_weights.json")?;
+        latent.write(ctx.out_dir())?;
         let marginal = MarginalRisk {
             solution: &solution,
             policy: &policy,
             latent: &latent,
         };
         let taus = linspace(0.0, 40.0, 81);
-        let hmax = policy.grid.cuts(0).last().copied().unwrap_or(300.0);
+        let hmax = policy.hmax();
         let hs = linspace(-hmax, hmax, 121);
         let mut cols: [Vec<f64>; 5] = Default::default();
         for &h in &hs {

@@ -16,12 +16,11 @@ use crate::engine::{InputDecl, Stage, StageContext};
 use crate::learn::detector::Detector;
 use crate::learn::threads::use_threads;
 use crate::report::table::write_table;
-use crate::risk::solution_io::load;
 use crate::stages::daa::artifacts::{Looker, LoopSummary, MODEL_FILE, ModelRef};
 use crate::stages::daa::encounters::EncounterSet;
-use crate::stages::daa::load_policy;
 use crate::stages::daa::model_perception::ModelPerception;
 use crate::stages::daa::world::WorldStage;
+use crate::stages::daa::{load_policy, load_tables};
 use crate::stages::json_file::JsonArtifact as _;
 use crate::systems::daa::closed_loop::{
     Bernoulli, NoAlerts, Outcome, Perception, Perfect, simulate,
@@ -141,13 +140,12 @@ impl Stage for Simulate {
         write_frames(ctx.out_dir(), set.first, &outcomes)?;
         let risk_cdf = match ctx.optional_input("tables")? {
             Some(dir) => {
-                let (saved, solution) =
-                    load(dir, "tables").context("failed to read input `tables`")?;
-                let tables_hmax = saved.state_cuts.first().and_then(|c| c.last()).copied();
-                let hmax = policy.grid.cuts(0).last().copied();
+                let (solution, tables_hmax) =
+                    load_tables(dir).context("failed to read input `tables`")?;
+                let hmax = policy.hmax();
                 anyhow::ensure!(
                     tables_hmax == hmax,
-                    "input `tables` was solved for hmax {tables_hmax:?}, but input `controller` has hmax {hmax:?}: bind the risk tables of the evaluation controller"
+                    "input `tables` was solved for hmax {tables_hmax}, but input `controller` has hmax {hmax}: bind the risk tables of the evaluation controller"
                 );
                 let risks: Vec<Vec<StepRisk>> = ctx.parallel(|| {
                     outcomes

@@ -187,7 +187,7 @@ impl Stage for Train {
             params: self.clone(),
             data: set.info(),
             with_target: targets.iter().filter(|t| t.is_some()).count(),
-            risk_labels: risk.map(|r| r.latent),
+            risk_labels: risk.filter(|_| self.lambda > 0.0).map(|r| r.latent),
             parameters: model.parameters(),
             losses,
         }

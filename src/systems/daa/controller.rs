@@ -34,6 +34,11 @@ pub struct Policy {
 }
 
 impl Policy {
+    /// The largest |h| of its grid, m.
+    pub fn hmax(&self) -> f64 {
+        self.grid.cuts(0).last().copied().unwrap_or(f64::NAN)
+    }
+
     /// Solves for `hmax` (300 for design, 500 for evaluation).
     pub fn solve(hmax: f64) -> Policy {
         let grid = grid(hmax);

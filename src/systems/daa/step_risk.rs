@@ -53,29 +53,37 @@ pub struct RiskCdf {
     pub flagged_below: Vec<u64>,
 }
 
-fn count_below(below: &mut [u64], v: f64) {
-    for (x, c) in below.iter_mut().enumerate() {
-        #[expect(clippy::cast_precision_loss, reason = "small")]
-        if v < x as f64 {
-            *c += 1;
-        }
+/// How many of `values` lie below each integer x = 0..=CDF_MAX: a value v is below every
+/// x ≥ ⌊v⌋ + 1, so one histogram of ⌊v⌋ + 1 and a running sum give all the counts.
+fn below_counts(values: impl Iterator<Item = f64>) -> Vec<u64> {
+    let mut from = vec![0u64; CDF_MAX + 2];
+    for v in values.filter(|v| !v.is_nan()) {
+        #[expect(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            clippy::cast_precision_loss,
+            reason = "clamped to the histogram's range"
+        )]
+        let k = (v.floor() + 1.0).clamp(0.0, (CDF_MAX + 1) as f64) as usize;
+        from[k] += 1;
     }
+    from.truncate(CDF_MAX + 1);
+    let mut total = 0;
+    for c in &mut from {
+        total += *c;
+        *c = total;
+    }
+    from
 }
 
 impl RiskCdf {
     /// The CDF of `risks`.
     pub fn of(risks: &[StepRisk]) -> RiskCdf {
-        let mut cdf = RiskCdf {
-            values: 0,
-            proxy_below: vec![0; CDF_MAX + 1],
-            flagged_below: vec![0; CDF_MAX + 1],
-        };
-        for r in risks {
-            cdf.values += 1;
-            count_below(&mut cdf.proxy_below, r.proxy);
-            count_below(&mut cdf.flagged_below, r.flagged);
+        RiskCdf {
+            values: risks.len() as u64,
+            proxy_below: below_counts(risks.iter().map(|r| r.proxy)),
+            flagged_below: below_counts(risks.iter().map(|r| r.flagged)),
         }
-        cdf
     }
 
     /// Pools `other` in.
@@ -119,6 +127,16 @@ mod tests {
     use crate::systems::daa::closed_loop::{Bernoulli, Perfect, simulate};
     use crate::systems::daa::encounter::sample_encounters;
     use crate::systems::daa::risk_mdp::DaaRiskMdp;
+
+    #[test]
+    fn counts_below_match_a_direct_count() {
+        let values = [0.0, 0.5, 1.0, 2.999, 149.5, 150.0, 200.0, -0.25];
+        let got = below_counts(values.iter().copied());
+        for (x, &c) in got.iter().enumerate() {
+            let want = values.iter().filter(|&&v| v < x as f64).count() as u64;
+            assert_eq!(c, want, "below {x}");
+        }
+    }
 
     #[test]
     fn the_cdf_is_a_cdf_and_perfect_perception_is_never_riskier_at_a_step() {
