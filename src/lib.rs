@@ -6,14 +6,16 @@
 //! | [`cli`] | argument parsing, printing, progress bars, environment, exit codes | — |
 //! | [`engine`] | pipeline files, sweeps, fingerprints, the store, the scheduler | `pipelines/`, `cache/v1/` |
 //! | [`stages`] | the kinds a pipeline can use: thin adapters over the modules below | — |
-//! | [`learn`] | everything that touches libtorch (through `tch`) | — |
+//! | [`risk`], [`systems`], [`report`] | the numerics of the paper, tables and figures | — |
 //!
-//! Dependencies point one way: `cli → engine + stages`, `stages → engine + learn`; the
-//! engine imports no domain module.
+//! Dependencies point one way: `cli → engine + stages`, `stages → engine + systems`; the
+//! engine imports no domain module. Nothing here links libtorch: the `pipe-torch` crate
+//! (`crates/torch`) holds everything that does (`learn`) and the `pipe-worker` binary that
+//! runs the kinds needing it.
 
+pub mod allocator;
 pub mod cli;
 pub mod engine;
-pub mod learn;
 pub mod report;
 pub mod risk;
 pub mod stages;

@@ -42,6 +42,7 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
     let options = RunOptions {
         jobs: args.jobs.unwrap_or(RunOptions::default().jobs).max(1),
         keep_going: args.keep_going,
+        ..RunOptions::default()
     };
     let summary = execute(&project, options, args.verbose)?;
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");

@@ -1,5 +1,9 @@
 //! One instance: reserve its key → run the stage → commit its outputs. Errors and panics
 //! become an [`Outcome`]; nothing a stage does can leave a partial entry in the store.
+//!
+//! [`Executor`] is the seam between the scheduler and where an instance runs: [`Local`]
+//! runs it on the scheduler's thread ([`execute`]) or hands it to a `pipe-worker` process
+//! ([`WorkerPool`]), which runs the same [`execute`] against the same store.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -10,9 +14,10 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use crate::engine::events::{Event, Observer};
 use crate::engine::fingerprint::{Fingerprint, KeyComponents};
-use crate::engine::pipeline::Instance;
-use crate::engine::stage::{InputArtifact, StageContext};
+use crate::engine::registry::DynStage;
+use crate::engine::stage::{InputArtifact, RunsIn, StageContext};
 use crate::engine::store::{Artifact, Lookup, Manifest, RecordDraft, Reservation, Store};
+use crate::engine::worker::WorkerPool;
 
 /// How executing one instance ended.
 pub(crate) enum Outcome {
@@ -35,7 +40,9 @@ pub(crate) struct InputSource {
 
 /// Everything one execution needs.
 pub(crate) struct Job<'a> {
-    pub(crate) instance: &'a Instance,
+    pub(crate) name: &'a str,
+    pub(crate) axes: &'a BTreeMap<String, serde_json::Value>,
+    pub(crate) stage: &'a dyn DynStage,
     pub(crate) key: KeyComponents,
     pub(crate) fingerprint: Fingerprint,
     pub(crate) inputs: BTreeMap<String, Vec<InputSource>>,
@@ -108,8 +115,35 @@ fn lay_out_inputs(
     Ok(inputs)
 }
 
+/// Runs one instance whose inputs are done, somewhere: the seam the scheduler calls.
+pub(crate) trait Executor: Sync {
+    /// Executes `job` against `store`, reporting to `observer`.
+    fn execute(&self, job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome;
+}
+
+/// This machine: in-process kinds on the calling thread, worker kinds in `pipe-worker`
+/// processes kept for the run (one per concurrently running worker instance).
+pub(crate) struct Local {
+    pub(crate) workers: Option<WorkerPool>,
+}
+
+impl Executor for Local {
+    fn execute(&self, job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
+        match (job.stage.runs_in(), &self.workers) {
+            (RunsIn::Process, _) => execute(job, store, observer),
+            (RunsIn::Worker, Some(pool)) => pool.execute(job, store, observer),
+            (RunsIn::Worker, None) => Outcome::Failed(
+                "this stage needs libtorch, which runs in `pipe-worker`, and this run has no worker \
+                 (it runs against a store other than a local cache folder)"
+                    .to_string(),
+            ),
+        }
+    }
+}
+
+/// Runs `job` in this process: reserve, lay out inputs, run, check, commit.
 pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
-    let name = job.instance.name.as_str();
+    let name = job.name;
     let mut reservation = match store.reserve(&job.fingerprint) {
         Ok(Lookup::Hit(a)) => return Outcome::Cached(*a),
         Ok(Lookup::Miss(r)) => r,
@@ -139,7 +173,7 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
     };
     let mut ctx = StageContext {
         instance: name,
-        axes: &job.instance.axes,
+        axes: job.axes,
         inputs: &inputs,
         out_dir: &out_dir,
         pipeline_dir: job.pipeline_dir,
@@ -147,7 +181,7 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
         log: &mut log,
         progress: &progress,
     };
-    let result = catch_unwind(AssertUnwindSafe(|| job.instance.stage_impl.run(&mut ctx)));
+    let result = catch_unwind(AssertUnwindSafe(|| job.stage.run(&mut ctx)));
     drop(log);
     match result {
         Ok(Ok(())) => {}

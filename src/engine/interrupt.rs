@@ -10,9 +10,9 @@
 use std::collections::BTreeSet;
 use std::io;
 use std::os::unix::process::CommandExt as _;
-use std::process::{Command, ExitStatus};
-use std::sync::Mutex;
+use std::process::{Child, Command, ExitStatus};
 use std::sync::atomic::{AtomicI32, Ordering};
+use std::sync::{Mutex, OnceLock, mpsc};
 use std::time::Duration;
 
 use rustix::process::{Pid, Signal, kill_process_group};
@@ -93,9 +93,31 @@ fn die_with_parent(cmd: &mut Command) {
     }
 }
 
-/// Runs `cmd` to completion as a stage process: in a process group of its own (which a stop
-/// request signals as a whole), dying with `pipe`. Refused once a stop was requested.
-pub fn run_stage_process(cmd: &mut Command) -> io::Result<ExitStatus> {
+type SpawnRequest = (Command, mpsc::Sender<io::Result<Child>>);
+
+/// Forks every child from one thread that lives as long as the process: `PR_SET_PDEATHSIG`
+/// fires when the *thread* that forked a child ends, and a persistent worker outlives the
+/// instance thread that first needed it.
+fn spawner() -> &'static Mutex<mpsc::Sender<SpawnRequest>> {
+    static SPAWNER: OnceLock<Mutex<mpsc::Sender<SpawnRequest>>> = OnceLock::new();
+    SPAWNER.get_or_init(|| {
+        let (tx, rx) = mpsc::channel::<SpawnRequest>();
+        std::thread::Builder::new()
+            .name("pipe-spawner".into())
+            .spawn(move || {
+                for (mut cmd, back) in rx {
+                    let _ = back.send(cmd.spawn());
+                }
+            })
+            .expect("a thread to start child processes from");
+        Mutex::new(tx)
+    })
+}
+
+/// Starts `cmd` as a stage or worker process: in a process group of its own (which a stop
+/// request signals as a whole), dying with `pipe`. Refused once a stop was requested. Call
+/// [`forget_group`] with its pid once it has been waited for.
+pub(crate) fn spawn_in_group(mut cmd: Command) -> io::Result<Child> {
     if requested().is_some() {
         return Err(io::Error::new(
             io::ErrorKind::Interrupted,
@@ -103,8 +125,16 @@ pub fn run_stage_process(cmd: &mut Command) -> io::Result<ExitStatus> {
         ));
     }
     cmd.process_group(0);
-    die_with_parent(cmd);
-    let mut child = cmd.spawn()?;
+    die_with_parent(&mut cmd);
+    let (back, spawned) = mpsc::channel();
+    spawner()
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .send((cmd, back))
+        .map_err(|_| io::Error::other("the spawner thread is gone"))?;
+    let child = spawned
+        .recv()
+        .map_err(|_| io::Error::other("the spawner thread is gone"))??;
     let pgid = i32::try_from(child.id()).unwrap_or(0);
     GROUPS
         .lock()
@@ -116,9 +146,12 @@ pub fn run_stage_process(cmd: &mut Command) -> io::Result<ExitStatus> {
     {
         let _ = kill_process_group(pid, Signal::TERM);
     }
-    let status = child.wait();
-    // Whatever the stage left running in its group (`cmd &`) ends with it: nothing may
-    // write into its outputs once they are being recorded.
+    Ok(child)
+}
+
+/// Kills what is left in the process group of `pid` and stops signalling it.
+pub(crate) fn forget_group(pid: u32) {
+    let pgid = i32::try_from(pid).unwrap_or(0);
     if let Some(pid) = Pid::from_raw(pgid) {
         let _ = kill_process_group(pid, Signal::KILL);
     }
@@ -126,5 +159,14 @@ pub fn run_stage_process(cmd: &mut Command) -> io::Result<ExitStatus> {
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner)
         .remove(&pgid);
+}
+
+/// Runs `cmd` to completion as a stage process ([`spawn_in_group`]).
+pub fn run_stage_process(cmd: Command) -> io::Result<ExitStatus> {
+    let mut child = spawn_in_group(cmd)?;
+    let status = child.wait();
+    // Whatever the stage left running in its group (`cmd &`) ends with it: nothing may
+    // write into its outputs once they are being recorded.
+    forget_group(child.id());
     status
 }

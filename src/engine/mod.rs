@@ -21,6 +21,7 @@ mod scheduler;
 mod stage;
 pub mod store;
 mod summary;
+pub mod worker;
 
 pub use events::{Event, Observer, Silent};
 pub use fingerprint::{Digest, Fingerprint, GatheredKey, InputKey, KeyComponents};
@@ -30,11 +31,11 @@ pub use pipeline::{
 };
 pub use plan::{Plan, PlanEntry, PlanStatus, plan};
 pub use publish::{folder_name, publish};
-pub use registry::{DynStage, KindInfo, ParamsError, StageRegistry};
+pub use registry::{Body, DynStage, KindInfo, ParamsError, StageRegistry};
 pub use run::run;
 pub use scheduler::RunOptions;
 pub use stage::{
-    ContextValue, InputArtifact, InputDecl, ParamIssue, Resources, Stage, StageContext,
+    ContextValue, InputArtifact, InputDecl, ParamIssue, Resources, Run, RunsIn, Stage, StageContext,
 };
 pub use store::{LocalStore, ReadOnly, Store, StoreError};
 pub use summary::{Counts, InstanceResult, RunSummary, Status};

@@ -2,13 +2,15 @@
 //!
 //! The registry is a value passed in, not a global: the binary fills it with
 //! `stages::register_all`, tests with toy kinds. Stage authors only see [`Stage`]; the
-//! engine works with the object-safe [`DynStage`] that a blanket impl provides.
+//! engine works with the object-safe [`DynStage`] the registry wraps them in.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use crate::engine::field_names::field_names;
-use crate::engine::stage::{ContextValue, InputDecl, ParamIssue, Resources, Stage, StageContext};
+use crate::engine::stage::{
+    ContextValue, InputDecl, ParamIssue, Resources, Run, RunsIn, Stage, StageContext,
+};
 
 /// A stage instance as the engine sees it: its params fixed, its kind erased.
 pub trait DynStage: Send + Sync {
@@ -18,25 +20,83 @@ pub trait DynStage: Send + Sync {
     fn resources(&self) -> Resources;
     /// The context values that join its key ([`Stage::key_context`]).
     fn key_context(&self) -> Vec<ContextValue>;
-    /// Runs it.
+    /// Where it runs: here, or in a worker process.
+    fn runs_in(&self) -> RunsIn;
+    /// Runs it in this process (an error for a kind whose run lives in a worker).
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()>;
 }
 
-impl<S: Stage> DynStage for S {
-    fn params_json(&self) -> serde_json::Value {
-        serde_json::to_value(self).expect("params serialize to JSON")
-    }
+/// A kind whose run is its [`Run`] impl.
+struct InProcess<S>(S);
 
-    fn resources(&self) -> Resources {
-        Stage::resources(self)
-    }
+/// A kind declared here whose run lives in `pipe-worker`.
+struct InWorker<S>(S);
 
-    fn key_context(&self) -> Vec<ContextValue> {
-        Stage::key_context(self)
+/// A kind declared by the library and run by a body the worker binary registered.
+struct WithBody<S: Stage> {
+    stage: S,
+    body: Body<S>,
+}
+
+/// The run of a kind declared without one ([`StageRegistry::register_body`]).
+pub type Body<S> = fn(&S, &mut StageContext<'_>) -> anyhow::Result<()>;
+
+fn params_json<S: Stage>(stage: &S) -> serde_json::Value {
+    serde_json::to_value(stage).expect("params serialize to JSON")
+}
+
+macro_rules! declared_parts {
+    ($field:tt) => {
+        fn params_json(&self) -> serde_json::Value {
+            params_json(&self.$field)
+        }
+
+        fn resources(&self) -> Resources {
+            Stage::resources(&self.$field)
+        }
+
+        fn key_context(&self) -> Vec<ContextValue> {
+            Stage::key_context(&self.$field)
+        }
+    };
+}
+
+impl<S: Run> DynStage for InProcess<S> {
+    declared_parts!(0);
+
+    fn runs_in(&self) -> RunsIn {
+        RunsIn::Process
     }
 
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        Stage::run(self, ctx)
+        Run::run(&self.0, ctx)
+    }
+}
+
+impl<S: Stage> DynStage for InWorker<S> {
+    declared_parts!(0);
+
+    fn runs_in(&self) -> RunsIn {
+        RunsIn::Worker
+    }
+
+    fn run(&self, _ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+        anyhow::bail!(
+            "stage kind `{}` needs libtorch and runs in a `pipe-worker` process, not in this one",
+            S::KIND
+        )
+    }
+}
+
+impl<S: Stage> DynStage for WithBody<S> {
+    declared_parts!(stage);
+
+    fn runs_in(&self) -> RunsIn {
+        RunsIn::Process
+    }
+
+    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+        (self.body)(&self.stage, ctx)
     }
 }
 
@@ -71,8 +131,13 @@ pub struct KindInfo {
     pub publish: bool,
     /// Top-level param names.
     pub fields: Vec<&'static str>,
-    build: fn(serde_json::Value) -> Result<Arc<dyn DynStage>, ParamsError>,
+    /// Where its instances run.
+    pub runs_in: RunsIn,
+    build: Builder,
 }
+
+type Builder =
+    Arc<dyn Fn(serde_json::Value) -> Result<Arc<dyn DynStage>, ParamsError> + Send + Sync>;
 
 impl KindInfo {
     /// Builds a stage from params (deserialize, then validate).
@@ -86,7 +151,8 @@ impl KindInfo {
     }
 }
 
-fn build<S: Stage>(params: serde_json::Value) -> Result<Arc<dyn DynStage>, ParamsError> {
+/// Deserializes and validates `S`'s params.
+fn parse<S: Stage>(params: serde_json::Value) -> Result<S, ParamsError> {
     let stage: S = serde_path_to_error::deserialize(params).map_err(|e| ParamsError::Shape {
         path: match e.path().to_string() {
             p if p == "." => String::new(),
@@ -96,7 +162,7 @@ fn build<S: Stage>(params: serde_json::Value) -> Result<Arc<dyn DynStage>, Param
     })?;
     let issues = stage.validate();
     if issues.is_empty() {
-        Ok(Arc::new(stage))
+        Ok(stage)
     } else {
         Err(ParamsError::Values(issues))
     }
@@ -114,11 +180,53 @@ impl StageRegistry {
         Self::default()
     }
 
-    /// Adds kind `S`.
+    /// Adds kind `S`, run in this process.
     ///
     /// # Panics
     /// If a kind of that name is already registered: two kinds must never share a name.
-    pub fn register<S: Stage>(&mut self) {
+    pub fn register<S: Run>(&mut self) {
+        self.insert::<S>(
+            RunsIn::Process,
+            Arc::new(|p| Ok(Arc::new(InProcess(parse::<S>(p)?)))),
+        );
+    }
+
+    /// Adds kind `S`, whose instances run in a `pipe-worker` process (kinds that need
+    /// libtorch): this process plans, keys and schedules them but never runs them.
+    ///
+    /// # Panics
+    /// If a kind of that name is already registered.
+    pub fn register_worker<S: Stage>(&mut self) {
+        self.insert::<S>(
+            RunsIn::Worker,
+            Arc::new(|p| Ok(Arc::new(InWorker(parse::<S>(p)?)))),
+        );
+    }
+
+    /// Gives worker kind `S` its run, in the process that executes it (`pipe-worker`).
+    ///
+    /// # Panics
+    /// If `S` was not registered with [`register_worker`](Self::register_worker): a worker
+    /// runs exactly the kinds the planner declared.
+    pub fn register_body<S: Stage>(&mut self, body: Body<S>) {
+        let known = self.kinds.remove(S::KIND);
+        assert!(
+            known.is_some_and(|k| k.runs_in == RunsIn::Worker),
+            "stage kind `{}` is not a declared worker kind",
+            S::KIND
+        );
+        self.insert::<S>(
+            RunsIn::Process,
+            Arc::new(move |p| {
+                Ok(Arc::new(WithBody {
+                    stage: parse::<S>(p)?,
+                    body,
+                }))
+            }),
+        );
+    }
+
+    fn insert<S: Stage>(&mut self, runs_in: RunsIn, build: Builder) {
         let info = KindInfo {
             kind: S::KIND,
             version: S::VERSION,
@@ -127,7 +235,8 @@ impl StageRegistry {
             any_inputs: S::ANY_INPUTS,
             publish: S::PUBLISH,
             fields: field_names::<S>(),
-            build: build::<S>,
+            runs_in,
+            build,
         };
         let previous = self.kinds.insert(S::KIND, info);
         assert!(

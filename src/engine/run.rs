@@ -5,11 +5,13 @@ use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use crate::engine::events::{Event, Observer};
+use crate::engine::executor::Local;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::publish::{folder_name, publish};
 use crate::engine::scheduler::{RunOptions, execute_pipeline};
 use crate::engine::store::{Journal, JournalEntry, LocalStore, StoreError};
 use crate::engine::summary::RunSummary;
+use crate::engine::worker::WorkerPool;
 
 /// Runs `pipeline`; with `reports`, copies the results of publishing stages to
 /// `reports/<pipeline>/<stage>/` (one folder per instance for a matrixed stage, named by
@@ -22,7 +24,10 @@ pub fn run(
     reports: Option<&Path>,
 ) -> Result<RunSummary, StoreError> {
     let _guard = store.begin_run()?;
-    let executed = execute_pipeline(pipeline, store, observer, options);
+    let executor = Local {
+        workers: Some(WorkerPool::new(options.worker.clone(), store.cache_dir())),
+    };
+    let executed = execute_pipeline(pipeline, &executor, store, observer, options);
     let journal = Journal {
         pipeline: pipeline.file.display().to_string(),
         finished_unix: SystemTime::now()

@@ -12,11 +12,12 @@
 //! `--jobs 1` takes the same path as any other count.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use crate::engine::events::{Event, Observer};
-use crate::engine::executor::{InputSource, Job, Outcome, execute};
+use crate::engine::executor::{Executor, InputSource, Job, Outcome};
 use crate::engine::fingerprint::{Digest, Fingerprint, KeyComponents};
 use crate::engine::instance_key::instance_key;
 use crate::engine::pipeline::Pipeline;
@@ -24,12 +25,15 @@ use crate::engine::store::{Artifact, Check, Store};
 use crate::engine::summary::{InstanceResult, RunSummary, Status};
 
 /// How to run.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct RunOptions {
     /// Thread slots (`--jobs`).
     pub jobs: usize,
     /// Keep starting independent instances after a failure.
     pub keep_going: bool,
+    /// The `pipe-worker` program that runs the kinds needing libtorch
+    /// ([`worker::program`](crate::engine::worker::program) by default).
+    pub worker: PathBuf,
 }
 
 impl Default for RunOptions {
@@ -37,6 +41,7 @@ impl Default for RunOptions {
         RunOptions {
             jobs: std::thread::available_parallelism().map_or(1, usize::from),
             keep_going: false,
+            worker: crate::engine::worker::program(),
         }
     }
 }
@@ -181,6 +186,7 @@ impl Run<'_> {
 /// Runs every instance of `pipeline` that is not cached.
 pub(crate) fn execute_pipeline(
     pipeline: &Pipeline,
+    executor: &dyn Executor,
     store: &dyn Store,
     observer: &dyn Observer,
     options: RunOptions,
@@ -268,8 +274,11 @@ pub(crate) fn execute_pipeline(
                 held.insert(i, (need, res.gpu));
                 running += 1;
                 run.state[i] = State::Running;
+                let inst = &pipeline.instances[i];
                 let job = Job {
-                    instance: &pipeline.instances[i],
+                    name: &inst.name,
+                    axes: &inst.axes,
+                    stage: inst.stage_impl.as_ref(),
                     key: run.keys[i].clone().expect("keyed when ready"),
                     fingerprint: run.fingerprints[i].expect("keyed when ready"),
                     inputs,
@@ -280,7 +289,7 @@ pub(crate) fn execute_pipeline(
                 std::thread::Builder::new()
                     .name(format!("pipe-worker-{i}"))
                     .spawn_scoped(scope, move || {
-                        let outcome = execute(job, store, observer);
+                        let outcome = executor.execute(job, store, observer);
                         let _ = tx.send((i, outcome));
                     })
                     .expect("a worker thread");

@@ -5,6 +5,12 @@
 //! A stage never touches the store, the terminal or another stage's files: it reads the
 //! folders `ctx.input(..)` hands it and writes under `ctx.out_dir()`. The engine publishes
 //! what it wrote only if `run` returns `Ok`.
+//!
+//! [`Stage`] declares a kind (its params, inputs, version); [`Run`] is how it runs inside
+//! the process that planned it. Kinds that need libtorch implement only [`Stage`] here:
+//! their `run` lives in the `pipe-worker` binary, which registers it with
+//! [`StageRegistry::register_body`](crate::engine::StageRegistry::register_body), and the
+//! engine hands their instances to that worker.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -55,9 +61,23 @@ pub trait Stage: Serialize + DeserializeOwned + Send + Sync + 'static {
     fn key_context(&self) -> Vec<ContextValue> {
         Vec::new()
     }
+}
 
+/// How a [`Stage`] runs in this process.
+pub trait Run: Stage {
     /// Reads `ctx.input(..)`, writes under `ctx.out_dir()`.
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()>;
+}
+
+/// Where a kind's instances run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunsIn {
+    /// In the process that schedules them.
+    Process,
+    /// In a `pipe-worker` process (kinds that need libtorch): the scheduling process never
+    /// loads it.
+    Worker,
 }
 
 /// A value of a stage's context that can join its key ([`Stage::key_context`]).

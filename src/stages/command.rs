@@ -31,7 +31,7 @@ use anyhow::{Context as _, bail};
 use serde::{Deserialize, Serialize};
 
 use crate::engine::interrupt::run_stage_process;
-use crate::engine::{ContextValue, ParamIssue, Stage, StageContext};
+use crate::engine::{ContextValue, ParamIssue, Run, Stage, StageContext};
 
 /// Params of `command`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -238,7 +238,9 @@ impl Stage for Command {
         }
         issues
     }
+}
 
+impl Run for Command {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let argv = self.expand(ctx)?;
         ctx.log(&format!("$ {}", argv.join(" ")))?;
@@ -253,8 +255,8 @@ impl Stage for Command {
             .stdin(Stdio::null())
             .stdout(log.try_clone().context("failed to open the stage log")?)
             .stderr(log);
-        let status = run_stage_process(&mut cmd)
-            .with_context(|| format!("failed to start `{}`", argv[0]))?;
+        let status =
+            run_stage_process(cmd).with_context(|| format!("failed to start `{}`", argv[0]))?;
         if !status.success() {
             bail!("`{}` exited with {status}", argv[0]);
         }

@@ -8,7 +8,7 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 /// Writes `value` as pretty JSON to `dir/name`.
-pub(crate) fn write_json(dir: &Path, name: &str, value: &impl Serialize) -> anyhow::Result<()> {
+pub fn write_json(dir: &Path, name: &str, value: &impl Serialize) -> anyhow::Result<()> {
     let path = dir.join(name);
     let text =
         serde_json::to_vec_pretty(value).with_context(|| format!("failed to encode {name}"))?;
@@ -16,7 +16,7 @@ pub(crate) fn write_json(dir: &Path, name: &str, value: &impl Serialize) -> anyh
 }
 
 /// Reads `dir/name` as JSON.
-pub(crate) fn read_json<T: DeserializeOwned>(dir: &Path, name: &str) -> anyhow::Result<T> {
+pub fn read_json<T: DeserializeOwned>(dir: &Path, name: &str) -> anyhow::Result<T> {
     let path = dir.join(name);
     let bytes =
         std::fs::read(&path).with_context(|| format!("failed to read {}", path.display()))?;
@@ -25,7 +25,7 @@ pub(crate) fn read_json<T: DeserializeOwned>(dir: &Path, name: &str) -> anyhow::
 }
 
 /// A stage output that is one JSON file: its name defined once, read and written through it.
-pub(crate) trait JsonArtifact: Serialize + DeserializeOwned {
+pub trait JsonArtifact: Serialize + DeserializeOwned {
     /// The file's name in its stage's output folder.
     const FILE: &'static str;
 

@@ -1,11 +1,12 @@
 //! The kinds a pipeline can use. Each file is one kind: its params struct and a thin
-//! `Stage` impl over the pure modules. [`register_all`] is the one list of kinds.
+//! `Stage` impl over the pure modules. [`register_all`] is the one list of kinds; those it
+//! registers with `register_worker` need libtorch, and `pipe-worker` gives them their run.
 
 pub mod command;
 pub mod daa;
 pub mod demo;
-mod json_file;
-mod params;
+pub mod json_file;
+pub mod params;
 pub mod pendulum;
 
 use crate::engine::StageRegistry;
@@ -14,30 +15,30 @@ use crate::engine::StageRegistry;
 pub fn register_all(registry: &mut StageRegistry) {
     registry.register::<command::Command>();
     registry.register::<demo::samples::Samples>();
-    registry.register::<demo::fit::Fit>();
+    registry.register_worker::<demo::fit::Fit>();
     registry.register::<demo::summary::Summary>();
     registry.register::<pendulum::risk_solve::RiskSolve>();
     registry.register::<pendulum::risk_maps::RiskMaps>();
     registry.register::<pendulum::dataset::Dataset>();
     registry.register::<pendulum::dataset::RiskDataset>();
     registry.register::<pendulum::risk_function::RiskFunction>();
-    registry.register::<pendulum::risk_function::RiskSurrogate>();
-    registry.register::<pendulum::train::Train>();
-    registry.register::<pendulum::evaluate::Evaluate>();
+    registry.register_worker::<pendulum::risk_function::RiskSurrogate>();
+    registry.register_worker::<pendulum::train::Train>();
+    registry.register_worker::<pendulum::evaluate::Evaluate>();
     registry.register::<pendulum::report::Report>();
     registry.register::<daa::controller::Controller>();
     registry.register::<daa::risk_solve::RiskSolve>();
     registry.register::<daa::detection_map::DetectionMap>();
     registry.register::<daa::risk_weights::RiskWeights>();
     registry.register::<daa::encounters::Encounters>();
-    registry.register::<daa::simulate::Simulate>();
+    registry.register_worker::<daa::simulate::Simulate>();
     registry.register::<daa::world::WorldStage>();
     registry.register::<daa::dataset::Dataset>();
     registry.register::<daa::risk_labels::RiskLabels>();
-    registry.register::<daa::error_model::ErrorModelFit>();
-    registry.register::<daa::train::Train>();
-    registry.register::<daa::precision_recall::PrecisionRecall>();
-    registry.register::<daa::report::Report>();
+    registry.register_worker::<daa::error_model::ErrorModelFit>();
+    registry.register_worker::<daa::train::Train>();
+    registry.register_worker::<daa::precision_recall::PrecisionRecall>();
+    registry.register_worker::<daa::report::Report>();
 }
 
 /// A registry with every kind.

@@ -16,7 +16,8 @@ mod clock;
 use clock::cpu_seconds;
 
 use pipe::engine::{
-    InputDecl, LocalStore, RunOptions, Silent, Stage, StageContext, StageRegistry, load, plan, run,
+    InputDecl, LocalStore, Run, RunOptions, Silent, Stage, StageContext, StageRegistry, load, plan,
+    run,
 };
 use serde::{Deserialize, Serialize};
 
@@ -32,6 +33,9 @@ impl Stage for Touch {
     const KIND: &'static str = "bench.touch";
     const VERSION: u32 = 1;
     const DOC: &'static str = "writes i*j";
+}
+
+impl Run for Touch {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         std::fs::write(ctx.out_dir().join("v"), (self.i * self.j).to_string())?;
         Ok(())
@@ -48,6 +52,9 @@ impl Stage for Copy {
     const VERSION: u32 = 1;
     const DOC: &'static str = "copies v";
     const INPUTS: &'static [InputDecl] = &[InputDecl::one("x", "a touch")];
+}
+
+impl Run for Copy {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         std::fs::copy(ctx.input("x")?.join("v"), ctx.out_dir().join("v"))?;
         Ok(())
@@ -94,12 +101,13 @@ fn main() {
     let options = RunOptions {
         jobs: 2,
         keep_going: false,
+        ..RunOptions::default()
     };
     let p = timed("load (parse+validate+expand)", total, || {
         load(&file, &registry, &[]).expect("valid")
     });
     let first = timed("first run (executes all)", total, || {
-        run(&p, &store, &Silent, options, None).expect("runs")
+        run(&p, &store, &Silent, options.clone(), None).expect("runs")
     });
     // Instances of `b` whose inputs hold the same bytes share one key: computed once.
     assert_eq!(first.counts.ran + first.counts.cached, total);
@@ -110,7 +118,7 @@ fn main() {
     assert_eq!(planned.count(pipe::engine::PlanStatus::Cached), total);
     let again = timed("cached rerun (load + run)", total, || {
         let p = load(&file, &registry, &[]).expect("valid");
-        run(&p, &store, &Silent, options, None).expect("runs")
+        run(&p, &store, &Silent, options.clone(), None).expect("runs")
     });
     assert_eq!(again.counts.cached, total);
 }

@@ -54,3 +54,49 @@ fn the_engine_knows_no_domain_and_the_numerics_no_engine() {
         &["crate::engine", "crate::stages", "tch::", "polars"],
     );
 }
+
+/// The shared libraries an ELF file asks the loader for (`DT_NEEDED`), read with `readelf`.
+fn needed(binary: &std::path::Path) -> Vec<String> {
+    let out = std::process::Command::new("readelf")
+        .arg("--dynamic")
+        .arg(binary)
+        .output()
+        .expect("readelf (binutils) runs");
+    assert!(
+        out.status.success(),
+        "readelf failed on {}",
+        binary.display()
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| l.contains("(NEEDED)"))
+        .filter_map(|l| Some(l.split('[').nth(1)?.trim_end_matches(']').to_string()))
+        .collect()
+}
+
+#[test]
+fn the_cli_binary_does_not_link_libtorch_and_the_worker_does() {
+    let pipe = crate::support::pipe_bin();
+    let libs = needed(&pipe);
+    assert!(libs.iter().any(|l| l.starts_with("libc.so")), "{libs:?}");
+    for l in &libs {
+        assert!(
+            !l.contains("torch") && !l.contains("c10") && !l.contains("stdc++"),
+            "{} links {l}: only pipe-worker may load libtorch ({libs:?})",
+            pipe.display()
+        );
+    }
+    // The worker is the other half of the same contract: it is the one that links it.
+    let worker = pipe.with_file_name("pipe-worker");
+    let libs = needed(&worker);
+    assert!(
+        libs.iter().any(|l| l.starts_with("libtorch_cpu")),
+        "{} does not link libtorch: {libs:?}",
+        worker.display()
+    );
+}
+
+#[test]
+fn nothing_in_the_pipe_crate_names_tch() {
+    forbid("", &["tch::", "use tch", "torch_sys"]);
+}

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use pipe::engine::{
-    InputDecl, LocalStore, RunOptions, Silent, Stage, StageContext, StageRegistry, load, run,
+    InputDecl, LocalStore, Run, RunOptions, Silent, Stage, StageContext, StageRegistry, load, run,
 };
 use serde::{Deserialize, Serialize};
 
@@ -40,6 +40,9 @@ impl Stage for Wait {
     const KIND: &'static str = "t.wait";
     const VERSION: u32 = 1;
     const DOC: &'static str = "waits in a pool";
+}
+
+impl Run for Wait {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         enter();
         let ms = self.ms;
@@ -64,6 +67,9 @@ impl Stage for Sleep {
     const VERSION: u32 = 1;
     const DOC: &'static str = "sleeps";
     const INPUTS: &'static [InputDecl] = &[InputDecl::one("after", "anything").optional()];
+}
+
+impl Run for Sleep {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         enter();
         std::thread::sleep(Duration::from_millis(self.ms));
@@ -96,6 +102,7 @@ fn an_instance_waiting_on_its_own_pool_never_runs_another_inside_it() {
         RunOptions {
             jobs: 2,
             keep_going: false,
+            ..RunOptions::default()
         },
         None,
     )

@@ -114,6 +114,11 @@ impl LocalStore {
         &self.root
     }
 
+    /// The folder it was opened at (`cache`), which [`open`](Self::open) takes.
+    pub fn cache_dir(&self) -> &Path {
+        self.root.parent().unwrap_or(&self.root)
+    }
+
     pub(crate) fn record_path(&self, key: &Fingerprint) -> PathBuf {
         self.root.join("ac").join(key.to_hex())
     }

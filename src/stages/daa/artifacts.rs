@@ -15,11 +15,11 @@ use crate::systems::daa::risk_labels::Latent;
 use crate::systems::daa::step_risk::RiskCdf;
 
 /// The trained detector's weights, beside `training.json`.
-pub(crate) const MODEL_FILE: &str = "model.safetensors";
+pub const MODEL_FILE: &str = "model.safetensors";
 
 /// How a data set was drawn.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub(crate) struct DataInfo {
+pub struct DataInfo {
     pub(crate) sampler: Sampler,
     pub(crate) size: usize,
     pub(crate) seed: u64,
@@ -27,17 +27,17 @@ pub(crate) struct DataInfo {
 
 /// `training.json` of `daa.train`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub(crate) struct ModelInfo {
-    pub(crate) params: Train,
-    pub(crate) data: DataInfo,
+pub struct ModelInfo {
+    pub params: Train,
+    pub data: DataInfo,
     /// Images whose intruder centre is on the output grid (the rest teach "nothing here").
-    pub(crate) with_target: usize,
+    pub with_target: usize,
     /// How the risk labels of the risk loss were made (none: not bound).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub(crate) risk_labels: Option<Latent>,
-    pub(crate) parameters: i64,
+    pub risk_labels: Option<Latent>,
+    pub parameters: i64,
     /// Mean loss of each epoch.
-    pub(crate) losses: Vec<f64>,
+    pub losses: Vec<f64>,
 }
 
 impl JsonArtifact for ModelInfo {
@@ -93,7 +93,7 @@ impl Design {
 
 /// A model as its consumers cite it.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub(crate) struct ModelRef {
+pub struct ModelRef {
     pub(crate) instance: String,
     pub(crate) fingerprint: String,
     pub(crate) info: ModelInfo,
@@ -101,7 +101,7 @@ pub(crate) struct ModelRef {
 
 impl ModelRef {
     /// The model bound as `a`.
-    pub(crate) fn of(a: &InputArtifact) -> anyhow::Result<ModelRef> {
+    pub fn of(a: &InputArtifact) -> anyhow::Result<ModelRef> {
         Ok(ModelRef {
             instance: a.instance.clone(),
             fingerprint: a.fingerprint.clone(),

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{ParamIssue, Stage, StageContext};
+use crate::engine::{ParamIssue, Run, Stage, StageContext};
 use crate::report::heatmap::{Heatmap, write_heatmap};
 use crate::report::table::write_table;
 use crate::risk::grid::linspace;
@@ -29,7 +29,9 @@ impl Stage for Controller {
     fn validate(&self) -> Vec<ParamIssue> {
         params::positive("hmax", self.hmax).into_iter().collect()
     }
+}
 
+impl Run for Controller {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let policy = ctx.parallel(|| Policy::solve(self.hmax))?;
         save_policy(ctx.out_dir(), self.hmax, &policy)?;

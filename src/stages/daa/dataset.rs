@@ -14,7 +14,7 @@ use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
+use crate::engine::{InputDecl, ParamIssue, Run, Stage, StageContext};
 use crate::report::image::{GrayPanel, outline_box, write_gray};
 use crate::report::table::write_table;
 use crate::risk::weight::WeightRule;
@@ -43,7 +43,7 @@ pub enum Sampler {
 
 impl Sampler {
     /// Its name in a pipeline file.
-    pub(crate) fn name(self) -> &'static str {
+    pub fn name(self) -> &'static str {
         match self {
             Sampler::Fov => "fov",
             Sampler::State => "state",
@@ -79,14 +79,14 @@ fn eight() -> usize {
 
 /// One image: where the aircraft are and how the intruder is shaded.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub(crate) struct Image {
-    pub(crate) geometry: Geometry,
+pub struct Image {
+    pub geometry: Geometry,
     pub(crate) shades: [f64; 3],
 }
 
 impl Image {
     /// What the camera sees.
-    pub(crate) fn view(&self) -> View {
+    pub fn view(&self) -> View {
         let g = &self.geometry;
         View {
             own: Vector3::new(g.e0, g.n0, g.u0),
@@ -100,7 +100,7 @@ impl Image {
     }
 
     /// The §4.5 label at full resolution.
-    pub(crate) fn label(&self) -> Projection {
+    pub fn label(&self) -> Projection {
         let g = &self.geometry;
         camera::project(
             Vector3::new(g.e0, g.n0, g.u0),
@@ -112,10 +112,10 @@ impl Image {
 
 /// The artifact.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub(crate) struct ImageSet {
-    pub(crate) sampler: Sampler,
+pub struct ImageSet {
+    pub sampler: Sampler,
     pub(crate) seed: u64,
-    pub(crate) images: Vec<Image>,
+    pub images: Vec<Image>,
     /// Proposals the risk sampler drew to accept the images.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(crate) proposals: Option<usize>,
@@ -127,7 +127,7 @@ impl crate::stages::json_file::JsonArtifact for ImageSet {
 
 impl ImageSet {
     /// How it was drawn.
-    pub(crate) fn info(&self) -> DataInfo {
+    pub fn info(&self) -> DataInfo {
         DataInfo {
             sampler: self.sampler,
             size: self.images.len(),
@@ -226,7 +226,9 @@ impl Stage for Dataset {
         }
         out
     }
+}
 
+impl Run for Dataset {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let world = WorldStage::build(ctx.input("world")?)?;
         let (images, proposals) = if self.sampler == Sampler::Risk {

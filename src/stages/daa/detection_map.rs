@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{ParamIssue, Stage, StageContext};
+use crate::engine::{ParamIssue, Run, Stage, StageContext};
 use crate::report::heatmap::{Heatmap, write_heatmap};
 use crate::report::table::write_table;
 use crate::risk::grid::linspace;
@@ -32,7 +32,9 @@ impl Stage for DetectionMap {
             params::at_least("resolution", self.resolution, 2),
         ])
     }
+}
 
+impl Run for DetectionMap {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let taus = linspace(0.0, 40.0, self.resolution);
         let hs = linspace(-self.hmax, self.hmax, self.resolution);

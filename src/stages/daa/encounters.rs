@@ -12,7 +12,7 @@ use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{ParamIssue, Stage, StageContext};
+use crate::engine::{ParamIssue, Run, Stage, StageContext};
 use crate::report::table::write_table;
 use crate::stages::json_file::{read_json, write_json};
 use crate::stages::params;
@@ -63,7 +63,9 @@ impl Stage for Encounters {
     fn validate(&self) -> Vec<ParamIssue> {
         params::issues([params::at_least("count", self.count, 1)])
     }
+}
 
+impl Run for Encounters {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(self.block);

@@ -7,27 +7,15 @@
 //! weights, which `daa.risk_solve` takes as its optional input `error_model`),
 //! `detections.{csv,parquet}` and `p_detect.{png,svg}`: the refit beside the authors' model.
 
-use rand::SeedableRng as _;
-use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
-use crate::learn::detector::{Detector, STRIDE};
-use crate::learn::error_model_fit::{ErrorFitOptions, fit_error_model};
-use crate::learn::threads::use_threads;
+use crate::engine::{InputDecl, ParamIssue, Stage};
 use crate::report::lines::{LineFigure, Series, write_lines};
-use crate::report::table::write_table;
 use crate::risk::grid::linspace;
-use crate::stages::daa::artifacts::{DataInfo, MODEL_FILE, ModelRef};
-use crate::stages::daa::dataset::{ImageSet, Sampler};
-use crate::stages::daa::world::WorldStage;
+use crate::stages::daa::artifacts::{DataInfo, ModelRef};
 use crate::stages::json_file::JsonArtifact;
 use crate::stages::params;
-use crate::systems::daa::detection::ErrorModel;
-use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, decode};
-use crate::systems::daa::geometry::h_tau;
-use crate::systems::daa::render::{render, with_noise};
+use crate::systems::daa::detection::{ErrorModel, FIT_BATCH, FIT_EPOCHS, FIT_LR};
 
 /// Params of `daa.error_model`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -51,26 +39,26 @@ fn one() -> u64 {
     1
 }
 fn epochs() -> usize {
-    ErrorFitOptions::default().epochs
+    FIT_EPOCHS
 }
 fn batch() -> usize {
-    ErrorFitOptions::default().batch_size
+    FIT_BATCH
 }
 fn lr() -> f64 {
-    ErrorFitOptions::default().lr
+    FIT_LR
 }
 
 /// `error_model.json`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub(crate) struct FittedErrorModel {
-    pub(crate) model: ErrorModel,
-    pub(crate) detector: ModelRef,
-    pub(crate) data: DataInfo,
+pub struct FittedErrorModel {
+    pub model: ErrorModel,
+    pub detector: ModelRef,
+    pub data: DataInfo,
     /// Rows fitted (finite τ).
-    pub(crate) rows: usize,
+    pub rows: usize,
     /// Fraction of them detected.
-    pub(crate) detected: f64,
-    pub(crate) losses: Vec<f64>,
+    pub detected: f64,
+    pub losses: Vec<f64>,
 }
 
 impl JsonArtifact for FittedErrorModel {
@@ -81,7 +69,7 @@ impl JsonArtifact for FittedErrorModel {
 pub(crate) const FIGURE_H: [f64; 4] = [0.0, 50.0, 100.0, 200.0];
 
 /// The refit and the authors' p_detect against τ at each of [`FIGURE_H`].
-pub(crate) fn write_comparison(dir: &std::path::Path, fitted: &ErrorModel) -> anyhow::Result<()> {
+pub fn write_comparison(dir: &std::path::Path, fitted: &ErrorModel) -> anyhow::Result<()> {
     let taus = linspace(0.0, 40.0, 81);
     let authors = ErrorModel::authors();
     let mut names = Vec::new();
@@ -136,88 +124,5 @@ impl Stage for ErrorModelFit {
             params::at_least("batch_size", self.batch_size, 1),
             params::positive("lr", self.lr),
         ])
-    }
-
-    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let world = WorldStage::build(ctx.input("world")?)?;
-        let set = ImageSet::read(ctx.input("data")?)?;
-        anyhow::ensure!(
-            set.sampler == Sampler::State,
-            "input `data` was drawn by sampler `{}`; the error model is fitted on state-uniform images (sampler `state`, §4.3), which put intruders out of view too",
-            set.sampler.name()
-        );
-        let bound = ctx.input_artifact("model")?;
-        let detector_ref = ModelRef::of(bound)?;
-        let detector = Detector::load(&bound.dir.join(MODEL_FILE), tch::Device::Cpu)?;
-        let p = &world.params;
-        let seed = self.seed;
-        let frames: Vec<Vec<f32>> = ctx.parallel(|| {
-            set.images
-                .par_iter()
-                .enumerate()
-                .map(|(i, im)| with_noise(&render(&world, &im.view()), p.sigma, seed, i as u64))
-                .collect()
-        })?;
-        use_threads(ctx.threads());
-        let maps = detector.output_maps(&frames, p.height as i64, p.width as i64)?;
-        let grid = OutputGrid::of_frame(p.width, p.height, STRIDE as usize);
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut rows = Vec::new();
-        let mut labels = Vec::new();
-        for (im, map) in set.images.iter().zip(&maps) {
-            let (h, tau) = h_tau(&im.geometry, &mut rng);
-            if tau.is_finite() {
-                rows.push([h.abs(), tau]);
-                labels.push(!decode(map, &grid, CONFIDENCE).is_empty());
-            }
-        }
-        let fit = fit_error_model(
-            &rows,
-            &labels,
-            &ErrorFitOptions {
-                epochs: self.epochs,
-                batch_size: self.batch_size,
-                lr: self.lr,
-                seed,
-            },
-        )?;
-        let authors = ErrorModel::authors();
-        write_table(
-            ctx.out_dir(),
-            "detections",
-            vec![
-                ("abs_h", rows.iter().map(|r| r[0]).collect()),
-                ("tau", rows.iter().map(|r| r[1]).collect()),
-                (
-                    "detected",
-                    labels.iter().map(|&d| f64::from(u8::from(d))).collect(),
-                ),
-                (
-                    "p_refit",
-                    rows.iter().map(|r| fit.model.p(r[0], r[1])).collect(),
-                ),
-                (
-                    "p_authors",
-                    rows.iter().map(|r| authors.p(r[0], r[1])).collect(),
-                ),
-            ],
-        )?;
-        write_comparison(ctx.out_dir(), &fit.model)?;
-        let detected = labels.iter().filter(|&&d| d).count() as f64 / labels.len().max(1) as f64;
-        ctx.log(&format!(
-            "{} rows, {:.1} % detected; final MSE {:.4}",
-            rows.len(),
-            100.0 * detected,
-            fit.losses.last().copied().unwrap_or(f64::NAN)
-        ))?;
-        FittedErrorModel {
-            model: fit.model,
-            detector: detector_ref,
-            data: set.info(),
-            rows: rows.len(),
-            detected,
-            losses: fit.losses,
-        }
-        .write(ctx.out_dir())
     }
 }

@@ -4,16 +4,20 @@
 //! `simulate.rs` (`daa.simulate`), `world.rs` (`daa.world`), `dataset.rs` (`daa.dataset`), `train.rs` (`daa.train`),
 //! `risk_labels.rs` (`daa.risk_labels`), `error_model.rs` (`daa.error_model`),
 //! `precision_recall.rs` (`daa.precision_recall`), `report.rs` (`daa.report`, its text in
-//! `report_document.rs`); `artifacts.rs` holds the files they hand each other and
-//! `design_risk.rs` the design tables the risk-driven stages share.
+//! `report_document.rs`); `artifacts.rs` holds the files they hand each other,
+//! `design_risk.rs` the design tables the risk-driven stages share and `inference.rs` the
+//! detector's forward pass as the stages that run it see it. The kinds that need libtorch
+//! (`daa.train`, `daa.error_model`, `daa.precision_recall`, `daa.simulate`, `daa.report`)
+//! are declared here and run by `pipe-worker`.
 
-pub(crate) mod artifacts;
+pub mod artifacts;
 pub mod controller;
 pub mod dataset;
 mod design_risk;
 pub mod detection_map;
 pub mod encounters;
 pub mod error_model;
+pub mod inference;
 pub mod model_perception;
 pub mod precision_recall;
 pub mod report;

@@ -10,10 +10,10 @@ use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::learn::detector::{Detector, STRIDE};
+use crate::stages::daa::inference::OutputMaps;
 use crate::systems::daa::camera;
 use crate::systems::daa::closed_loop::{Frame, Perception};
-use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, accepted, decode};
+use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, STRIDE, accepted, decode};
 use crate::systems::daa::encounter::{Aircraft, STEPS};
 use crate::systems::daa::render::{Intruder, View, render, with_noise};
 use crate::systems::daa::world::World;
@@ -23,7 +23,7 @@ pub struct ModelPerception<'a> {
     /// The world it looks at.
     pub world: &'a World,
     /// The detector.
-    pub model: &'a Detector,
+    pub model: &'a dyn OutputMaps,
     /// Seeds the per-encounter shades and the per-frame sensor noise.
     pub seed: u64,
     /// Rendering runs on this pool (the stage's reservation).

@@ -11,15 +11,14 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, Stage, StageContext};
-use crate::learn::detector::{Detector, STRIDE};
-use crate::learn::threads::use_threads;
 use crate::report::table::write_table;
 use crate::stages::daa::artifacts::{MODEL_FILE, ModelRef, Scores};
 use crate::stages::daa::dataset::ImageSet;
-use crate::stages::daa::train::{Where, device};
+use crate::stages::daa::inference::Models;
+use crate::stages::daa::train::Where;
 use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::JsonArtifact as _;
-use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, accepted, decode};
+use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, STRIDE, accepted, decode};
 use crate::systems::daa::render::{render, with_noise};
 
 /// Params of `daa.precision_recall`.
@@ -47,13 +46,19 @@ impl Stage for PrecisionRecall {
         InputDecl::one("model", "a `daa.train` result"),
         InputDecl::one("data", "the validation `daa.dataset`"),
     ];
+}
 
-    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let device = device(self.device)?;
+impl PrecisionRecall {
+    /// Runs it with the detector `models` loads (`pipe-worker` gives libtorch's).
+    pub fn run_with(&self, ctx: &mut StageContext<'_>, models: &dyn Models) -> anyhow::Result<()> {
         let world = WorldStage::build(ctx.input("world")?)?;
         let set = ImageSet::read(ctx.input("data")?)?;
         let model_input = ctx.input_artifact("model")?;
-        let model = Detector::load(&model_input.dir.join(MODEL_FILE), device)?;
+        let model = models.load(
+            &model_input.dir.join(MODEL_FILE),
+            self.device,
+            ctx.threads(),
+        )?;
         let (w, h) = (world.params.width, world.params.height);
         let sigma = world.params.sigma;
         let frames: Vec<Vec<f32>> = ctx.parallel(|| {
@@ -70,7 +75,6 @@ impl Stage for PrecisionRecall {
                 })
                 .collect()
         })?;
-        use_threads(ctx.threads());
         let grid = OutputGrid::of_frame(w, h, STRIDE as usize);
         let (hi, wi) = (
             i64::try_from(h).context("height")?,

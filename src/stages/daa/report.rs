@@ -14,8 +14,6 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
-use crate::learn::detector::{Detector, STRIDE};
-use crate::learn::threads::use_threads;
 use crate::report::bars::Bar;
 use crate::report::bars::{BarFigure, BarPanel, write_bars};
 use crate::report::image::{GrayPanel, outline_box, write_gray};
@@ -27,13 +25,15 @@ use crate::stages::daa::artifacts::{
 };
 use crate::stages::daa::dataset::{ImageSet, box_corners};
 use crate::stages::daa::error_model::{FittedErrorModel, write_comparison};
+use crate::stages::daa::inference::Models;
 use crate::stages::daa::report_document::{Contents, document};
 use crate::stages::daa::simulate::{RANGE_BIN, Reference};
+use crate::stages::daa::train::Where;
 use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
 use crate::systems::daa::detection_stats::{DetectionStats, RangeBin};
-use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, decode};
+use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, STRIDE, decode};
 use crate::systems::daa::render::{render, with_noise};
 use crate::systems::daa::step_risk::{CDF_MAX, RiskCdf};
 
@@ -165,8 +165,11 @@ impl Stage for Report {
         }
         out
     }
+}
 
-    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+impl Report {
+    /// Builds it with the detector `models` loads (`pipe-worker` gives libtorch's).
+    pub fn run_with(&self, ctx: &mut StageContext<'_>, models: &dyn Models) -> anyhow::Result<()> {
         let trials = read_trials(ctx)?;
         let references = read_references(ctx)?;
         anyhow::ensure!(
@@ -203,7 +206,7 @@ impl Stage for Report {
                 .map(|r| &r.summary.detection),
         )?;
         write_detection_range(&out, &designs, bernoulli.as_ref())?;
-        let examples = self.write_examples(ctx)?;
+        let examples = self.write_examples(ctx, models)?;
         let doc = document(&Contents {
             trials: &trials,
             designs: &designs,
@@ -685,7 +688,11 @@ impl Report {
     /// `examples.png` from the bound validation set: frames with sensor noise as the
     /// scores saw them, true boxes white, the bound model's boxes black. Returns the
     /// description of what was drawn, or `None` when no examples were bound.
-    fn write_examples(&self, ctx: &StageContext<'_>) -> anyhow::Result<Option<String>> {
+    fn write_examples(
+        &self,
+        ctx: &StageContext<'_>,
+        models: &dyn Models,
+    ) -> anyhow::Result<Option<String>> {
         let (Some(world), Some(data)) = (
             ctx.optional_input("world")?,
             ctx.optional_input("examples")?,
@@ -714,8 +721,7 @@ impl Report {
         };
         let boxes = match model {
             Some(m) => {
-                use_threads(ctx.threads());
-                let model = Detector::load(&m.dir.join(MODEL_FILE), tch::Device::Cpu)?;
+                let model = models.load(&m.dir.join(MODEL_FILE), Where::Cpu, ctx.threads())?;
                 let grid = OutputGrid::of_frame(p.width, p.height, STRIDE as usize);
                 let maps = model.output_maps(&frames, p.height as i64, p.width as i64)?;
                 Some(

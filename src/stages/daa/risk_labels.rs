@@ -7,7 +7,7 @@ use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
+use crate::engine::{InputDecl, ParamIssue, Run, Stage, StageContext};
 use crate::report::table::write_table;
 use crate::stages::daa::artifacts::DataInfo;
 use crate::stages::daa::dataset::ImageSet;
@@ -37,12 +37,12 @@ fn one() -> u64 {
 
 /// `risk_labels.json`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub(crate) struct RiskLabelSet {
-    pub(crate) data: DataInfo,
-    pub(crate) latent: Latent,
+pub struct RiskLabelSet {
+    pub data: DataInfo,
+    pub latent: Latent,
     pub(crate) hmax: f64,
     pub(crate) seed: u64,
-    pub(crate) labels: Vec<RiskLabel>,
+    pub labels: Vec<RiskLabel>,
 }
 
 impl JsonArtifact for RiskLabelSet {
@@ -52,7 +52,7 @@ impl JsonArtifact for RiskLabelSet {
 impl RiskLabelSet {
     /// The (detected, missed) pairs as the detector's loss takes them.
     #[expect(clippy::cast_possible_truncation, reason = "the loss runs in f32")]
-    pub(crate) fn pairs(&self) -> Vec<[f32; 2]> {
+    pub fn pairs(&self) -> Vec<[f32; 2]> {
         self.labels
             .iter()
             .map(|l| [l.detected as f32, l.missed as f32])
@@ -75,7 +75,9 @@ impl Stage for RiskLabels {
     fn validate(&self) -> Vec<ParamIssue> {
         params::issues([params::positive("hmax", self.hmax)])
     }
+}
 
+impl Run for RiskLabels {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let risk = DesignRisk::load(ctx, self.hmax)?;
         let set = ImageSet::read(ctx.input("data")?)?;

@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, Stage, StageContext};
+use crate::engine::{InputDecl, Run, Stage, StageContext};
 use crate::report::table::write_table;
 use crate::risk::atoms::CostAtoms;
 use crate::risk::cvar::expectation;
@@ -35,7 +35,9 @@ impl Stage for RiskSolve {
         )
         .optional(),
     ];
+}
 
+impl Run for RiskSolve {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let policy = load_policy(ctx.input("controller")?)?;
         let errors = match ctx.optional_input("error_model")? {

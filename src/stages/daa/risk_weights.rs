@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
+use crate::engine::{InputDecl, ParamIssue, Run, Stage, StageContext};
 use crate::report::heatmap::{Heatmap, write_heatmap};
 use crate::report::table::write_table;
 use crate::risk::grid::linspace;
@@ -58,7 +58,9 @@ impl Stage for RiskWeights {
             params::at_least("episodes", self.episodes, 1),
         ])
     }
+}
 
+impl Run for RiskWeights {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let policy = load_policy(ctx.input("controller")?)?;
         let (_, solution) = load(ctx.input("tables")?, "tables")?;

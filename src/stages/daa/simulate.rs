@@ -13,12 +13,12 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, Stage, StageContext};
-use crate::learn::detector::Detector;
-use crate::learn::threads::use_threads;
 use crate::report::table::write_table;
 use crate::stages::daa::artifacts::{Looker, LoopSummary, MODEL_FILE, ModelRef};
 use crate::stages::daa::encounters::EncounterSet;
+use crate::stages::daa::inference::Models;
 use crate::stages::daa::model_perception::ModelPerception;
+use crate::stages::daa::train::Where;
 use crate::stages::daa::world::WorldStage;
 use crate::stages::daa::{load_policy, load_tables};
 use crate::stages::json_file::JsonArtifact as _;
@@ -81,8 +81,11 @@ impl Stage for Simulate {
         )
         .optional(),
     ];
+}
 
-    fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+impl Simulate {
+    /// Runs it with the detector `models` loads (`pipe-worker` gives libtorch's).
+    pub fn run_with(&self, ctx: &mut StageContext<'_>, models: &dyn Models) -> anyhow::Result<()> {
         let set = EncounterSet::read(ctx.input("encounters")?)?;
         let policy =
             load_policy(ctx.input("controller")?).context("failed to read the controller")?;
@@ -99,12 +102,11 @@ impl Stage for Simulate {
                     .optional_input("world")?
                     .context("input `world` must be bound with `model`")?;
                 let world = WorldStage::build(world_dir)?;
-                let model = Detector::load(&m.dir.join(MODEL_FILE), tch::Device::Cpu)?;
-                use_threads(ctx.threads());
+                let model = models.load(&m.dir.join(MODEL_FILE), Where::Cpu, ctx.threads())?;
                 let pool = ctx.pool()?;
                 let mut perception = ModelPerception {
                     world: &world,
-                    model: &model,
+                    model: model.as_ref(),
                     seed: self.detect_seed,
                     pool: &pool,
                 };

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{ParamIssue, Stage, StageContext};
+use crate::engine::{ParamIssue, Run, Stage, StageContext};
 use crate::stages::json_file::{read_json, write_json};
 use crate::systems::daa::world::{World, WorldParams};
 
@@ -25,7 +25,7 @@ const FILE: &str = "world.json";
 
 impl WorldStage {
     /// Reads what a `daa.world` stage wrote and builds its textures.
-    pub(crate) fn build(dir: &Path) -> anyhow::Result<World> {
+    pub fn build(dir: &Path) -> anyhow::Result<World> {
         let w: WorldStage = read_json(dir, FILE)?;
         Ok(World::new(&w.params, w.seed))
     }
@@ -43,7 +43,9 @@ impl Stage for WorldStage {
             .map(|(name, why)| ParamIssue::new(format!("params.{name}"), why))
             .collect()
     }
+}
 
+impl Run for WorldStage {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         write_json(ctx.out_dir(), FILE, self)
     }

@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{ParamIssue, Stage, StageContext};
+use crate::engine::{ParamIssue, Run, Stage, StageContext};
 use crate::stages::params;
 
 /// Params of `demo.samples`.
@@ -36,7 +36,9 @@ impl Stage for Samples {
             params::non_negative("noise", self.noise),
         ])
     }
+}
 
+impl Run for Samples {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let noise = Normal::new(0.0, self.noise).context("invalid noise")?;

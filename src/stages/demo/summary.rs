@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, Stage, StageContext};
+use crate::engine::{InputDecl, Run, Stage, StageContext};
 
 /// Params of `demo.summary` (none).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -20,7 +20,9 @@ impl Stage for Summary {
     const DOC: &'static str = "tabulates every gathered demo.fit (summary.csv, summary.md)";
     const INPUTS: &'static [InputDecl] = &[InputDecl::many("fits", "every `demo.fit` instance")];
     const PUBLISH: bool = true;
+}
 
+impl Run for Summary {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let fits = ctx.inputs("fits")?;
         let axes: BTreeSet<&String> = fits.iter().flat_map(|f| f.axes.keys()).collect();

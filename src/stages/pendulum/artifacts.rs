@@ -5,12 +5,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::learn::perception::EpochLoss;
 use crate::risk::weight::WeightRule;
+use crate::systems::pendulum::epoch_loss::EpochLoss;
 
 /// `dataset.json`: how a training set was drawn.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub(crate) struct DataInfo {
+pub struct DataInfo {
     /// Uniform, or rejection sampling by risk weight.
     pub sampler: Sampler,
     /// Samples in the set.
@@ -26,7 +26,7 @@ pub(crate) struct DataInfo {
 /// How the states of a set were chosen.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
-pub(crate) enum Sampler {
+pub enum Sampler {
     /// θ, ω uniform.
     Uniform,
     /// Uniform proposals accepted when u < w_α(s) + baseline.
@@ -54,7 +54,7 @@ impl Sampler {
 
 /// `risk_term.json`: a differentiable risk function for the loss.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub(crate) struct RiskTermInfo {
+pub struct RiskTermInfo {
     /// `table` (multilinear lookup in `rho.f64`) or `surrogate` (`surrogate.safetensors`).
     pub source: RiskSource,
     /// CVaR level.
@@ -69,7 +69,7 @@ pub(crate) struct RiskTermInfo {
 /// Where a risk term's values come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub(crate) enum RiskSource {
+pub enum RiskSource {
     /// Lookup in the table of ρ_α at grid vertices.
     Table,
     /// The NN surrogate fitted to that table.
@@ -78,7 +78,7 @@ pub(crate) enum RiskSource {
 
 /// `model.json`: how a perception network was trained.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub(crate) struct ModelInfo {
+pub struct ModelInfo {
     /// The training set.
     pub data: DataInfo,
     /// The risk term of the loss; `None` for plain MSE.
@@ -99,7 +99,7 @@ pub(crate) struct ModelInfo {
 
 /// `evaluation.json`: closed-loop episodes of one network.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub(crate) struct Evaluation {
+pub struct Evaluation {
     /// The network evaluated.
     pub model: ModelInfo,
     /// Episodes run.

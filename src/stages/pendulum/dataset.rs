@@ -7,7 +7,7 @@ use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
+use crate::engine::{InputDecl, ParamIssue, Run, Stage, StageContext};
 use crate::report::table::write_table;
 use crate::risk::rejection::rejection_sample;
 use crate::risk::solution_io::load;
@@ -110,7 +110,9 @@ impl Stage for Dataset {
     fn validate(&self) -> Vec<ParamIssue> {
         common_issues(self.samples, self.pixel_noise, self.omega_max)
     }
+}
 
+impl Run for Dataset {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let states = (0..self.samples)
@@ -141,7 +143,9 @@ impl Stage for RiskDataset {
         issues.extend(params::positive("baseline", self.baseline));
         issues
     }
+}
 
+impl Run for RiskDataset {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let (meta, solution) = load(ctx.input("tables")?, "tables")?;
         let risk = PendulumRisk::new(&meta, solution)?;

@@ -5,7 +5,7 @@
 //! (`pendulum.evaluate`), `report.rs` (`pendulum.report`); `artifacts.rs` holds what they
 //! write about their results.
 
-mod artifacts;
+pub mod artifacts;
 pub mod dataset;
 pub mod evaluate;
 pub mod report;

@@ -10,7 +10,7 @@ use std::collections::BTreeSet;
 use rand::SeedableRng as _;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
+use crate::engine::{InputDecl, ParamIssue, Run, Stage, StageContext};
 use crate::report::bars::{Bar, BarFigure, BarPanel, write_bars};
 use crate::report::document::{Block, Document};
 use crate::report::image::{GrayPanel, write_gray};
@@ -178,7 +178,9 @@ impl Stage for Report {
             .into_iter()
             .collect()
     }
+}
 
+impl Run for Report {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let trials = read_trials(ctx)?;
         anyhow::ensure!(

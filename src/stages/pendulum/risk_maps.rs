@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
+use crate::engine::{InputDecl, ParamIssue, Run, Stage, StageContext};
 use crate::report::heatmap::{Heatmap, write_heatmap};
 use crate::report::table::write_table;
 use crate::risk::grid::linspace;
@@ -50,7 +50,9 @@ impl Stage for RiskMaps {
             params::at_least("resolution", self.resolution, 2),
         ])
     }
+}
 
+impl Run for RiskMaps {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let (meta, solution) = load(ctx.input("tables")?, "tables")?;
         let risk = PendulumRisk::new(&meta, solution)?;

@@ -6,7 +6,7 @@
 use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{ParamIssue, Resources, Stage, StageContext};
+use crate::engine::{ParamIssue, Resources, Run, Stage, StageContext};
 use crate::report::table::write_table;
 use crate::risk::atoms::CostAtoms;
 use crate::risk::cvar::expectation;
@@ -99,7 +99,9 @@ impl Stage for RiskSolve {
             gpu: false,
         }
     }
+}
 
+impl Run for RiskSolve {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let mdp = PendulumRiskMdp::with_grid(self.error_model()?, self.half_points);
         let solution = ctx.parallel(|| solve(&mdp, &CostAtoms::pendulum(), Keep::Top))?;

@@ -50,6 +50,12 @@ const B2: f32 = 0.974_362_37;
 
 /// Hidden units of the network.
 pub const HIDDEN: usize = 10;
+/// The authors' refit of the error model (§3.7): passes over the data.
+pub const FIT_EPOCHS: usize = 250;
+/// The authors' refit: images per batch (the last, partial batch is dropped).
+pub const FIT_BATCH: usize = 512;
+/// The authors' refit: Adam's learning rate.
+pub const FIT_LR: f64 = 1e-3;
 
 /// The weights of a 2-10-1 detection model: z = ReLU(W1·[|h|, τ] + b1), p = σ(W2·z + b2).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -16,6 +16,9 @@ pub const MAX_OFFSET: f64 = 0.75;
 pub const CONFIDENCE: f64 = 0.25;
 /// The acceptance tolerance, full-resolution pixels.
 pub const TOLERANCE: f64 = 100.0;
+/// Rendered pixels per output cell of the detector (`learn::detector`'s four stride-2
+/// layers).
+pub const STRIDE: i64 = 16;
 
 /// The output grid's geometry.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -5,6 +5,7 @@ pub mod controller;
 pub mod dataset;
 pub mod dynamics;
 pub mod episode;
+pub mod epoch_loss;
 pub mod error_model;
 pub mod render;
 pub mod risk_function;

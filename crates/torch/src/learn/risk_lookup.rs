@@ -2,7 +2,7 @@
 //! on a rectangle grid (up to 4-D, e.g. ρ_α over (θ, ω, εθ, εω)) as a libtorch operation,
 //! so a loss L + λ·ρ_α(s, ŝ − s) backpropagates into the network's prediction ŝ (§2.13).
 //!
-//! Queries outside the grid clamp to its edge, as [`crate::risk::grid::RectangleGrid`]
+//! Queries outside the grid clamp to its edge, as [`pipe::risk::grid::RectangleGrid`]
 //! does, so their gradient along that axis is 0. The cuts may be unevenly spaced.
 
 use anyhow::ensure;
@@ -94,7 +94,7 @@ impl RiskLookup {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::risk::grid::{RectangleGrid, power_spaced};
+    use pipe::risk::grid::{RectangleGrid, power_spaced};
 
     fn setup() -> (RectangleGrid, Vec<f64>, RiskLookup) {
         let cuts = vec![

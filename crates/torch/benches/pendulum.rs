@@ -8,14 +8,10 @@
 //!
 //! Run: `cargo bench --bench pendulum`.
 
-#[path = "clock.rs"]
+#[path = "../../../tests/benches/clock.rs"]
 mod clock;
 use clock::bench;
 
-use pipe::learn::perception::{Perception, RiskLoss, TrainOptions};
-use pipe::learn::risk_lookup::RiskLookup;
-use pipe::learn::risk_surrogate::Surrogate;
-use pipe::learn::threads::use_threads;
 use pipe::systems::pendulum::controller::control;
 use pipe::systems::pendulum::dataset::{render, uniform_state};
 use pipe::systems::pendulum::dynamics::{Step, step};
@@ -23,6 +19,10 @@ use pipe::systems::pendulum::episode::{episode_rngs, initial_states, run_episode
 use pipe::systems::pendulum::error_model::{ErrorGrid, ErrorModel};
 use pipe::systems::pendulum::risk_function::PendulumRisk;
 use pipe::systems::pendulum::risk_mdp::PendulumRiskMdp;
+use pipe_torch::learn::perception::{Perception, RiskLoss, TrainOptions};
+use pipe_torch::learn::risk_lookup::RiskLookup;
+use pipe_torch::learn::risk_surrogate::Surrogate;
+use pipe_torch::learn::threads::use_threads;
 use rand::SeedableRng as _;
 
 fn main() {

@@ -11,7 +11,7 @@ use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Tensor};
 
 use crate::learn::{glorot, training};
-use crate::systems::daa::detection::{ErrorModel, HIDDEN};
+use pipe::systems::daa::detection::{ErrorModel, FIT_BATCH, FIT_EPOCHS, FIT_LR, HIDDEN};
 
 /// How to fit.
 #[derive(Clone, Debug)]
@@ -29,9 +29,9 @@ pub struct ErrorFitOptions {
 impl Default for ErrorFitOptions {
     fn default() -> ErrorFitOptions {
         ErrorFitOptions {
-            epochs: 250,
-            batch_size: 512,
-            lr: 1e-3,
+            epochs: FIT_EPOCHS,
+            batch_size: FIT_BATCH,
+            lr: FIT_LR,
             seed: 1,
         }
     }

@@ -1,27 +1,17 @@
-//! libtorch's CPU threads and memory. Its OpenMP threads spin-wait, so on a shared 2-core
-//! machine the default count makes small models 3–100× slower: every stage that runs
-//! libtorch sets the count explicitly from its thread reservation. And glibc hands large
-//! buffers straight back to the kernel (above its mmap threshold, at most 32 MiB by default,
-//! and from the bounded heaps of the per-thread arenas a stage's worker thread allocates
-//! in), so each training step's activations and gradients were fresh pages to fault in and
-//! zero: 30 % of a detector epoch went to system time.
+//! The process's allocator settings, for both binaries. glibc hands large buffers straight
+//! back to the kernel (above its mmap threshold, at most 32 MiB by default, and from the
+//! bounded heaps of the per-thread arenas a stage's worker thread allocates in), so each
+//! training step's activations and gradients were fresh pages to fault in and zero: 30 % of
+//! a detector epoch went to system time.
 
 use std::sync::Once;
-
-/// Sets libtorch's intra-op threads to `n` (at least 1), and keeps tensor buffers in the
-/// heap between steps ([`tune_allocator`]). The thread setting is process-wide, so stages
-/// running side by side should each hold a reservation of their own size.
-pub fn use_threads(n: usize) {
-    tune_allocator();
-    tch::set_num_threads(i32::try_from(n.max(1)).unwrap_or(i32::MAX));
-}
 
 /// Once per process: one glibc arena (the main heap, which grows without bound), an mmap
 /// threshold of 256 MiB and a trim threshold of 1 GiB, so freed tensor buffers are reused
 /// instead of returned to the kernel. Call it first thing in `main`, before any thread is
 /// started: a thread keeps the arena it first allocated in. One 1500-image detector epoch
 /// in a pipeline: 19.9 → 13.7 s, system time 5.9 → 0.3 s.
-pub fn tune_allocator() {
+pub fn tune() {
     static ONCE: Once = Once::new();
     ONCE.call_once(set_malloc_options);
 }

@@ -11,8 +11,8 @@ use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Reduction, Tensor};
 
 use crate::learn::{glorot, training};
-use crate::systems::daa::detections::MAX_OFFSET;
-use crate::systems::daa::render::with_noise;
+use pipe::systems::daa::detections::MAX_OFFSET;
+use pipe::systems::daa::render::with_noise;
 
 /// (in channels, out channels, kernel, stride) of each layer.
 pub const LAYERS: [(i64, i64, i64, i64); 7] = [
@@ -26,8 +26,7 @@ pub const LAYERS: [(i64, i64, i64, i64); 7] = [
 ];
 /// Initial objectness bias: a prior of sigmoid(−5) ≈ 0.7 % per cell.
 pub const OBJECTNESS_BIAS: f32 = -5.0;
-/// Rendered pixels per output cell.
-pub const STRIDE: i64 = 16;
+pub use pipe::systems::daa::detections::STRIDE;
 
 /// The one intruder of a training image: the cell holding its centre and the regression
 /// targets there (offset from the cell centre in cells, log width in full-resolution px).

@@ -16,19 +16,19 @@
 
 use std::time::Instant;
 
-#[path = "clock.rs"]
+#[path = "../../../tests/benches/clock.rs"]
 mod clock;
 use clock::cpu_seconds;
 
 use nalgebra::Vector3;
-use pipe::learn::detector::{Detector, FORWARD_CHUNK, TrainOptions, TrainingSet};
-use pipe::learn::threads::use_threads;
 use pipe::stages::daa::model_perception::ModelPerception;
 use pipe::systems::daa::closed_loop::{Bernoulli, simulate};
 use pipe::systems::daa::controller::Policy;
 use pipe::systems::daa::encounter::sample_encounters;
 use pipe::systems::daa::render::{Intruder, View, render, with_noise};
 use pipe::systems::daa::world::{World, WorldParams};
+use pipe_torch::learn::detector::{Detector, FORWARD_CHUNK, TrainOptions, TrainingSet};
+use pipe_torch::learn::threads::use_threads;
 use rand::SeedableRng as _;
 
 fn timed<T>(label: &str, per: usize, f: impl FnOnce() -> T) -> T {

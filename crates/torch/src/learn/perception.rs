@@ -4,9 +4,9 @@
 //! λ·ρ_α(s, ŝ − s) (the risk-sensitive loss, §2.13).
 
 use anyhow::{Context as _, ensure};
+use pipe::systems::pendulum::epoch_loss::EpochLoss;
 use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Tensor};
 
@@ -40,17 +40,6 @@ pub struct RiskLoss<'a> {
     pub term: &'a dyn RiskTerm,
     /// Its weight λ.
     pub lambda: f64,
-}
-
-/// One epoch's mean losses.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EpochLoss {
-    /// The minimised loss, MSE + λ·risk.
-    pub loss: f64,
-    /// The MSE part.
-    pub mse: f64,
-    /// The mean risk term (before λ); 0 without one.
-    pub risk: f64,
 }
 
 impl Perception {
@@ -246,7 +235,7 @@ mod tests {
             .collect();
         let obs: Vec<Vec<f32>> = states
             .iter()
-            .map(|s| crate::systems::pendulum::render::observe(s[0], s[1], 0.0, &mut rng))
+            .map(|s| pipe::systems::pendulum::render::observe(s[0], s[1], 0.0, &mut rng))
             .collect();
         let options = TrainOptions {
             epochs: 60,

@@ -1,0 +1,102 @@
+//! The run of `ErrorModelFit` (declared in `pipe::stages::daa::error_model`).
+
+use crate::learn::detector::{Detector, STRIDE};
+use crate::learn::error_model_fit::{ErrorFitOptions, fit_error_model};
+use crate::learn::threads::use_threads;
+use pipe::engine::StageContext;
+use pipe::report::table::write_table;
+use pipe::stages::daa::artifacts::{MODEL_FILE, ModelRef};
+use pipe::stages::daa::dataset::{ImageSet, Sampler};
+use pipe::stages::daa::error_model::{ErrorModelFit, FittedErrorModel, write_comparison};
+use pipe::stages::daa::world::WorldStage;
+use pipe::stages::json_file::JsonArtifact;
+use pipe::systems::daa::detection::ErrorModel;
+use pipe::systems::daa::detections::{CONFIDENCE, OutputGrid, decode};
+use pipe::systems::daa::geometry::h_tau;
+use pipe::systems::daa::render::{render, with_noise};
+use rand::SeedableRng as _;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+pub(crate) fn run(stage: &ErrorModelFit, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
+    let world = WorldStage::build(ctx.input("world")?)?;
+    let set = ImageSet::read(ctx.input("data")?)?;
+    anyhow::ensure!(
+        set.sampler == Sampler::State,
+        "input `data` was drawn by sampler `{}`; the error model is fitted on state-uniform images (sampler `state`, §4.3), which put intruders out of view too",
+        set.sampler.name()
+    );
+    let bound = ctx.input_artifact("model")?;
+    let detector_ref = ModelRef::of(bound)?;
+    let detector = Detector::load(&bound.dir.join(MODEL_FILE), tch::Device::Cpu)?;
+    let p = &world.params;
+    let seed = stage.seed;
+    let frames: Vec<Vec<f32>> = ctx.parallel(|| {
+        set.images
+            .par_iter()
+            .enumerate()
+            .map(|(i, im)| with_noise(&render(&world, &im.view()), p.sigma, seed, i as u64))
+            .collect()
+    })?;
+    use_threads(ctx.threads());
+    let maps = detector.output_maps(&frames, p.height as i64, p.width as i64)?;
+    let grid = OutputGrid::of_frame(p.width, p.height, STRIDE as usize);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rows = Vec::new();
+    let mut labels = Vec::new();
+    for (im, map) in set.images.iter().zip(&maps) {
+        let (h, tau) = h_tau(&im.geometry, &mut rng);
+        if tau.is_finite() {
+            rows.push([h.abs(), tau]);
+            labels.push(!decode(map, &grid, CONFIDENCE).is_empty());
+        }
+    }
+    let fit = fit_error_model(
+        &rows,
+        &labels,
+        &ErrorFitOptions {
+            epochs: stage.epochs,
+            batch_size: stage.batch_size,
+            lr: stage.lr,
+            seed,
+        },
+    )?;
+    let authors = ErrorModel::authors();
+    write_table(
+        ctx.out_dir(),
+        "detections",
+        vec![
+            ("abs_h", rows.iter().map(|r| r[0]).collect()),
+            ("tau", rows.iter().map(|r| r[1]).collect()),
+            (
+                "detected",
+                labels.iter().map(|&d| f64::from(u8::from(d))).collect(),
+            ),
+            (
+                "p_refit",
+                rows.iter().map(|r| fit.model.p(r[0], r[1])).collect(),
+            ),
+            (
+                "p_authors",
+                rows.iter().map(|r| authors.p(r[0], r[1])).collect(),
+            ),
+        ],
+    )?;
+    write_comparison(ctx.out_dir(), &fit.model)?;
+    let detected = labels.iter().filter(|&&d| d).count() as f64 / labels.len().max(1) as f64;
+    ctx.log(&format!(
+        "{} rows, {:.1} % detected; final MSE {:.4}",
+        rows.len(),
+        100.0 * detected,
+        fit.losses.last().copied().unwrap_or(f64::NAN)
+    ))?;
+    FittedErrorModel {
+        model: fit.model,
+        detector: detector_ref,
+        data: set.info(),
+        rows: rows.len(),
+        detected,
+        losses: fit.losses,
+    }
+    .write(ctx.out_dir())
+}

@@ -1,0 +1,3 @@
+//! Runs of the demo worker kinds.
+
+pub mod fit;

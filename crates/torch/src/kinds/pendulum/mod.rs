@@ -1,0 +1,5 @@
+//! Runs of the pendulum worker kinds.
+
+pub mod evaluate;
+pub mod risk_surrogate;
+pub mod train;
