@@ -171,7 +171,10 @@ pub(crate) fn parse_matrix(
                     continue;
                 };
                 for (k, v) in zip {
-                    if let Some(values) = read_axis(&k.name, k.loc, v, fields, kind, problems) {
+                    // A zipped axis may repeat a value: only the tuples must be distinct.
+                    if let Some(values) =
+                        read_axis(&k.name, k.loc, v, fields, kind, Repeats::Allowed, problems)
+                    {
                         m.zip.push((k.name.clone(), values));
                     }
                 }
@@ -181,10 +184,23 @@ pub(crate) fn parse_matrix(
                         Problem::new(value.loc, "the axes under `zip` have different lengths")
                             .hint("zipped axes move together, so each needs the same number of values"),
                     );
+                } else if let Some(repeat) = repeated_tuple(&m.zip) {
+                    problems.push(
+                        Problem::new(value.loc, format!("`zip` gives {repeat} twice"))
+                            .hint("zipped axes move together, so each position must differ from every other in some axis"),
+                    );
                 }
             }
             _ => {
-                if let Some(values) = read_axis(&key.name, key.loc, value, fields, kind, problems) {
+                if let Some(values) = read_axis(
+                    &key.name,
+                    key.loc,
+                    value,
+                    fields,
+                    kind,
+                    Repeats::Refused,
+                    problems,
+                ) {
                     m.axes.push((key.name.clone(), values));
                 }
             }
@@ -279,12 +295,34 @@ fn axis_binds_nothing(axis: &str, loc: Loc, fields: &[&str], kind: &str) -> Prob
     .hint(hint)
 }
 
+/// Whether an axis may list a value twice (a zipped one may: its tuples must differ).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Repeats {
+    Allowed,
+    Refused,
+}
+
+/// The first tuple of the zipped axes that occurs twice, as `(a=1, b=2)`.
+fn repeated_tuple(zip: &[(String, Vec<serde_json::Value>)]) -> Option<String> {
+    let len = zip.first().map_or(0, |(_, v)| v.len());
+    let mut seen = std::collections::HashSet::new();
+    (0..len).find_map(|i| {
+        let tuple = zip
+            .iter()
+            .map(|(name, values)| format!("{name}={}", values[i]))
+            .collect::<Vec<_>>()
+            .join(", ");
+        (!seen.insert(tuple.clone())).then(|| format!("({tuple})"))
+    })
+}
+
 fn read_axis(
     name: &str,
     loc: Loc,
     value: &Node,
     fields: &[&str],
     kind: &str,
+    repeats: Repeats,
     problems: &mut Vec<Problem>,
 ) -> Option<Vec<serde_json::Value>> {
     if !binds(name, fields) {
@@ -337,7 +375,7 @@ fn read_axis(
             return None;
         }
         let v = item.to_json();
-        if !seen.insert(v.to_string()) {
+        if !seen.insert(v.to_string()) && repeats == Repeats::Refused {
             problems.push(Problem::new(
                 item.loc,
                 format!("matrix axis `{name}` lists `{v}` twice"),
@@ -471,6 +509,27 @@ mod tests {
         assert!(r.iter().all(|row| row.len() == 3));
         assert!(!r.iter().any(|row| row["a"] == 1 && row["b"] == 2));
         assert_eq!(r[3]["a"], 9);
+    }
+
+    #[test]
+    fn a_zipped_axis_may_repeat_a_value_but_not_a_tuple() {
+        let r = rows("{zip: {a: [1, 2], b: [0.1, 0.1]}}");
+        assert_eq!(r.len(), 2);
+        assert_eq!((&r[0]["a"], &r[1]["a"]), (&1.into(), &2.into()));
+        assert!(r.iter().all(|row| row["b"] == 0.1));
+        let node = parse("{zip: {a: [1, 1], b: [0.1, 0.1]}}").unwrap();
+        let mut problems = Vec::new();
+        assert!(parse_matrix(&node, &["a", "b"], "k", &mut problems).is_none());
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        assert!(
+            problems[0].message.contains("(a=1, b=0.1) twice"),
+            "{problems:?}"
+        );
+        // Outside `zip` a repeat is still an error.
+        let node = parse("{a: [1, 1]}").unwrap();
+        let mut problems = Vec::new();
+        assert!(parse_matrix(&node, &["a"], "k", &mut problems).is_none());
+        assert!(problems[0].message.contains("lists `1` twice"));
     }
 
     #[test]
