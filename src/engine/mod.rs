@@ -29,7 +29,7 @@ pub use pipeline::{
     Binding, DEFAULT_MAX_INSTANCES, Instance, Override, Pipeline, PipelineError, StageDef, load,
     load_with,
 };
-pub use plan::{Plan, PlanEntry, PlanStatus, plan};
+pub use plan::{Plan, PlanEntry, PlanStatus, Reason, plan};
 pub use publish::{folder_name, publish};
 pub use registry::{Body, DynStage, KindInfo, ParamsError, StageRegistry};
 pub use run::run;

@@ -4,9 +4,13 @@
 //! an upstream that will run, since their keys depend on what it writes. Reasons compare
 //! each key component with the same instance in the pipeline's latest run.
 
+mod reason;
+
 use std::collections::HashMap;
 
 use serde::Serialize;
+
+pub use reason::Reason;
 
 use crate::engine::fingerprint::{Digest, InputKey, KeyComponents};
 use crate::engine::instance_key::instance_key;
@@ -37,7 +41,7 @@ pub struct PlanEntry {
     /// Its fingerprint, when known.
     pub fingerprint: Option<Digest>,
     /// Why it would run (empty when cached).
-    pub reasons: Vec<String>,
+    pub reasons: Vec<Reason>,
     /// The upstream instance it waits for, when waiting.
     pub waits_for: Option<String>,
 }
@@ -75,10 +79,9 @@ pub fn plan(
         let (status, fingerprint, mut reasons) = match instance_key(pipeline, i, &outputs) {
             Err(u) => {
                 waits_for = Some(pipeline.instances[u].name.clone());
-                let mut reasons = vec![format!(
-                    "waits for `{}`, which will run",
-                    pipeline.instances[u].name
-                )];
+                let mut reasons = vec![Reason::WaitsFor {
+                    upstream: pipeline.instances[u].name.clone(),
+                }];
                 if let Some(old) = previous_key {
                     reasons.extend(own_changes(&partial_key(pipeline, i), old));
                 }
@@ -91,20 +94,17 @@ pub fn plan(
                         outputs[i] = Some(a.record.outputs);
                         (PlanStatus::Cached, Some(fp), Vec::new())
                     }
-                    Check::Corrupt(why) => (
-                        PlanStatus::WillRun,
-                        Some(fp),
-                        vec![format!("its cached result is corrupt ({why})")],
-                    ),
+                    Check::Corrupt(why) => {
+                        (PlanStatus::WillRun, Some(fp), vec![Reason::Corrupt { why }])
+                    }
                     Check::Miss => {
                         let reasons = match previous_key {
-                            None => vec!["new: not in this pipeline's last run".to_string()],
-                            Some(old) if *old == key => vec![
-                                "unchanged, but its result is not in the cache (it never finished, or gc removed it)".to_string(),
-                            ],
+                            None => vec![Reason::New],
+                            Some(old) if *old == key => vec![Reason::Missing],
                             Some(old) => {
                                 let mut r = own_changes(&key, old);
                                 r.extend(input_changes(&key, old));
+                                r.extend(context_changes(&key, old));
                                 r
                             }
                         };
@@ -114,7 +114,7 @@ pub fn plan(
             }
         };
         if reasons.is_empty() && status == PlanStatus::WillRun {
-            reasons.push("no cached result".to_string());
+            reasons.push(Reason::Missing);
         }
         reasons.dedup();
         entries.push(PlanEntry {
@@ -142,51 +142,62 @@ fn partial_key(pipeline: &Pipeline, i: usize) -> KeyComponents {
 }
 
 /// Changes of kind, version and params.
-fn own_changes(new: &KeyComponents, old: &KeyComponents) -> Vec<String> {
+fn own_changes(new: &KeyComponents, old: &KeyComponents) -> Vec<Reason> {
     let mut out = Vec::new();
     if new.kind != old.kind {
-        out.push(format!("kind changed: `{}` → `{}`", old.kind, new.kind));
+        out.push(Reason::KindChanged {
+            from: old.kind.clone(),
+            to: new.kind.clone(),
+        });
     }
     if new.version != old.version {
-        out.push(format!(
-            "code version of `{}` changed: {} → {}",
-            new.kind, old.version, new.version
-        ));
+        out.push(Reason::VersionChanged {
+            kind: new.kind.clone(),
+            from: old.version,
+            to: new.version,
+        });
     }
     diff_json("params", &old.params, &new.params, &mut out);
     out
 }
 
-fn input_changes(new: &KeyComponents, old: &KeyComponents) -> Vec<String> {
+fn input_changes(new: &KeyComponents, old: &KeyComponents) -> Vec<Reason> {
     let mut out = Vec::new();
     for (name, key) in &new.inputs {
-        match old.inputs.get(name) {
-            None => out.push(format!("input `{name}` is new")),
+        let name = name.clone();
+        match old.inputs.get(&name) {
+            None => out.push(Reason::InputAdded { name }),
             Some(o) if o == key => {}
             Some(InputKey::Many(o)) => match key {
-                InputKey::Many(n) if n.len() != o.len() => out.push(format!(
-                    "input `{name}` gathers {} results, was {}",
-                    n.len(),
-                    o.len()
-                )),
-                _ => out.push(format!(
-                    "input `{name}` changed: upstream wrote different outputs"
-                )),
+                InputKey::Many(n) if n.len() != o.len() => out.push(Reason::InputCountChanged {
+                    name,
+                    from: o.len(),
+                    to: n.len(),
+                }),
+                _ => out.push(Reason::InputChanged { name }),
             },
-            Some(_) => out.push(format!(
-                "input `{name}` changed: upstream wrote different outputs"
-            )),
+            Some(_) => out.push(Reason::InputChanged { name }),
         }
     }
     for name in old.inputs.keys() {
         if !new.inputs.contains_key(name) {
-            out.push(format!("input `{name}` was removed"));
+            out.push(Reason::InputRemoved { name: name.clone() });
         }
     }
     out
 }
 
-fn diff_json(path: &str, old: &serde_json::Value, new: &serde_json::Value, out: &mut Vec<String>) {
+fn context_changes(new: &KeyComponents, old: &KeyComponents) -> Vec<Reason> {
+    let names: std::collections::BTreeSet<&String> =
+        new.context.keys().chain(old.context.keys()).collect();
+    names
+        .into_iter()
+        .filter(|n| new.context.get(*n) != old.context.get(*n))
+        .map(|n| Reason::ContextChanged { name: n.clone() })
+        .collect()
+}
+
+fn diff_json(path: &str, old: &serde_json::Value, new: &serde_json::Value, out: &mut Vec<Reason>) {
     use serde_json::Value as J;
     match (old, new) {
         (J::Object(a), J::Object(b)) => {
@@ -194,16 +205,101 @@ fn diff_json(path: &str, old: &serde_json::Value, new: &serde_json::Value, out: 
                 let p = format!("{path}.{k}");
                 match a.get(k) {
                     Some(o) => diff_json(&p, o, v, out),
-                    None => out.push(format!("`{p}` added: {v}")),
+                    None => out.push(Reason::ParamAdded {
+                        path: p,
+                        value: v.clone(),
+                    }),
                 }
             }
             for k in a.keys() {
                 if !b.contains_key(k) {
-                    out.push(format!("`{path}.{k}` removed"));
+                    out.push(Reason::ParamRemoved {
+                        path: format!("{path}.{k}"),
+                    });
                 }
             }
         }
-        (a, b) if a != b => out.push(format!("`{path}` changed: {a} → {b}")),
+        (a, b) if a != b => out.push(Reason::ParamChanged {
+            path: path.to_string(),
+            from: a.clone(),
+            to: b.clone(),
+        }),
         _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn key(params: serde_json::Value) -> KeyComponents {
+        KeyComponents {
+            kind: "k".into(),
+            version: 1,
+            params,
+            inputs: Default::default(),
+            context: Default::default(),
+        }
+    }
+
+    #[test]
+    fn param_edits_become_typed_reasons() {
+        let old = key(serde_json::json!({ "a": 1, "b": { "c": 2 }, "gone": true }));
+        let mut new = key(serde_json::json!({ "a": 1, "b": { "c": 3 }, "fresh": "x" }));
+        new.version = 2;
+        let r = own_changes(&new, &old);
+        assert_eq!(
+            r,
+            vec![
+                Reason::VersionChanged {
+                    kind: "k".into(),
+                    from: 1,
+                    to: 2
+                },
+                Reason::ParamChanged {
+                    path: "params.b.c".into(),
+                    from: 2.into(),
+                    to: 3.into()
+                },
+                Reason::ParamAdded {
+                    path: "params.fresh".into(),
+                    value: "x".into()
+                },
+                Reason::ParamRemoved {
+                    path: "params.gone".into()
+                },
+            ]
+        );
+        assert_eq!(r[1].to_string(), "`params.b.c` changed: 2 → 3");
+        let json = serde_json::to_value(&r[0]).unwrap();
+        assert_eq!(json["reason"], "version_changed");
+    }
+
+    #[test]
+    fn input_and_context_edits_become_typed_reasons() {
+        use crate::engine::fingerprint::Digest;
+        let mut old = key(serde_json::Value::Null);
+        let mut new = old.clone();
+        let d = |b: u8| Digest::of(&[b]);
+        old.inputs.insert("one".into(), InputKey::One(d(1)));
+        new.inputs.insert("one".into(), InputKey::One(d(2)));
+        old.inputs.insert("all".into(), InputKey::Many(vec![]));
+        new.inputs.insert("all".into(), InputKey::Many(vec![]));
+        old.inputs.insert("gone".into(), InputKey::One(d(1)));
+        new.context.insert("instance".into(), "x".into());
+        let mut r = input_changes(&new, &old);
+        r.extend(context_changes(&new, &old));
+        assert_eq!(
+            r,
+            vec![
+                Reason::InputChanged { name: "one".into() },
+                Reason::InputRemoved {
+                    name: "gone".into()
+                },
+                Reason::ContextChanged {
+                    name: "instance".into()
+                },
+            ]
+        );
     }
 }
