@@ -5,46 +5,12 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
-use crate::engine::pipeline::load::{Override, ResourcesOverride};
 use crate::engine::pipeline::matrix::{Matrix, Row};
 use crate::engine::pipeline::problem::Problem;
+use crate::engine::pipeline::raw::{Bind, RawInput, RawStage};
 use crate::engine::pipeline::yaml::{Loc, Node, Value};
 use crate::engine::pipeline::{Binding, Instance, StageDef};
 use crate::engine::registry::{ParamsError, StageRegistry};
-
-/// A stage as read from the file, checked but not expanded.
-pub(crate) struct RawStage<'n> {
-    pub(crate) id: String,
-    pub(crate) loc: Loc,
-    pub(crate) kind: &'static str,
-    pub(crate) params: Option<&'n Node>,
-    pub(crate) inputs: Vec<RawInput>,
-    pub(crate) matrix: Option<Matrix>,
-    pub(crate) resources: Option<ResourcesOverride>,
-    pub(crate) publish: bool,
-    pub(crate) overrides: Vec<Override>,
-}
-
-/// One `inputs:` entry.
-pub(crate) struct RawInput {
-    pub(crate) name: String,
-    pub(crate) loc: Loc,
-    pub(crate) upstream: String,
-    pub(crate) bind: Bind,
-}
-
-/// How an input binds its upstream's instances.
-pub(crate) enum Bind {
-    /// Exactly one, matched on shared axes.
-    One,
-    /// Exactly one among those with the given axis values (which do not fan out the
-    /// consumer), matched on the remaining shared axes.
-    Pick {
-        with: Vec<(String, serde_json::Value, Loc)>,
-    },
-    /// All that agree outside `over` (all of them when `over` is absent).
-    Gather { over: Option<Vec<(String, Loc)>> },
-}
 
 /// Canonical text of `row` restricted to `keys`: the join key.
 fn project(row: &Row, keys: &BTreeSet<String>) -> String {
@@ -101,11 +67,31 @@ pub(crate) fn instance_name(id: &str, axes: &Row) -> String {
 /// Upstream instance indices by the join key of their kept axes.
 type UpstreamIndex = HashMap<String, Vec<usize>>;
 
+/// A stage that expanded: the axes its instances carry and the instances.
 struct Expanded {
     keys: BTreeSet<String>,
     instances: Vec<usize>,
 }
 
+/// How one input joins: the upstream axes it keeps and its upstream instances by their
+/// kept values.
+struct Join {
+    kept: BTreeSet<String>,
+    by_kept: UpstreamIndex,
+}
+
+/// The expansion so far: every stage in topological order, one [`Expander::stage`] each.
+struct Expander<'a, 'n> {
+    registry: &'a StageRegistry,
+    max_instances: usize,
+    problems: &'a mut Vec<Problem>,
+    instances: Vec<Instance>,
+    defs: Vec<StageDef>,
+    done: HashMap<&'n str, Expanded>,
+}
+
+/// Expands `stages` (in topological `order`) into their instances: each stage's matrix
+/// rows joined with its inputs' instances, params built and checked per row.
 pub(crate) fn expand(
     stages: &[RawStage<'_>],
     order: &[usize],
@@ -113,135 +99,150 @@ pub(crate) fn expand(
     max_instances: usize,
     problems: &mut Vec<Problem>,
 ) -> (Vec<StageDef>, Vec<Instance>) {
-    let mut instances: Vec<Instance> = Vec::new();
-    let mut defs: Vec<StageDef> = Vec::new();
-    let mut done: HashMap<&str, (usize, Expanded)> = HashMap::new();
-
+    let mut x = Expander {
+        registry,
+        max_instances,
+        problems,
+        instances: Vec::new(),
+        defs: Vec::new(),
+        done: HashMap::new(),
+    };
     for &si in order {
-        let stage = &stages[si];
+        x.stage(&stages[si]);
+    }
+    (x.defs, x.instances)
+}
+
+impl<'n> Expander<'_, 'n> {
+    fn budget(&self) -> usize {
+        self.max_instances.saturating_sub(self.instances.len())
+    }
+
+    /// Expands one stage whose upstream stages are done (or failed).
+    fn stage(&mut self, stage: &'n RawStage<'_>) {
         let own: BTreeSet<String> = stage
             .matrix
             .as_ref()
             .map(|m| m.axis_names().into_iter().map(String::from).collect())
             .unwrap_or_default();
-        let budget = max_instances.saturating_sub(instances.len());
         if let Some(m) = &stage.matrix {
             let count = m.max_rows();
-            if count.is_none_or(|c| c > budget) {
-                problems.push(too_many(stage, count, max_instances));
-                continue;
+            if count.is_none_or(|c| c > self.budget()) {
+                self.problems
+                    .push(too_many(stage, count, self.max_instances));
+                return;
             }
         }
-        let mut rows: Vec<Row> = stage
-            .matrix
-            .as_ref()
-            .map_or_else(|| vec![Row::new()], Matrix::rows);
+        let mut rows = own_rows(stage);
         let mut keys = own.clone();
+        let mut joins: BTreeMap<&str, Join> = BTreeMap::new();
         let mut ok = true;
-
-        // Join with each input's instances.
-        // Per input: the axes it keeps, and its upstream instances by their kept values.
-        let mut bind_index: BTreeMap<&str, (BTreeSet<String>, UpstreamIndex)> = BTreeMap::new();
         for input in &stage.inputs {
-            let Some((_, up)) = done.get(input.upstream.as_str()) else {
+            let Some(up) = self.done.get(input.upstream.as_str()) else {
                 ok = false;
                 continue;
             };
-            let mut candidates: Vec<usize> = up.instances.clone();
-            let kept: BTreeSet<String> = match &input.bind {
-                Bind::One => up.keys.clone(),
-                Bind::Pick { with } => {
-                    for (axis, _, loc) in with {
-                        if !up.keys.contains(axis) {
-                            problems.push(Problem::new(
-                                *loc,
-                                format!(
-                                    "`where` names `{axis}`, which is not an axis of stage `{}`",
-                                    input.upstream
-                                ),
-                            ));
-                            ok = false;
-                        }
-                    }
-                    candidates.retain(|&u| {
-                        with.iter().all(|(axis, v, _)| {
-                            instances[u]
-                                .axes
-                                .get(axis)
-                                .is_some_and(|a| same_value(a, v))
-                        })
-                    });
-                    if ok && candidates.is_empty() {
-                        problems.push(Problem::new(
-                            input.loc,
-                            format!(
-                                "`where` of input `{}` matches no instance of stage `{}`",
-                                input.name, input.upstream
-                            ),
-                        ));
-                        ok = false;
-                    }
-                    let pinned: BTreeSet<String> = with.iter().map(|(a, _, _)| a.clone()).collect();
-                    up.keys.difference(&pinned).cloned().collect()
-                }
-                Bind::Gather { over } => {
-                    let over: BTreeSet<String> = match over {
-                        None => up.keys.clone(),
-                        Some(list) => {
-                            for (axis, loc) in list {
-                                if !up.keys.contains(axis) {
-                                    problems.push(Problem::new(
-                                        *loc,
-                                        format!(
-                                            "`over` names `{axis}`, which is not an axis of stage `{}`",
-                                            input.upstream
-                                        ),
-                                    ));
-                                    ok = false;
-                                }
-                            }
-                            list.iter().map(|(a, _)| a.clone()).collect()
-                        }
-                    };
-                    up.keys.difference(&over).cloned().collect()
-                }
-            };
-            let mut by_kept: HashMap<String, Vec<usize>> = HashMap::new();
-            for &u in &candidates {
-                by_kept
-                    .entry(project(&instances[u].axes, &kept))
-                    .or_default()
-                    .push(u);
-            }
-            bind_index.insert(input.name.as_str(), (kept.clone(), by_kept));
-            let shared: BTreeSet<String> = keys.intersection(&kept).cloned().collect();
-            let mut index: HashMap<String, Vec<Row>> = HashMap::new();
-            let mut seen = BTreeSet::new();
-            for &u in &candidates {
-                let projected: Row = instances[u]
-                    .axes
-                    .iter()
-                    .filter(|(k, _)| kept.contains(*k))
-                    .map(|(k, v)| (k.clone(), v.clone()))
-                    .collect();
-                if seen.insert(project(&projected, &kept)) {
-                    index
-                        .entry(project(&projected, &shared))
-                        .or_default()
-                        .push(projected);
+            let (candidates, kept, pinned_ok) =
+                candidates(&self.instances, self.problems, input, up);
+            ok &= pinned_ok;
+            match self.join(stage, &rows, &keys, &candidates, &kept) {
+                Some(joined) => rows = joined,
+                None => {
+                    ok = false;
+                    rows.clear();
+                    break;
                 }
             }
-            let joined = rows.iter().try_fold(0usize, |n, r| {
-                n.checked_add(index.get(&project(r, &shared)).map_or(0, Vec::len))
-            });
-            if joined.is_none_or(|c| c > budget) {
-                problems.push(too_many(stage, joined, max_instances));
-                ok = false;
-                rows.clear();
-                break;
-            }
-            rows = rows
+            let by_kept = self.index_by(&candidates, &kept);
+            keys.extend(kept.iter().cloned());
+            joins.insert(input.name.as_str(), Join { kept, by_kept });
+        }
+        // With an upstream that did not expand, this stage gets no instances, but its own
+        // params are still checked so that a file's problems all show at once.
+        let upstream_failed = !ok;
+        if upstream_failed {
+            rows = own_rows(stage);
+        }
+        if rows.is_empty() {
+            self.problems.push(
+                Problem::new(stage.loc, format!("stage `{}` has no instances", stage.id))
+                    .hint("its matrix values and those of its inputs share no combination"),
+            );
+            return;
+        }
+        let Some(base) = self.base_params(stage, &own) else {
+            return;
+        };
+        let Some(mine) = self.instances_of(stage, rows, &base, &own, &joins, upstream_failed)
+        else {
+            // Its consumers are not expanded: their problems would only echo this one.
+            return;
+        };
+        self.defs.push(StageDef {
+            id: stage.id.clone(),
+            kind: stage.kind.to_string(),
+            publish: stage.publish,
+            loc: stage.loc,
+            instances: mine.clone(),
+        });
+        self.done.insert(
+            stage.id.as_str(),
+            Expanded {
+                keys,
+                instances: mine,
+            },
+        );
+    }
+
+    /// `candidates` by the projection of their axes on `kept`.
+    fn index_by(&self, candidates: &[usize], kept: &BTreeSet<String>) -> UpstreamIndex {
+        let mut by_kept: UpstreamIndex = HashMap::new();
+        for &u in candidates {
+            by_kept
+                .entry(project(&self.instances[u].axes, kept))
+                .or_default()
+                .push(u);
+        }
+        by_kept
+    }
+
+    /// The rows so far joined with the distinct kept values of an input's candidates on
+    /// the axes both carry; `None` (the problem reported) past the instance budget.
+    fn join(
+        &mut self,
+        stage: &RawStage<'_>,
+        rows: &[Row],
+        keys: &BTreeSet<String>,
+        candidates: &[usize],
+        kept: &BTreeSet<String>,
+    ) -> Option<Vec<Row>> {
+        let shared: BTreeSet<String> = keys.intersection(kept).cloned().collect();
+        let mut index: HashMap<String, Vec<Row>> = HashMap::new();
+        let mut seen = BTreeSet::new();
+        for &u in candidates {
+            let projected: Row = self.instances[u]
+                .axes
                 .iter()
+                .filter(|(k, _)| kept.contains(*k))
+                .map(|(k, v)| (k.clone(), v.clone()))
+                .collect();
+            if seen.insert(project(&projected, kept)) {
+                index
+                    .entry(project(&projected, &shared))
+                    .or_default()
+                    .push(projected);
+            }
+        }
+        let joined = rows.iter().try_fold(0usize, |n, r| {
+            n.checked_add(index.get(&project(r, &shared)).map_or(0, Vec::len))
+        });
+        if joined.is_none_or(|c| c > self.budget()) {
+            self.problems
+                .push(too_many(stage, joined, self.max_instances));
+            return None;
+        }
+        Some(
+            rows.iter()
                 .flat_map(|r| {
                     index
                         .get(&project(r, &shared))
@@ -253,32 +254,23 @@ pub(crate) fn expand(
                             merged
                         })
                 })
-                .collect();
-            keys.extend(kept);
-        }
-        // With an upstream that did not expand, this stage gets no instances, but its own
-        // params are still checked so that a file's problems all show at once.
-        let upstream_failed = !ok;
-        if upstream_failed {
-            rows = stage
-                .matrix
-                .as_ref()
-                .map_or_else(|| vec![Row::new()], Matrix::rows);
-            ok = true;
-        }
-        if rows.is_empty() {
-            problems.push(
-                Problem::new(stage.loc, format!("stage `{}` has no instances", stage.id))
-                    .hint("its matrix values and those of its inputs share no combination"),
-            );
-            continue;
-        }
+                .collect(),
+        )
+    }
 
+    /// The stage's `params:` with `--set` overrides applied, every value finite and no
+    /// matrix axis set twice; `None` when something is wrong.
+    fn base_params(
+        &mut self,
+        stage: &RawStage<'_>,
+        own: &BTreeSet<String>,
+    ) -> Option<serde_json::Value> {
+        let mut ok = true;
         if let Some(params) = stage.params {
             let mut bad = Vec::new();
             params.non_finite("", &mut bad);
             for (path, loc, value) in bad {
-                problems.push(
+                self.problems.push(
                     Problem::new(
                         loc,
                         format!(
@@ -291,7 +283,7 @@ pub(crate) fn expand(
                 ok = false;
             }
             if !ok {
-                continue;
+                return None;
             }
         }
         let base = stage.params.map_or_else(
@@ -302,9 +294,9 @@ pub(crate) fn expand(
             serde_json::Value::Null => serde_json::Value::Object(serde_json::Map::new()),
             v => v,
         };
-        for axis in &own {
+        for axis in own {
             if get_path(&base, axis).is_some() {
-                problems.push(
+                self.problems.push(
                     Problem::new(
                         param_loc(stage, axis),
                         format!(
@@ -318,7 +310,7 @@ pub(crate) fn expand(
         }
         for o in &stage.overrides {
             if own.contains(&o.path) {
-                problems.push(
+                self.problems.push(
                     Problem::new(
                         Loc::default(),
                         format!(
@@ -329,7 +321,7 @@ pub(crate) fn expand(
                     .hint("edit the matrix in the file to change its values"),
                 );
             } else if let Err(e) = set_path(&mut base, &o.path, o.value.clone()) {
-                problems.push(
+                self.problems.push(
                     Problem::new(
                         Loc::default(),
                         format!("`--set {}.{}` cannot be applied: {e}", o.stage, o.path),
@@ -339,19 +331,30 @@ pub(crate) fn expand(
                 ok = false;
             }
         }
+        ok.then_some(base)
+    }
 
-        if !ok {
-            continue;
-        }
-        let info = registry.get(stage.kind).expect("kind checked in load");
+    /// One instance per row: params built and validated by the kind, inputs bound. With
+    /// `upstream_failed` the params are still checked but nothing is added. `None` when a
+    /// row failed (its problems reported).
+    fn instances_of(
+        &mut self,
+        stage: &RawStage<'_>,
+        rows: Vec<Row>,
+        base: &serde_json::Value,
+        own: &BTreeSet<String>,
+        joins: &BTreeMap<&str, Join>,
+        upstream_failed: bool,
+    ) -> Option<Vec<usize>> {
+        let info = self.registry.get(stage.kind).expect("kind checked in load");
         let mut mine = Vec::with_capacity(rows.len());
         let mut failed = false;
         for row in rows {
             let mut params = base.clone();
             let mut unset = false;
-            for axis in &own {
+            for axis in own {
                 if let Err(e) = set_path(&mut params, axis, row[axis].clone()) {
-                    problems.push(Problem::new(
+                    self.problems.push(Problem::new(
                         stage.matrix.as_ref().map_or(stage.loc, |m| m.loc),
                         format!(
                             "matrix axis `{axis}` of stage `{}` cannot be set: {e}",
@@ -369,7 +372,7 @@ pub(crate) fn expand(
             let built = match info.build(params) {
                 Ok(b) => b,
                 Err(e) => {
-                    problems.extend(params_problems(stage, &own, &name, e));
+                    self.problems.extend(params_problems(stage, own, &name, e));
                     failed = true;
                     continue;
                 }
@@ -378,59 +381,129 @@ pub(crate) fn expand(
                 continue;
             }
             let resources = stage.resources.unwrap_or_default().apply(built.resources());
-            let mut bindings = BTreeMap::new();
-            for input in &stage.inputs {
-                let (kept, by_kept) = &bind_index[input.name.as_str()];
-                let mut bound = by_kept
-                    .get(&project(&row, kept))
-                    .cloned()
-                    .unwrap_or_default();
-                bound.sort_by(|&a, &b| compare_axes(&instances[a].axes, &instances[b].axes));
-                bindings.insert(
-                    input.name.clone(),
-                    Binding {
-                        many: matches!(input.bind, Bind::Gather { .. }),
-                        instances: bound,
-                    },
-                );
-            }
-            let index = instances.len();
-            instances.push(Instance {
+            let inputs = self.bindings(stage, &row, joins);
+            mine.push(self.instances.len());
+            self.instances.push(Instance {
                 name,
-                stage: defs.len(),
+                stage: self.defs.len(),
                 kind: stage.kind.to_string(),
                 version: info.version,
                 axes: row,
                 params: built.params_json(),
                 resources,
-                inputs: bindings,
+                inputs,
                 stage_impl: built,
             });
-            mine.push(index);
         }
-        if failed || upstream_failed {
-            // Its consumers are not expanded: their problems would only echo this one.
-            continue;
-        }
-        defs.push(StageDef {
-            id: stage.id.clone(),
-            kind: stage.kind.to_string(),
-            publish: stage.publish,
-            loc: stage.loc,
-            instances: mine.clone(),
-        });
-        done.insert(
-            stage.id.as_str(),
-            (
-                defs.len() - 1,
-                Expanded {
-                    keys,
-                    instances: mine,
-                },
-            ),
-        );
+        (!failed && !upstream_failed).then_some(mine)
     }
-    (defs, instances)
+
+    /// The upstream instances each input of a `row` binds, ordered by their matrix values.
+    fn bindings(
+        &self,
+        stage: &RawStage<'_>,
+        row: &Row,
+        joins: &BTreeMap<&str, Join>,
+    ) -> BTreeMap<String, Binding> {
+        let mut bindings = BTreeMap::new();
+        for input in &stage.inputs {
+            let join = &joins[input.name.as_str()];
+            let mut bound = join
+                .by_kept
+                .get(&project(row, &join.kept))
+                .cloned()
+                .unwrap_or_default();
+            bound.sort_by(|&a, &b| compare_axes(&self.instances[a].axes, &self.instances[b].axes));
+            bindings.insert(
+                input.name.clone(),
+                Binding {
+                    many: matches!(input.bind, Bind::Gather { .. }),
+                    instances: bound,
+                },
+            );
+        }
+        bindings
+    }
+}
+
+/// The upstream instances an input may bind and the upstream axes it keeps (what a
+/// `pick` pins and a `gather` gathers over are not kept); `false` when a `where` or
+/// `over` is wrong.
+fn candidates(
+    instances: &[Instance],
+    problems: &mut Vec<Problem>,
+    input: &RawInput,
+    up: &Expanded,
+) -> (Vec<usize>, BTreeSet<String>, bool) {
+    let mut ok = true;
+    let mut candidates: Vec<usize> = up.instances.clone();
+    let kept: BTreeSet<String> = match &input.bind {
+        Bind::One => up.keys.clone(),
+        Bind::Pick { with } => {
+            for (axis, _, loc) in with {
+                if !up.keys.contains(axis) {
+                    problems.push(Problem::new(
+                        *loc,
+                        format!(
+                            "`where` names `{axis}`, which is not an axis of stage `{}`",
+                            input.upstream
+                        ),
+                    ));
+                    ok = false;
+                }
+            }
+            candidates.retain(|&u| {
+                with.iter().all(|(axis, v, _)| {
+                    instances[u]
+                        .axes
+                        .get(axis)
+                        .is_some_and(|a| same_value(a, v))
+                })
+            });
+            if ok && candidates.is_empty() {
+                problems.push(Problem::new(
+                    input.loc,
+                    format!(
+                        "`where` of input `{}` matches no instance of stage `{}`",
+                        input.name, input.upstream
+                    ),
+                ));
+                ok = false;
+            }
+            let pinned: BTreeSet<String> = with.iter().map(|(a, _, _)| a.clone()).collect();
+            up.keys.difference(&pinned).cloned().collect()
+        }
+        Bind::Gather { over } => {
+            let over: BTreeSet<String> = match over {
+                None => up.keys.clone(),
+                Some(list) => {
+                    for (axis, loc) in list {
+                        if !up.keys.contains(axis) {
+                            problems.push(Problem::new(
+                                *loc,
+                                format!(
+                                    "`over` names `{axis}`, which is not an axis of stage `{}`",
+                                    input.upstream
+                                ),
+                            ));
+                            ok = false;
+                        }
+                    }
+                    list.iter().map(|(a, _)| a.clone()).collect()
+                }
+            };
+            up.keys.difference(&over).cloned().collect()
+        }
+    };
+    (candidates, kept, ok)
+}
+
+/// A stage's own matrix rows (one empty row without a matrix).
+fn own_rows(stage: &RawStage<'_>) -> Vec<Row> {
+    stage
+        .matrix
+        .as_ref()
+        .map_or_else(|| vec![Row::new()], Matrix::rows)
 }
 
 fn too_many(stage: &RawStage<'_>, count: Option<usize>, max: usize) -> Problem {

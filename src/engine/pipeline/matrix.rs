@@ -15,6 +15,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use crate::engine::pipeline::fields::mapping;
 use crate::engine::pipeline::problem::{Problem, did_you_mean};
 use crate::engine::pipeline::yaml::{Loc, Node, Value};
 
@@ -138,16 +139,12 @@ pub(crate) fn parse_matrix(
     kind: &str,
     problems: &mut Vec<Problem>,
 ) -> Option<Matrix> {
-    let Some(entries) = node.as_map() else {
-        problems.push(
-            Problem::new(
-                node.loc,
-                format!("`matrix` must be a mapping, found {}", node.describe()),
-            )
-            .hint("write `matrix: { alpha: [0, 0.2, 0.5] }`"),
-        );
-        return None;
-    };
+    let entries = mapping(
+        node,
+        "`matrix`",
+        "write `matrix: { alpha: [0, 0.2, 0.5] }`",
+        problems,
+    )?;
     let before = problems.len();
     let mut m = Matrix {
         loc: node.loc,

@@ -5,17 +5,22 @@
 //! expanded here, so the graph, the scheduler and the store only ever see plain instances.
 
 mod expand;
+mod fields;
+mod graph;
 mod load;
 mod matrix;
 mod problem;
+mod raw;
+mod read;
 mod yaml;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-pub use load::{DEFAULT_MAX_INSTANCES, MAX_FILE_BYTES, Override, load, load_with};
+pub use load::{DEFAULT_MAX_INSTANCES, MAX_FILE_BYTES, load, load_with};
 pub use problem::Problem;
+pub use raw::Override;
 pub use yaml::Loc;
 
 pub(crate) use problem::Problems;

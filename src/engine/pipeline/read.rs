@@ -1,0 +1,456 @@
+//! Reading a pipeline file's located YAML tree into [`RawStage`]s: the top level, each
+//! stage's fields, its kind, inputs and bindings, `resources:`; every problem collected.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use crate::engine::pipeline::fields::{duplicate, duplicate_keys, fields, mapping, quoted};
+use crate::engine::pipeline::matrix::parse_matrix;
+use crate::engine::pipeline::problem::{Problem, did_you_mean};
+use crate::engine::pipeline::raw::{Bind, Override, RawInput, RawStage, ResourcesOverride};
+use crate::engine::pipeline::yaml::{Key, Loc, Node, Value};
+use crate::engine::registry::StageRegistry;
+
+const TOP_FIELDS: &[&str] = &["version", "stages"];
+const STAGE_FIELDS: &[&str] = &["kind", "params", "inputs", "matrix", "resources", "publish"];
+const RESOURCE_FIELDS: &[&str] = &["threads", "gpu"];
+const GATHER_FIELDS: &[&str] = &["gather", "over"];
+const PICK_FIELDS: &[&str] = &["pick", "where"];
+
+/// The stages of the file rooted at `root`, with `overrides` attached to theirs.
+pub(super) fn read_stages<'n>(
+    root: &'n Node,
+    registry: &StageRegistry,
+    overrides: &[Override],
+    problems: &mut Vec<Problem>,
+) -> Option<Vec<RawStage<'n>>> {
+    let top = mapping(
+        root,
+        "a pipeline file",
+        "start the file with `version: 1` and a `stages:` mapping",
+        problems,
+    )?;
+    let top = fields(top, TOP_FIELDS, "a pipeline file", problems);
+    let version = top.get("version");
+    let stages_node = top.get("stages");
+    match version {
+        None => problems.push(
+            Problem::new(root.loc, "missing field `version`").hint("add `version: 1` at the top"),
+        ),
+        Some(v) if !matches!(v.value, Value::Int(1)) => problems.push(
+            Problem::new(v.loc, "unsupported pipeline `version`")
+                .hint("this pipe reads `version: 1`"),
+        ),
+        Some(_) => {}
+    }
+    let Some(stages_node) = stages_node else {
+        problems.push(
+            Problem::new(root.loc, "missing field `stages`")
+                .hint("add a `stages:` mapping of stage id to `{kind, params, inputs}`"),
+        );
+        return None;
+    };
+    let entries = mapping(
+        stages_node,
+        "`stages`",
+        "map each stage id to its stage: `{kind, params, inputs}`",
+        problems,
+    )?;
+
+    let ids: BTreeSet<&str> = entries.iter().map(|(k, _)| k.name.as_str()).collect();
+    let mut seen = BTreeMap::new();
+    let mut stages = Vec::new();
+    for (key, body) in entries {
+        if let Some(p) = duplicate(key, &seen, "stage id") {
+            problems.push(p.hint("stage ids must be unique; rename one of them"));
+            continue;
+        }
+        seen.insert(key.name.clone(), key.loc);
+        if !valid_id(&key.name) {
+            problems.push(
+                Problem::new(key.loc, format!("invalid stage id `{}`", key.name))
+                    .hint("use letters, digits, `_` and `-`"),
+            );
+        }
+        if let Some(stage) = read_stage(key, body, registry, &ids, problems) {
+            stages.push(stage);
+        }
+    }
+    for o in overrides {
+        match stages.iter_mut().find(|s| s.id == o.stage) {
+            Some(stage) => stage.overrides.push(o.clone()),
+            None => problems.push(
+                Problem::new(
+                    Loc::default(),
+                    format!("`--set` names unknown stage `{}`", o.stage),
+                )
+                .maybe_hint(did_you_mean(&o.stage, ids.iter().copied())),
+            ),
+        }
+    }
+    Some(stages)
+}
+
+fn valid_id(id: &str) -> bool {
+    !id.is_empty()
+        && id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+fn read_stage<'n>(
+    key: &Key,
+    body: &'n Node,
+    registry: &StageRegistry,
+    ids: &BTreeSet<&str>,
+    problems: &mut Vec<Problem>,
+) -> Option<RawStage<'n>> {
+    let entries = mapping(
+        body,
+        &format!("stage `{}`", key.name),
+        "write `kind:` and, as needed, `params:`, `inputs:`, `matrix:`",
+        problems,
+    )?;
+    let given = fields(
+        entries,
+        STAGE_FIELDS,
+        &format!("stage `{}`", key.name),
+        problems,
+    );
+    let (kind, params, inputs) = (given.get("kind"), given.get("params"), given.get("inputs"));
+    let (matrix, resources, publish) = (
+        given.get("matrix"),
+        given.get("resources"),
+        given.get("publish"),
+    );
+    let Some(kind_node) = kind else {
+        problems.push(
+            Problem::new(key.loc, format!("stage `{}` has no `kind`", key.name))
+                .hint("run `pipe stages` to list the kinds"),
+        );
+        return None;
+    };
+    let Some(kind_name) = kind_node.as_str() else {
+        problems.push(Problem::new(
+            kind_node.loc,
+            format!("`kind` must be a string, found {}", kind_node.describe()),
+        ));
+        return None;
+    };
+    let Some(info) = registry.get(kind_name) else {
+        let hint = did_you_mean(kind_name, registry.kinds().map(|k| k.kind))
+            .unwrap_or_else(|| "run `pipe stages` to list the kinds".to_string());
+        problems.push(
+            Problem::new(kind_node.loc, format!("unknown stage kind `{kind_name}`")).hint(hint),
+        );
+        return None;
+    };
+    for (field, node) in [
+        ("params", params),
+        ("matrix", matrix),
+        ("resources", resources),
+    ] {
+        if let Some(node) = node {
+            duplicate_keys(
+                node,
+                &format!("`{field}` of stage `{}`", key.name),
+                problems,
+            );
+        }
+    }
+    if let Some(p) = params
+        && !matches!(p.value, Value::Null)
+    {
+        mapping(p, "`params`", "", problems);
+    }
+    let bound = read_inputs(&key.name, inputs, info, ids, problems);
+    let written: BTreeSet<&str> = inputs
+        .and_then(Node::as_map)
+        .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
+        .unwrap_or_default();
+    for decl in info.inputs {
+        if !decl.optional && !written.contains(decl.name) {
+            problems.push(
+                Problem::new(
+                    inputs.map_or(key.loc, |n| n.loc),
+                    format!(
+                        "stage `{}` is missing input `{}` (kind `{}` reads it)",
+                        key.name, decl.name, info.kind
+                    ),
+                )
+                .hint(format!(
+                    "bind it under `inputs:`: `{}: <stage id>`",
+                    decl.name
+                )),
+            );
+        }
+    }
+    let matrix = matrix.and_then(|m| parse_matrix(m, &info.fields, info.kind, problems));
+    let resources = resources.and_then(|r| read_resources(r, problems));
+    let publish = publish.and_then(|p| match p.value {
+        Value::Bool(b) => Some(b),
+        _ => {
+            problems.push(Problem::new(
+                p.loc,
+                format!("`publish` must be true or false, found {}", p.describe()),
+            ));
+            None
+        }
+    });
+    Some(RawStage {
+        id: key.name.clone(),
+        loc: key.loc,
+        kind: info.kind,
+        params,
+        inputs: bound,
+        matrix,
+        resources,
+        publish: publish.unwrap_or(info.publish),
+        overrides: Vec::new(),
+    })
+}
+
+fn read_inputs(
+    stage: &str,
+    inputs: Option<&Node>,
+    info: &crate::engine::registry::KindInfo,
+    ids: &BTreeSet<&str>,
+    problems: &mut Vec<Problem>,
+) -> Vec<RawInput> {
+    let Some(node) = inputs else {
+        return Vec::new();
+    };
+    if matches!(node.value, Value::Null) {
+        return Vec::new();
+    }
+    let Some(entries) = mapping(
+        node,
+        "`inputs`",
+        "write `inputs: { name: <stage id> }`",
+        problems,
+    ) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let mut seen = BTreeMap::new();
+    for (key, value) in entries {
+        if let Some(p) = duplicate(key, &seen, "input") {
+            problems.push(p);
+            continue;
+        }
+        seen.insert(key.name.clone(), key.loc);
+        let decl = info.input(&key.name);
+        if decl.is_none() && !info.any_inputs {
+            let names: Vec<&str> = info.inputs.iter().map(|i| i.name).collect();
+            let hint = did_you_mean(&key.name, names.iter().copied()).unwrap_or_else(|| {
+                if names.is_empty() {
+                    format!("kind `{}` reads no inputs", info.kind)
+                } else {
+                    format!("kind `{}` reads {}", info.kind, quoted(&names))
+                }
+            });
+            problems.push(
+                Problem::new(
+                    key.loc,
+                    format!("unknown input `{}` for kind `{}`", key.name, info.kind),
+                )
+                .hint(hint),
+            );
+            continue;
+        }
+        let many = decl.is_some_and(|d| d.many);
+        let Some((upstream, upstream_loc, bind)) = read_binding(value, many, problems) else {
+            continue;
+        };
+        if !ids.contains(upstream.as_str()) {
+            let hint = did_you_mean(&upstream, ids.iter().copied())
+                .unwrap_or_else(|| "inputs name a stage id of this file".to_string());
+            problems.push(
+                Problem::new(
+                    upstream_loc,
+                    format!(
+                        "input `{}` of stage `{stage}` names unknown stage `{upstream}`",
+                        key.name
+                    ),
+                )
+                .hint(hint),
+            );
+            continue;
+        }
+        if decl.is_some_and(|d| !d.many) && matches!(bind, Bind::Gather { .. }) {
+            problems.push(
+                Problem::new(
+                    value.loc,
+                    format!(
+                        "input `{}` of kind `{}` takes one result and cannot gather",
+                        key.name, info.kind
+                    ),
+                )
+                .hint(format!("bind it plainly: `{}: {upstream}`", key.name)),
+            );
+            continue;
+        }
+        out.push(RawInput {
+            name: key.name.clone(),
+            loc: value.loc,
+            upstream,
+            bind,
+        });
+    }
+    out
+}
+
+/// `upstream`, `{gather: upstream, over: [axis, ..]}` or `{pick: upstream, where: {axis: v}}`.
+fn read_binding(
+    value: &Node,
+    many: bool,
+    problems: &mut Vec<Problem>,
+) -> Option<(String, Loc, Bind)> {
+    match &value.value {
+        Value::Str(s) => Some((
+            s.clone(),
+            value.loc,
+            if many {
+                Bind::Gather { over: None }
+            } else {
+                Bind::One
+            },
+        )),
+        Value::Map(entries) if entries.iter().any(|(k, _)| k.name == "pick") => {
+            read_pick(value, entries, problems)
+        }
+        Value::Map(entries) => {
+            let given = fields(entries, GATHER_FIELDS, "an input binding", problems);
+            let upstream = given
+                .get("gather")
+                .and_then(|v| stage_id("gather", v, problems));
+            let over = given.get("over").and_then(|v| read_axis_list(v, problems));
+            let Some((name, loc)) = upstream else {
+                problems.push(
+                    Problem::new(value.loc, "a gathering input needs `gather: <stage id>`")
+                        .hint("write `{ gather: train }` or `{ gather: train, over: [seed] }`"),
+                );
+                return None;
+            };
+            Some((name, loc, Bind::Gather { over }))
+        }
+        _ => {
+            problems.push(
+                Problem::new(
+                    value.loc,
+                    format!("an input binds a stage id, found {}", value.describe()),
+                )
+                .hint("write `name: <stage id>` or `name: { gather: <stage id> }`"),
+            );
+            None
+        }
+    }
+}
+
+/// The stage id under `key` of a binding.
+fn stage_id(key: &str, v: &Node, problems: &mut Vec<Problem>) -> Option<(String, Loc)> {
+    match v.as_str() {
+        Some(s) => Some((s.to_string(), v.loc)),
+        None => {
+            problems.push(Problem::new(
+                v.loc,
+                format!("`{key}` names a stage id, found {}", v.describe()),
+            ));
+            None
+        }
+    }
+}
+
+/// `{pick: upstream, where: {axis: value, ..}}`: the one upstream instance with those values.
+fn read_pick(
+    value: &Node,
+    entries: &[(crate::engine::pipeline::yaml::Key, Node)],
+    problems: &mut Vec<Problem>,
+) -> Option<(String, Loc, Bind)> {
+    let given = fields(entries, PICK_FIELDS, "an input binding", problems);
+    let upstream = given
+        .get("pick")
+        .and_then(|v| stage_id("pick", v, problems));
+    let with = given.get("where").and_then(|v| match v.as_map() {
+        Some(m) if !m.is_empty() => Some(
+            m.iter()
+                .map(|(axis, val)| (axis.name.clone(), val.to_json(), axis.loc))
+                .collect::<Vec<_>>(),
+        ),
+        _ => {
+            problems.push(
+                Problem::new(
+                    v.loc,
+                    format!("`where` maps axis names to values, found {}", v.describe()),
+                )
+                .hint("write `{ pick: train, where: { seed: 1 } }`"),
+            );
+            None
+        }
+    });
+    let (name, loc) = upstream?;
+    let Some(with) = with else {
+        problems.push(
+            Problem::new(value.loc, "a picking input needs `where: { axis: value }`")
+                .hint("write `{ pick: train, where: { seed: 1 } }`"),
+        );
+        return None;
+    };
+    Some((name, loc, Bind::Pick { with }))
+}
+
+fn read_axis_list(node: &Node, problems: &mut Vec<Problem>) -> Option<Vec<(String, Loc)>> {
+    let Value::Seq(items) = &node.value else {
+        problems.push(Problem::new(
+            node.loc,
+            format!("`over` is a list of axis names, found {}", node.describe()),
+        ));
+        return None;
+    };
+    let mut names = Vec::new();
+    for item in items {
+        match item.as_str() {
+            Some(s) => names.push((s.to_string(), item.loc)),
+            None => problems.push(Problem::new(
+                item.loc,
+                format!("an axis name is a string, found {}", item.describe()),
+            )),
+        }
+    }
+    Some(names)
+}
+
+fn read_resources(node: &Node, problems: &mut Vec<Problem>) -> Option<ResourcesOverride> {
+    let entries = mapping(
+        node,
+        "`resources`",
+        "write `resources: { threads: 2, gpu: true }`",
+        problems,
+    )?;
+    let mut out = ResourcesOverride::default();
+    for (k, v) in fields(entries, RESOURCE_FIELDS, "`resources`", problems).iter() {
+        match (k.name.as_str(), &v.value) {
+            ("threads", Value::Int(n)) if *n >= 1 => {
+                out.threads = Some(usize::try_from(*n).unwrap_or(usize::MAX));
+            }
+            ("threads", Value::Int(n)) => problems.push(Problem::new(
+                v.loc,
+                format!("`threads` must be a positive integer, found {n}"),
+            )),
+            ("threads", _) => problems.push(Problem::new(
+                v.loc,
+                format!(
+                    "`threads` must be a positive integer, found {}",
+                    v.describe()
+                ),
+            )),
+            ("gpu", Value::Bool(b)) => out.gpu = Some(*b),
+            ("gpu", Value::Int(n @ (0 | 1))) => out.gpu = Some(*n == 1),
+            ("gpu", _) => problems.push(
+                Problem::new(v.loc, "`gpu` must be true/false or 0/1")
+                    .hint("there is one `gpu` slot; a stage holds it or not"),
+            ),
+            _ => unreachable!("`fields` keeps only the resource fields"),
+        }
+    }
+    Some(out)
+}
