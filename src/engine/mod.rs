@@ -32,10 +32,10 @@ pub use pipeline::{
 pub use plan::{Plan, PlanEntry, PlanStatus, Reason, plan};
 pub use publish::{folder_name, publish};
 pub use registry::{Body, DynStage, KindInfo, ParamsError, StageRegistry};
-pub use run::run;
+pub use run::{run, run_in};
 pub use scheduler::RunOptions;
 pub use stage::{
     ContextValue, InputArtifact, InputDecl, ParamIssue, Resources, Run, RunsIn, Stage, StageContext,
 };
-pub use store::{LocalStore, ReadOnly, Store, StoreError};
+pub use store::{LocalStore, MemoryStore, ReadOnly, Store, StoreError};
 pub use summary::{Counts, InstanceResult, RunSummary, Status};

@@ -9,9 +9,21 @@ use crate::engine::executor::Local;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::publish::{folder_name, publish};
 use crate::engine::scheduler::{RunOptions, execute_pipeline};
-use crate::engine::store::{Journal, JournalEntry, LocalStore, StoreError};
+use crate::engine::store::{Journal, JournalEntry, LocalStore, Store, StoreError};
 use crate::engine::summary::RunSummary;
 use crate::engine::worker::WorkerPool;
+
+/// Runs `pipeline` against any store (a [`MemoryStore`](crate::engine::store::MemoryStore)
+/// in tests), without a journal or reports. Kinds that run in a worker fail: a worker needs
+/// a cache folder to share with this process.
+pub fn run_in(
+    pipeline: &Pipeline,
+    store: &dyn Store,
+    observer: &dyn Observer,
+    options: RunOptions,
+) -> RunSummary {
+    execute_pipeline(pipeline, &Local { workers: None }, store, observer, options).summary
+}
 
 /// Runs `pipeline`; with `reports`, copies the results of publishing stages to
 /// `reports/<pipeline>/<stage>/` (one folder per instance for a matrixed stage, named by

@@ -31,6 +31,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use crate::engine::fingerprint::{Digest, Fingerprint, canonical_json};
 use crate::engine::regular_file::{self as files, Stamp, hash_regular, read_regular};
 use crate::engine::store::layout::{self, Layout};
+use crate::engine::store::outputs;
 use crate::engine::store::{
     Artifact, Check, FileEntry, Lookup, Manifest, RECORD_SCHEMA, Record, RecordDraft, Reservation,
     Store, StoreError, io_err,
@@ -513,45 +514,17 @@ impl Store for LocalStore {
     }
 
     fn commit(&self, reservation: Reservation, draft: RecordDraft) -> Result<Artifact, StoreError> {
-        let out = reservation.out_dir();
         let mut manifest = Manifest::default();
-        let mut stack = vec![out.clone()];
-        while let Some(dir) = stack.pop() {
-            for entry in fs::read_dir(&dir).map_err(io_err("list", &dir))? {
-                let entry = entry.map_err(io_err("list", &dir))?;
-                let path = entry.path();
-                let ty = entry.file_type().map_err(io_err("stat", &path))?;
-                if ty.is_dir() {
-                    stack.push(path);
-                } else if ty.is_file() {
-                    let rel = path
-                        .strip_prefix(&out)
-                        .expect("under out")
-                        .to_string_lossy()
-                        .replace('\\', "/");
-                    let executable = entry
-                        .metadata()
-                        .map_err(io_err("stat", &path))?
-                        .permissions()
-                        .mode()
-                        & 0o111
-                        != 0;
-                    let (digest, size) = self.put_file(&path)?;
-                    manifest.files.insert(
-                        rel,
-                        FileEntry {
-                            digest,
-                            size,
-                            executable,
-                        },
-                    );
-                } else {
-                    return Err(StoreError::Corrupt {
-                        path,
-                        reason: "stages may write plain files and folders only (found a link or special file)".into(),
-                    });
-                }
-            }
+        for file in outputs::walk(&reservation.out_dir())? {
+            let (digest, size) = self.put_file(&file.path)?;
+            manifest.files.insert(
+                file.rel,
+                FileEntry {
+                    digest,
+                    size,
+                    executable: file.executable,
+                },
+            );
         }
         let outputs = self.put_bytes(&canonical_json(&manifest))?;
         let (log, _) = self.put_file(&reservation.log_path())?;
@@ -564,7 +537,7 @@ impl Store for LocalStore {
             log,
             started_unix: draft.started_unix,
             duration_s: draft.duration_s,
-            host: hostname(),
+            host: outputs::hostname(),
             pipe_version: env!("CARGO_PKG_VERSION").to_string(),
         };
         let tmp = reservation.dir.join("record");
@@ -613,10 +586,4 @@ impl Store for LocalStore {
     fn record(&self, key: &Fingerprint) -> Result<Option<Record>, StoreError> {
         Ok(self.read_record(key)?.and_then(Result::ok))
     }
-}
-
-fn hostname() -> String {
-    fs::read_to_string("/proc/sys/kernel/hostname")
-        .or_else(|_| fs::read_to_string("/etc/hostname"))
-        .map_or_else(|_| "unknown".to_string(), |s| s.trim().to_string())
 }

@@ -13,6 +13,8 @@
 mod layout;
 pub(crate) mod local;
 mod maintenance;
+mod memory;
+mod outputs;
 mod read_only;
 
 use std::collections::BTreeMap;
@@ -22,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 pub use local::{LocalStore, RecordRead, RunGuard};
 pub use maintenance::{GcReport, Journal, JournalEntry, Journals, Usage, VerifyReport};
+pub use memory::MemoryStore;
 pub use read_only::ReadOnly;
 
 use crate::engine::fingerprint::{Digest, Fingerprint, KeyComponents};

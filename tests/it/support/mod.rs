@@ -5,6 +5,8 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 
+pub(crate) mod toy;
+
 /// A temporary project: `pipelines/`, `cache/`, `reports/`.
 pub(crate) struct TestProject {
     dir: tempfile::TempDir,
