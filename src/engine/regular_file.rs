@@ -20,6 +20,20 @@ pub(crate) struct Stamp {
 }
 
 impl Stamp {
+    pub(crate) fn new(dev: u64, ino: u64, size: u64, mtime_ns: i128) -> Stamp {
+        Stamp {
+            dev,
+            ino,
+            size,
+            mtime_ns,
+        }
+    }
+
+    /// (device, inode, size, mtime in ns).
+    pub(crate) fn parts(&self) -> (u64, u64, u64, i128) {
+        (self.dev, self.ino, self.size, self.mtime_ns)
+    }
+
     pub(crate) fn of(meta: &Metadata) -> Stamp {
         Stamp {
             dev: meta.dev(),

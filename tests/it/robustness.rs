@@ -156,3 +156,61 @@ stages:
     let copy = std::fs::read_to_string(p.path().join("reports/c/use/copy.txt")).unwrap();
     assert_eq!(copy, "precious\n");
 }
+
+/// A hit trusts a blob whose (device, inode, size, mtime) are what they were when it last
+/// verified, and rehashes one whose stat changed; `pipe cache verify` rehashes everything.
+#[test]
+fn hits_rehash_only_blobs_whose_stat_changed_and_verify_rehashes_all() {
+    let p = TestProject::new();
+    p.pipeline(
+        "s",
+        r#"version: 1
+stages:
+  make:
+    kind: command
+    params:
+      argv: [sh, -c, 'echo precious > {out}/data.txt']
+"#,
+    );
+    p.run("s", &[]).success();
+    assert!(!p.cache_entries("stamps").is_empty(), "a hit leaves stamps");
+    let blob = p
+        .cache_entries("cas")
+        .into_iter()
+        .find(|b| std::fs::read_to_string(b).is_ok_and(|s| s == "precious\n"))
+        .unwrap();
+    // Same length, same inode, the old mtime put back: only a rehash can tell.
+    let mtime = std::fs::metadata(&blob).unwrap().modified().unwrap();
+    let mut perms = std::fs::metadata(&blob).unwrap().permissions();
+    #[expect(
+        clippy::permissions_set_readonly_false,
+        reason = "the test corrupts the blob"
+    )]
+    perms.set_readonly(false);
+    std::fs::set_permissions(&blob, perms).unwrap();
+    let f = std::fs::OpenOptions::new().write(true).open(&blob).unwrap();
+    use std::io::Write as _;
+    (&f).write_all(b"tampered\n").unwrap();
+    f.set_modified(mtime).unwrap();
+    drop(f);
+    assert_eq!(
+        std::fs::metadata(&blob).unwrap().len(),
+        "precious\n".len() as u64
+    );
+
+    let r = p.run("s", &[]).success();
+    assert!(
+        r.ran().is_empty(),
+        "an unchanged stat is trusted: {:?}",
+        r.ran()
+    );
+    let v = p.pipe(&["cache", "verify"]);
+    assert_eq!(v.code, 5, "verify rehashes every blob: {}", v.stderr);
+
+    // Once the stat moves, the next hit rehashes, finds the damage and recomputes.
+    let f = std::fs::OpenOptions::new().write(true).open(&blob).unwrap();
+    f.set_modified(std::time::SystemTime::now()).unwrap();
+    drop(f);
+    let r = p.run("s", &[]).success();
+    assert_eq!(r.ran(), ["make"], "{}", r.stderr);
+}

@@ -31,11 +31,11 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use crate::engine::fingerprint::{Digest, Fingerprint, canonical_json};
 use crate::engine::regular_file::{self as files, Stamp, hash_regular, read_regular};
 use crate::engine::store::layout::{self, Layout};
-use crate::engine::store::outputs;
 use crate::engine::store::{
     Artifact, Check, FileEntry, Lookup, Manifest, RECORD_SCHEMA, Record, RecordDraft, Reservation,
     Store, StoreError, io_err,
 };
+use crate::engine::store::{outputs, stamps};
 
 /// The largest record, journal or manifest read back (they are small JSON files).
 const MAX_METADATA_BYTES: u64 = 256 << 20;
@@ -80,8 +80,9 @@ pub struct RunGuard {
     _file: Option<File>,
 }
 
-const SUBDIRS: [&str; 8] = [
+const SUBDIRS: [&str; 9] = [
     "ac",
+    "stamps",
     "cas",
     "views",
     "tmp",
@@ -375,9 +376,49 @@ impl LocalStore {
                 }
             }
         }
+        stamps::remove(&self.root, key);
         self.set_aside(&self.record_path(key), "record")
     }
 
+    /// [`check_artifact`](Self::check_artifact), rehashing only the blobs whose stat
+    /// changed since they last verified (`stamps.rs`), and recording the new stamps.
+    fn check_artifact_stamped(&self, key: &Fingerprint, r: &Record) -> Result<Manifest, String> {
+        let known = stamps::read(&self.root, key);
+        let manifest = self.read_manifest(&r.outputs)?;
+        let mut now = stamps::Stamps::new();
+        let mut rehashed = false;
+        let blobs = manifest
+            .files
+            .iter()
+            .map(|(path, f)| (format!("output `{path}`"), f.digest, Some(f.size)))
+            .chain([("log".to_string(), r.log, None)]);
+        for (what, digest, size) in blobs {
+            let path = self.blob_path(&digest);
+            let stamp = fs::symlink_metadata(&path)
+                .ok()
+                .filter(|m| m.file_type().is_file())
+                .map(|m| Stamp::of(&m));
+            match stamp {
+                Some(s) if known.get(&digest) == Some(&s) => {
+                    now.insert(digest, s);
+                }
+                _ => {
+                    self.verify_blob(&digest, size)
+                        .map_err(|e| format!("{what}: {e}"))?;
+                    rehashed = true;
+                    if let Ok(m) = fs::symlink_metadata(&path) {
+                        now.insert(digest, Stamp::of(&m));
+                    }
+                }
+            }
+        }
+        if rehashed || now.len() != known.len() {
+            stamps::write(&self.root, key, &now, &unique());
+        }
+        Ok(manifest)
+    }
+
+    /// Checks every blob of a record by rehashing it (`pipe cache verify`).
     pub(crate) fn check_artifact(&self, r: &Record) -> Result<Manifest, String> {
         let manifest = self.read_manifest(&r.outputs)?;
         for (path, f) in &manifest.files {
@@ -460,7 +501,7 @@ impl Store for LocalStore {
             Some(Err(e)) => return Ok(Check::Corrupt(e)),
             Some(Ok(r)) => r,
         };
-        match self.check_artifact(&record) {
+        match self.check_artifact_stamped(key, &record) {
             Ok(manifest) => Ok(Check::Hit(Box::new(Artifact { record, manifest }))),
             Err(e) => Ok(Check::Corrupt(e)),
         }
@@ -550,6 +591,18 @@ impl Store for LocalStore {
             Err(e) => return Err(io_err("publish", &dest)(e)),
         }
         let _ = fs::remove_file(self.failed_log_path(&reservation.key));
+        // Every blob was hashed on its way in: its stat is the verified one.
+        let published: stamps::Stamps = manifest
+            .files
+            .values()
+            .map(|f| f.digest)
+            .chain([log])
+            .filter_map(|d| {
+                let m = fs::symlink_metadata(self.blob_path(&d)).ok()?;
+                Some((d, Stamp::of(&m)))
+            })
+            .collect();
+        stamps::write(&self.root, &reservation.key, &published, &unique());
         drop(reservation);
         Ok(Artifact { record, manifest })
     }

@@ -257,7 +257,7 @@ impl LocalStore {
                 }
             }
         }
-        for sub in ["views", "tmp", "locks", "failed"] {
+        for sub in ["views", "tmp", "locks", "failed", "stamps"] {
             let dir = self.root.join(sub);
             for entry in fs::read_dir(&dir).map_err(io_err("list", &dir))? {
                 let entry = entry.map_err(io_err("list", &dir))?;
@@ -266,7 +266,7 @@ impl LocalStore {
                     "views" => name
                         .parse::<Digest>()
                         .is_ok_and(|d| keep_blobs.contains(&d)),
-                    "failed" => name
+                    "failed" | "stamps" => name
                         .parse::<Digest>()
                         .is_ok_and(|d| keep_records.contains(&d)),
                     _ => false,

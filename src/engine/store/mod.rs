@@ -16,6 +16,7 @@ mod maintenance;
 mod memory;
 mod outputs;
 mod read_only;
+mod stamps;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
