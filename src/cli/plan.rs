@@ -36,7 +36,14 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
             PlanStatus::WillRun => "will run",
             PlanStatus::Waiting => "waiting",
         };
-        let _ = writeln!(text, "{status:>8}  {}", e.name);
+        match e.estimate_s {
+            Some(secs) => {
+                let _ = writeln!(text, "{status:>8}  {}  (~{})", e.name, duration(secs));
+            }
+            None => {
+                let _ = writeln!(text, "{status:>8}  {}", e.name);
+            }
+        }
         for r in &e.reasons {
             let _ = writeln!(text, "          - {r}");
         }
@@ -49,6 +56,43 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
         p.count(PlanStatus::WillRun),
         p.count(PlanStatus::Waiting)
     );
+    let to_run = p.entries.len() - p.count(PlanStatus::Cached);
+    if to_run > 0 {
+        let (secs, unknown) = p.cost();
+        let _ = match unknown {
+            0 => writeln!(
+                text,
+                "estimated: {} of stage time, from the durations of earlier runs",
+                duration(secs)
+            ),
+            n if n == to_run => writeln!(
+                text,
+                "estimated: no earlier run of these stages to estimate them by"
+            ),
+            n => writeln!(
+                text,
+                "estimated: {} of stage time for {} of them, from earlier runs ({n} without history)",
+                duration(secs),
+                to_run - n
+            ),
+        };
+    }
     out(&text);
     Ok(())
+}
+
+/// `42 s`, `3 min 5 s`, `2 h 10 min`.
+fn duration(secs: f64) -> String {
+    #[expect(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "durations are small and non-negative"
+    )]
+    let s = secs.round().max(0.0) as u64;
+    match s {
+        0..60 if secs < 1.0 => format!("{secs:.2} s"),
+        0..60 => format!("{s} s"),
+        60..3600 => format!("{} min {} s", s / 60, s % 60),
+        _ => format!("{} h {} min", s / 3600, (s % 3600) / 60),
+    }
 }

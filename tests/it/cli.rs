@@ -211,3 +211,41 @@ fn reports_are_published_and_summary_file_written() {
     let page = std::fs::read_to_string(p.path().join("reports/r/report/index.md")).unwrap();
     assert_eq!(page, "# hello\n");
 }
+
+#[test]
+fn plan_estimates_what_will_run_from_earlier_runs() {
+    let p = TestProject::new();
+    p.pipeline("t", &two_stage());
+    let first = p.pipe(&["plan", "pipelines/t.yaml"]).success();
+    assert!(
+        first.stdout.contains("no earlier run of these stages"),
+        "{}",
+        first.stdout
+    );
+    p.run("t", &[]).success();
+    // A new sweep value: no history of its own, so its stage's mean stands in.
+    let text = two_stage().replace("[1, 2]", "[1, 2, 3]");
+    p.pipeline("t", &text);
+    let plan = p.pipe(&["plan", "pipelines/t.yaml", "--json"]).success();
+    let v: serde_json::Value = serde_json::from_str(&plan.stdout).unwrap();
+    let entry = |name: &str| {
+        v["entries"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == name)
+            .unwrap()
+            .clone()
+    };
+    let new = entry("gen[vars.n=3]");
+    assert_eq!(new["status"], "will_run");
+    assert!(new["estimate_s"].as_f64().is_some_and(|s| s > 0.0), "{new}");
+    assert_eq!(new["reasons"][0]["reason"], "new");
+    assert!(
+        entry("gen[vars.n=1]")["estimate_s"].is_null(),
+        "cached: no estimate"
+    );
+    let text = p.pipe(&["plan", "pipelines/t.yaml"]).success().stdout;
+    assert!(text.contains("estimated: "), "{text}");
+    assert!(text.contains("will run  gen[vars.n=3]  (~"), "{text}");
+}

@@ -4,6 +4,7 @@
 //! an upstream that will run, since their keys depend on what it writes. Reasons compare
 //! each key component with the same instance in the pipeline's latest run.
 
+mod cost;
 mod reason;
 
 use std::collections::HashMap;
@@ -15,6 +16,7 @@ pub use reason::Reason;
 use crate::engine::fingerprint::{Digest, InputKey, KeyComponents};
 use crate::engine::instance_key::instance_key;
 use crate::engine::pipeline::Pipeline;
+use crate::engine::plan::cost::History;
 use crate::engine::store::{Check, Journal, Store, StoreError};
 
 /// What a run would do with one instance.
@@ -44,6 +46,8 @@ pub struct PlanEntry {
     pub reasons: Vec<Reason>,
     /// The upstream instance it waits for, when waiting.
     pub waits_for: Option<String>,
+    /// What it would take, from the durations of earlier runs (for what would run).
+    pub estimate_s: Option<f64>,
 }
 
 /// A whole plan.
@@ -57,6 +61,19 @@ impl Plan {
     /// How many instances have `status`.
     pub fn count(&self, status: PlanStatus) -> usize {
         self.entries.iter().filter(|e| e.status == status).count()
+    }
+
+    /// The estimated stage time of everything that would run, and how many of those
+    /// instances have no history to estimate them by.
+    pub fn cost(&self) -> (f64, usize) {
+        let to_run = self
+            .entries
+            .iter()
+            .filter(|e| e.status != PlanStatus::Cached);
+        to_run.fold((0.0, 0), |(secs, unknown), e| match e.estimate_s {
+            Some(s) => (secs + s, unknown),
+            None => (secs, unknown + 1),
+        })
     }
 }
 
@@ -124,7 +141,17 @@ pub fn plan(
             fingerprint,
             reasons,
             waits_for,
+            estimate_s: None,
         });
+    }
+    // Records are read only when something would run.
+    if entries.iter().any(|e| e.status != PlanStatus::Cached) {
+        let history = History::of(store, last);
+        for (e, inst) in entries.iter_mut().zip(&pipeline.instances) {
+            if e.status != PlanStatus::Cached {
+                e.estimate_s = history.estimate(&e.name, &e.stage, &inst.kind);
+            }
+        }
     }
     Ok(Plan { entries })
 }
