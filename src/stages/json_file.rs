@@ -36,6 +36,13 @@ pub trait JsonArtifact: Serialize + DeserializeOwned {
 
     /// Writes it into an output folder.
     fn write(&self, dir: &Path) -> anyhow::Result<()> {
-        write_json(dir, Self::FILE, self)
+        let path = dir.join(Self::FILE);
+        std::fs::write(&path, self.encode()?)
+            .with_context(|| format!("failed to write {}", path.display()))
+    }
+
+    /// Its bytes: pretty JSON unless the artifact says otherwise.
+    fn encode(&self) -> anyhow::Result<Vec<u8>> {
+        serde_json::to_vec_pretty(self).with_context(|| format!("failed to encode {}", Self::FILE))
     }
 }

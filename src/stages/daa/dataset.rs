@@ -197,13 +197,16 @@ pub(crate) fn box_corners(world: &World, b: (f64, f64, f64, f64), margin: f64) -
     ]
 }
 
+/// Input `world`.
+pub const WORLD: InputDecl = InputDecl::one("world", "a `daa.world`");
+
 impl Stage for Dataset {
     const KIND: &'static str = "daa.dataset";
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "draws detector images as geometries and labels (sampler fov | state | risk)";
     const INPUTS: &'static [InputDecl] = &[
-        InputDecl::one("world", "a `daa.world`"),
+        WORLD,
         design_risk::CONTROLLER.optional(),
         design_risk::TABLES.optional(),
         design_risk::WEIGHTS.optional(),
@@ -230,7 +233,7 @@ impl Stage for Dataset {
 
 impl Run for Dataset {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let world = WorldStage::build(ctx.input("world")?)?;
+        let world = WorldStage::build(ctx.input(WORLD.name)?)?;
         let (images, proposals) = if self.sampler == Sampler::Risk {
             let risk = DesignRisk::load(ctx, self.hmax)?;
             let marginal = risk.marginal();

@@ -43,17 +43,17 @@ impl DesignRisk {
             )
         };
         let policy = load_policy(
-            ctx.optional_input("controller")?
+            ctx.optional_input(CONTROLLER.name)?
                 .with_context(|| missing("controller"))?,
         )
         .context("failed to read input `controller`")?;
         let (solution, tables_hmax) = load_tables(
-            ctx.optional_input("tables")?
+            ctx.optional_input(TABLES.name)?
                 .with_context(|| missing("tables"))?,
         )
         .context("failed to read input `tables`")?;
         let latent = LatentWeights::read(
-            ctx.optional_input("weights")?
+            ctx.optional_input(WEIGHTS.name)?
                 .with_context(|| missing("weights"))?,
         )
         .context("failed to read input `weights`")?;

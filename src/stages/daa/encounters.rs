@@ -5,8 +5,6 @@
 //! `encounters.json` holds each encounter's features and placement (consumers rebuild the
 //! tracks); `encounters.{csv,parquet}` list them.
 
-use std::path::Path;
-
 use anyhow::Context as _;
 use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
@@ -14,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::{ParamIssue, Run, Stage, StageContext};
 use crate::report::table::write_table;
-use crate::stages::json_file::{read_json, write_json};
+use crate::stages::json_file::JsonArtifact;
 use crate::stages::params;
 use crate::systems::daa::encounter::{Encounter, Features, Placement, placed, sample_draws};
 
@@ -41,14 +39,11 @@ pub(crate) struct EncounterSet {
     pub(crate) draws: Vec<(Features, Placement)>,
 }
 
-const FILE: &str = "encounters.json";
+impl JsonArtifact for EncounterSet {
+    const FILE: &'static str = "encounters.json";
+}
 
 impl EncounterSet {
-    /// Reads the set an encounters stage wrote.
-    pub(crate) fn read(dir: &Path) -> anyhow::Result<EncounterSet> {
-        read_json(dir, FILE)
-    }
-
     /// The placed encounters.
     pub(crate) fn encounters(&self) -> Vec<Encounter> {
         placed(&self.draws)
@@ -79,7 +74,7 @@ impl Run for Encounters {
             first,
             draws: sample_draws(&mut rng, self.count),
         };
-        write_json(ctx.out_dir(), FILE, &set)?;
+        set.write(ctx.out_dir())?;
         let col = |f: fn(&(Features, Placement)) -> f64| set.draws.iter().map(f).collect();
         write_table(
             ctx.out_dir(),

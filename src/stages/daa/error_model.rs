@@ -106,16 +106,20 @@ pub fn write_comparison(dir: &std::path::Path, fitted: &ErrorModel) -> anyhow::R
     )
 }
 
+/// Input `data`.
+pub const DATA: InputDecl =
+    InputDecl::one("data", "a state-uniform `daa.dataset` (sampler `state`)");
+/// Input `model`.
+pub const MODEL: InputDecl = InputDecl::one("model", "the `daa.train` detector to fit");
+/// Input `world`.
+pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world` the images are rendered in");
+
 impl Stage for ErrorModelFit {
     const KIND: &'static str = "daa.error_model";
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "refits the 2-10-1 detection error model p_detect(|h|, τ) to a trained DAA detector";
-    const INPUTS: &'static [InputDecl] = &[
-        InputDecl::one("world", "the `daa.world` the images are rendered in"),
-        InputDecl::one("model", "the `daa.train` detector to fit"),
-        InputDecl::one("data", "a state-uniform `daa.dataset` (sampler `state`)"),
-    ];
+    const INPUTS: &'static [InputDecl] = &[WORLD, MODEL, DATA];
     const PUBLISH: bool = true;
 
     fn validate(&self) -> Vec<ParamIssue> {

@@ -33,8 +33,11 @@ use std::path::Path;
 
 use anyhow::Context as _;
 
+use serde::{Deserialize, Serialize};
+
 use crate::risk::dp::Solution;
 use crate::risk::solution_io::{load, read_f64s, write_f64s};
+use crate::stages::json_file::JsonArtifact;
 use crate::systems::daa::controller::Policy;
 
 /// Loads a `daa.risk_solve`'s tables and the hmax their grid was solved for.
@@ -49,23 +52,32 @@ pub(crate) fn load_tables(dir: &Path) -> anyhow::Result<(Solution, f64)> {
     Ok((solution, hmax))
 }
 
+/// `policy.json`: the hmax a controller was solved for (its Q tables are `policy.f64`).
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PolicyInfo {
+    hmax: f64,
+}
+
+impl JsonArtifact for PolicyInfo {
+    const FILE: &'static str = "policy.json";
+
+    fn encode(&self) -> anyhow::Result<Vec<u8>> {
+        // Compact, as controllers have always been written (their cached bytes stand).
+        Ok(serde_json::to_vec(self)?)
+    }
+}
+
 /// Saves a policy as `policy.json` (its hmax) and `policy.f64` (Q, one table per action).
 pub(crate) fn save_policy(dir: &Path, hmax: f64, policy: &Policy) -> anyhow::Result<()> {
-    std::fs::write(
-        dir.join("policy.json"),
-        serde_json::to_vec(&serde_json::json!({ "hmax": hmax }))?,
-    )
-    .context("failed to write policy.json")?;
+    PolicyInfo { hmax }.write(dir)?;
     let all: Vec<f64> = policy.q.iter().flatten().copied().collect();
     write_f64s(&dir.join("policy.f64"), &all)
 }
 
 /// Loads what [`save_policy`] wrote.
 pub(crate) fn load_policy(dir: &Path) -> anyhow::Result<Policy> {
-    let meta: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(dir.join("policy.json")).context("failed to read policy.json")?,
-    )?;
-    let hmax = meta["hmax"].as_f64().context("policy.json has no hmax")?;
+    let hmax = PolicyInfo::read(dir)?.hmax;
     let all = read_f64s(&dir.join("policy.f64"))?;
     let n = all.len() / 3;
     let q = [

@@ -37,23 +37,26 @@ fn one() -> u64 {
     1
 }
 
+/// Input `data`.
+pub const DATA: InputDecl = InputDecl::one("data", "the validation `daa.dataset`");
+/// Input `model`.
+pub const MODEL: InputDecl = InputDecl::one("model", "a `daa.train` result");
+/// Input `world`.
+pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world`");
+
 impl Stage for PrecisionRecall {
     const KIND: &'static str = "daa.precision_recall";
     const VERSION: u32 = 2;
     const DOC: &'static str = "precision and recall of a trained detector on a validation set";
-    const INPUTS: &'static [InputDecl] = &[
-        InputDecl::one("world", "the `daa.world`"),
-        InputDecl::one("model", "a `daa.train` result"),
-        InputDecl::one("data", "the validation `daa.dataset`"),
-    ];
+    const INPUTS: &'static [InputDecl] = &[WORLD, MODEL, DATA];
 }
 
 impl PrecisionRecall {
     /// Runs it with the detector `models` loads (`pipe-worker` gives libtorch's).
     pub fn run_with(&self, ctx: &mut StageContext<'_>, models: &dyn Models) -> anyhow::Result<()> {
-        let world = WorldStage::build(ctx.input("world")?)?;
-        let set = ImageSet::read(ctx.input("data")?)?;
-        let model_input = ctx.input_artifact("model")?;
+        let world = WorldStage::build(ctx.input(WORLD.name)?)?;
+        let set = ImageSet::read(ctx.input(DATA.name)?)?;
+        let model_input = ctx.input_artifact(MODEL.name)?;
         let model = models.load(
             &model_input.dir.join(MODEL_FILE),
             self.device,

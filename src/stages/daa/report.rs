@@ -128,27 +128,46 @@ pub(crate) fn expected(r: Reference) -> (&'static str, (f64, f64)) {
     }
 }
 
+/// Input `error_model`.
+pub const ERROR_MODEL: InputDecl = InputDecl::one(
+    "error_model",
+    "a `daa.error_model` refit, drawn beside the authors' p_detect",
+)
+.optional();
+/// Input `examples`.
+pub const EXAMPLES: InputDecl =
+    InputDecl::one("examples", "a `daa.dataset` to draw example frames from").optional();
+/// Input `loops`.
+pub const LOOPS: InputDecl = InputDecl::many("loops", "`daa.simulate` of every model").optional();
+/// Input `model`.
+pub const MODEL: InputDecl = InputDecl::many(
+    "model",
+    "`daa.train` results: the first one's boxes are drawn on the examples",
+)
+.optional();
+/// Input `references`.
+pub const REFERENCES: InputDecl =
+    InputDecl::many("references", "`daa.simulate` with reference perceptions").optional();
+/// Input `scores`.
+pub const SCORES: InputDecl =
+    InputDecl::many("scores", "`daa.precision_recall` of every model").optional();
+/// Input `world`.
+pub const WORLD: InputDecl =
+    InputDecl::one("world", "the `daa.world` of the example frames").optional();
+
 impl Stage for Report {
     const KIND: &'static str = "daa.report";
     const VERSION: u32 = 2;
     const DOC: &'static str =
         "NMACs, precision/recall and detection by range per DAA design, with the paper's values";
     const INPUTS: &'static [InputDecl] = &[
-        InputDecl::many("scores", "`daa.precision_recall` of every model").optional(),
-        InputDecl::many("loops", "`daa.simulate` of every model").optional(),
-        InputDecl::many("references", "`daa.simulate` with reference perceptions").optional(),
-        InputDecl::one("world", "the `daa.world` of the example frames").optional(),
-        InputDecl::one("examples", "a `daa.dataset` to draw example frames from").optional(),
-        InputDecl::many(
-            "model",
-            "`daa.train` results: the first one's boxes are drawn on the examples",
-        )
-        .optional(),
-        InputDecl::one(
-            "error_model",
-            "a `daa.error_model` refit, drawn beside the authors' p_detect",
-        )
-        .optional(),
+        SCORES,
+        LOOPS,
+        REFERENCES,
+        WORLD,
+        EXAMPLES,
+        MODEL,
+        ERROR_MODEL,
     ];
     const PUBLISH: bool = true;
 
@@ -189,11 +208,11 @@ impl Report {
         write_paired(&out, &trials, &designs, &pairs)?;
         write_outcome_figures(&out, &designs)?;
         write_risk_cdf(&out, &designs, &references)?;
-        let refit = match ctx.optional_input("error_model")? {
+        let refit = match ctx.optional_input(ERROR_MODEL.name)? {
             Some(dir) => {
                 let f = FittedErrorModel::read(dir)?;
                 write_comparison(&out, &f.model)?;
-                Some((ctx.input_artifact("error_model")?.instance.clone(), f))
+                Some((ctx.input_artifact(ERROR_MODEL.name)?.instance.clone(), f))
             }
             None => None,
         };
@@ -232,7 +251,7 @@ fn read_trials(ctx: &StageContext<'_>) -> anyhow::Result<Vec<Trial>> {
     let mut by_model: BTreeMap<String, Trial> = BTreeMap::new();
     let bound = |n: &str| ctx.input_names().any(|b| b == n);
     if bound("scores") {
-        for a in ctx.inputs("scores")? {
+        for a in ctx.inputs(SCORES.name)? {
             let s = Scores::read(&a.dir)?;
             let t = by_model
                 .entry(s.model.fingerprint.clone())
@@ -251,7 +270,7 @@ fn read_trials(ctx: &StageContext<'_>) -> anyhow::Result<Vec<Trial>> {
         }
     }
     if bound("loops") {
-        for a in ctx.inputs("loops")? {
+        for a in ctx.inputs(LOOPS.name)? {
             let l = LoopSummary::read(&a.dir)?;
             let Looker::Model(m) = &l.perception else {
                 anyhow::bail!(
@@ -289,11 +308,11 @@ fn read_trials(ctx: &StageContext<'_>) -> anyhow::Result<Vec<Trial>> {
 }
 
 fn read_references(ctx: &StageContext<'_>) -> anyhow::Result<Vec<ReferenceRun>> {
-    if !ctx.input_names().any(|n| n == "references") {
+    if !ctx.input_names().any(|n| n == REFERENCES.name) {
         return Ok(Vec::new());
     }
     let mut runs: Vec<ReferenceRun> = Vec::new();
-    for a in ctx.inputs("references")? {
+    for a in ctx.inputs(REFERENCES.name)? {
         let summary = LoopSummary::read(&a.dir)?;
         let Looker::Reference { reference } = summary.perception else {
             anyhow::bail!(
@@ -694,8 +713,8 @@ impl Report {
         models: &dyn Models,
     ) -> anyhow::Result<Option<String>> {
         let (Some(world), Some(data)) = (
-            ctx.optional_input("world")?,
-            ctx.optional_input("examples")?,
+            ctx.optional_input(WORLD.name)?,
+            ctx.optional_input(EXAMPLES.name)?,
         ) else {
             return Ok(None);
         };
@@ -714,8 +733,8 @@ impl Report {
                 .map(|(i, im)| with_noise(&render(&world, &im.view()), p.sigma, 1, i as u64))
                 .collect()
         })?;
-        let model = if ctx.input_names().any(|n| n == "model") {
-            ctx.inputs("model")?.first()
+        let model = if ctx.input_names().any(|n| n == MODEL.name) {
+            ctx.inputs(MODEL.name)?.first()
         } else {
             None
         };
@@ -769,7 +788,7 @@ impl Report {
         Ok(Some(format!(
             "The first {} images of the validation set `{}` (seed {}), rendered at {}×{} with sensor noise σ = {} as the scores saw them; the true box is outlined in white{}.",
             shown.len(),
-            ctx.input_artifact("examples")?.instance,
+            ctx.input_artifact(EXAMPLES.name)?.instance,
             set.seed,
             p.width,
             p.height,

@@ -60,13 +60,16 @@ impl RiskLabelSet {
     }
 }
 
+/// Input `data`.
+pub const DATA: InputDecl = InputDecl::one("data", "a `daa.dataset`");
+
 impl Stage for RiskLabels {
     const KIND: &'static str = "daa.risk_labels";
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "labels each image of a DAA data set with ρ(detected), ρ(missed) from the design tables";
     const INPUTS: &'static [InputDecl] = &[
-        InputDecl::one("data", "a `daa.dataset`"),
+        DATA,
         design_risk::CONTROLLER,
         design_risk::TABLES,
         design_risk::WEIGHTS,
@@ -80,7 +83,7 @@ impl Stage for RiskLabels {
 impl Run for RiskLabels {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
         let risk = DesignRisk::load(ctx, self.hmax)?;
-        let set = ImageSet::read(ctx.input("data")?)?;
+        let set = ImageSet::read(ctx.input(DATA.name)?)?;
         let marginal = risk.marginal();
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let labels: Vec<RiskLabel> = set

@@ -22,25 +22,27 @@ use crate::systems::daa::risk_mdp::DaaRiskMdp;
 #[serde(deny_unknown_fields)]
 pub struct RiskSolve {}
 
+/// Input `controller`.
+pub const CONTROLLER: InputDecl = InputDecl::one("controller", "a `daa.controller` result");
+/// Input `error_model`.
+pub const ERROR_MODEL: InputDecl = InputDecl::one(
+    "error_model",
+    "a `daa.error_model` refit to use as π_e (default: the authors' weights)",
+)
+.optional();
+
 impl Stage for RiskSolve {
     const KIND: &'static str = "daa.risk_solve";
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "solves the DAA risk MDP for detection errors (tables.f64, expected_cost)";
-    const INPUTS: &'static [InputDecl] = &[
-        InputDecl::one("controller", "a `daa.controller` result"),
-        InputDecl::one(
-            "error_model",
-            "a `daa.error_model` refit to use as π_e (default: the authors' weights)",
-        )
-        .optional(),
-    ];
+    const INPUTS: &'static [InputDecl] = &[CONTROLLER, ERROR_MODEL];
 }
 
 impl Run for RiskSolve {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let policy = load_policy(ctx.input("controller")?)?;
-        let errors = match ctx.optional_input("error_model")? {
+        let policy = load_policy(ctx.input(CONTROLLER.name)?)?;
+        let errors = match ctx.optional_input(ERROR_MODEL.name)? {
             Some(dir) => FittedErrorModel::read(dir)?.model,
             None => ErrorModel::authors(),
         };

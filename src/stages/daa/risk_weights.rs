@@ -39,17 +39,19 @@ pub struct RiskWeights {
     pub weight_rule: WeightRule,
 }
 
+/// Input `controller`.
+pub const CONTROLLER: InputDecl = InputDecl::one(
+    "controller",
+    "the `daa.controller` the tables were solved with",
+);
+/// Input `tables`.
+pub const TABLES: InputDecl = InputDecl::one("tables", "a `daa.risk_solve` result");
+
 impl Stage for RiskWeights {
     const KIND: &'static str = "daa.risk_weights";
     const VERSION: u32 = 1;
     const DOC: &'static str = "latent ḣ/a_prev weights, marginal risk and the DAA weight map";
-    const INPUTS: &'static [InputDecl] = &[
-        InputDecl::one(
-            "controller",
-            "the `daa.controller` the tables were solved with",
-        ),
-        InputDecl::one("tables", "a `daa.risk_solve` result"),
-    ];
+    const INPUTS: &'static [InputDecl] = &[CONTROLLER, TABLES];
     const PUBLISH: bool = true;
 
     fn validate(&self) -> Vec<ParamIssue> {
@@ -62,8 +64,8 @@ impl Stage for RiskWeights {
 
 impl Run for RiskWeights {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let policy = load_policy(ctx.input("controller")?)?;
-        let (_, solution) = load(ctx.input("tables")?, "tables")?;
+        let policy = load_policy(ctx.input(CONTROLLER.name)?)?;
+        let (_, solution) = load(ctx.input(TABLES.name)?, "tables")?;
         let latent = latent_weights(&policy, self.episodes, self.seed);
         latent.write(ctx.out_dir())?;
         let marginal = MarginalRisk {

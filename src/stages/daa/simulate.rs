@@ -62,35 +62,42 @@ fn one() -> u64 {
     1
 }
 
+/// Input `controller`.
+pub const CONTROLLER: InputDecl =
+    InputDecl::one("controller", "the evaluation `daa.controller` (hmax 500)");
+/// Input `encounters`.
+pub const ENCOUNTERS: InputDecl = InputDecl::one("encounters", "a `daa.encounters` set");
+/// Input `model`.
+pub const MODEL: InputDecl =
+    InputDecl::one("model", "a `daa.train` detector: replaces the reference").optional();
+/// Input `tables`.
+pub const TABLES: InputDecl = InputDecl::one(
+    "tables",
+    "the `daa.risk_solve` of the evaluation controller: each step's risk (§5.7)",
+)
+.optional();
+/// Input `world`.
+pub const WORLD: InputDecl = InputDecl::one(
+    "world",
+    "the `daa.world` the detector looks through (with `model`)",
+)
+.optional();
+
 impl Stage for Simulate {
     const KIND: &'static str = "daa.simulate";
     const VERSION: u32 = 3;
     const DOC: &'static str = "flies a block of encounters in closed loop with a trained detector or a reference perception";
-    const INPUTS: &'static [InputDecl] = &[
-        InputDecl::one("encounters", "a `daa.encounters` set"),
-        InputDecl::one("controller", "the evaluation `daa.controller` (hmax 500)"),
-        InputDecl::one("model", "a `daa.train` detector: replaces the reference").optional(),
-        InputDecl::one(
-            "world",
-            "the `daa.world` the detector looks through (with `model`)",
-        )
-        .optional(),
-        InputDecl::one(
-            "tables",
-            "the `daa.risk_solve` of the evaluation controller: each step's risk (§5.7)",
-        )
-        .optional(),
-    ];
+    const INPUTS: &'static [InputDecl] = &[ENCOUNTERS, CONTROLLER, MODEL, WORLD, TABLES];
 }
 
 impl Simulate {
     /// Runs it with the detector `models` loads (`pipe-worker` gives libtorch's).
     pub fn run_with(&self, ctx: &mut StageContext<'_>, models: &dyn Models) -> anyhow::Result<()> {
-        let set = EncounterSet::read(ctx.input("encounters")?)?;
+        let set = EncounterSet::read(ctx.input(ENCOUNTERS.name)?)?;
         let policy =
-            load_policy(ctx.input("controller")?).context("failed to read the controller")?;
+            load_policy(ctx.input(CONTROLLER.name)?).context("failed to read the controller")?;
         let encounters = set.encounters();
-        let model = ctx.optional_input_artifact("model")?;
+        let model = ctx.optional_input_artifact(MODEL.name)?;
         let outcomes = match model {
             Some(m) => {
                 if let Some(r) = self.reference {
@@ -99,7 +106,7 @@ impl Simulate {
                     );
                 }
                 let world_dir = ctx
-                    .optional_input("world")?
+                    .optional_input(WORLD.name)?
                     .context("input `world` must be bound with `model`")?;
                 let world = WorldStage::build(world_dir)?;
                 let model = models.load(&m.dir.join(MODEL_FILE), Where::Cpu, ctx.threads())?;
@@ -140,7 +147,7 @@ impl Simulate {
         };
         write_outcomes(ctx.out_dir(), set.first, &outcomes)?;
         write_frames(ctx.out_dir(), set.first, &outcomes)?;
-        let risk_cdf = match ctx.optional_input("tables")? {
+        let risk_cdf = match ctx.optional_input(TABLES.name)? {
             Some(dir) => {
                 let (solution, tables_hmax) =
                     load_tables(dir).context("failed to read input `tables`")?;

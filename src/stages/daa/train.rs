@@ -56,20 +56,23 @@ fn max_lr() -> f64 {
     2e-3
 }
 
+/// Input `data`.
+pub const DATA: InputDecl = InputDecl::one("data", "a `daa.dataset`");
+/// Input `risk`.
+pub const RISK: InputDecl = InputDecl::one(
+    "risk",
+    "the `daa.risk_labels` of `data`, for the risk loss (`lambda` > 0)",
+)
+.optional();
+/// Input `world`.
+pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world` the data set is rendered in");
+
 impl Stage for Train {
     const KIND: &'static str = "daa.train";
     const VERSION: u32 = 2;
     const DOC: &'static str =
         "trains the DAA detector on a data set rendered from its world (risk loss with `lambda`)";
-    const INPUTS: &'static [InputDecl] = &[
-        InputDecl::one("world", "the `daa.world` the data set is rendered in"),
-        InputDecl::one("data", "a `daa.dataset`"),
-        InputDecl::one(
-            "risk",
-            "the `daa.risk_labels` of `data`, for the risk loss (`lambda` > 0)",
-        )
-        .optional(),
-    ];
+    const INPUTS: &'static [InputDecl] = &[WORLD, DATA, RISK];
 
     fn validate(&self) -> Vec<ParamIssue> {
         params::issues([

@@ -7,7 +7,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{ParamIssue, Run, Stage, StageContext};
-use crate::stages::json_file::{read_json, write_json};
+use crate::stages::json_file::JsonArtifact;
 use crate::systems::daa::world::{World, WorldParams};
 
 /// Params of `daa.world`.
@@ -21,12 +21,14 @@ pub struct WorldStage {
     pub params: WorldParams,
 }
 
-const FILE: &str = "world.json";
+impl JsonArtifact for WorldStage {
+    const FILE: &'static str = "world.json";
+}
 
 impl WorldStage {
     /// Reads what a `daa.world` stage wrote and builds its textures.
     pub fn build(dir: &Path) -> anyhow::Result<World> {
-        let w: WorldStage = read_json(dir, FILE)?;
+        let w = WorldStage::read(dir)?;
         Ok(World::new(&w.params, w.seed))
     }
 }
@@ -47,6 +49,6 @@ impl Stage for WorldStage {
 
 impl Run for WorldStage {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        write_json(ctx.out_dir(), FILE, self)
+        self.write(ctx.out_dir())
     }
 }

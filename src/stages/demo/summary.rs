@@ -8,23 +8,28 @@ use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, Run, Stage, StageContext};
+use crate::stages::demo::fit::FitMetrics;
+use crate::stages::json_file::JsonArtifact as _;
 
 /// Params of `demo.summary` (none).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Summary {}
 
+/// Input `fits`.
+pub const FITS: InputDecl = InputDecl::many("fits", "every `demo.fit` instance");
+
 impl Stage for Summary {
     const KIND: &'static str = "demo.summary";
     const VERSION: u32 = 1;
     const DOC: &'static str = "tabulates every gathered demo.fit (summary.csv, summary.md)";
-    const INPUTS: &'static [InputDecl] = &[InputDecl::many("fits", "every `demo.fit` instance")];
+    const INPUTS: &'static [InputDecl] = &[FITS];
     const PUBLISH: bool = true;
 }
 
 impl Run for Summary {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let fits = ctx.inputs("fits")?;
+        let fits = ctx.inputs(FITS.name)?;
         let axes: BTreeSet<&String> = fits.iter().flat_map(|f| f.axes.keys()).collect();
         let mut header: Vec<String> = axes.iter().map(|a| (*a).clone()).collect();
         header.extend(["train_mse".into(), "true_mse".into()]);
@@ -35,17 +40,14 @@ impl Run for Summary {
             "---|".repeat(header.len())
         );
         for f in fits {
-            let path = f.dir.join("metrics.json");
-            let m: serde_json::Value = serde_json::from_slice(
-                &std::fs::read(&path)
-                    .with_context(|| format!("failed to read {}", path.display()))?,
-            )?;
+            let m = FitMetrics::read(&f.dir)?;
             let mut row: Vec<String> = axes
                 .iter()
                 .map(|a| f.axes.get(*a).map_or_else(String::new, ToString::to_string))
                 .collect();
-            row.push(m["train_mse"].to_string());
-            row.push(m["true_mse"].to_string());
+            // JSON's spelling of the numbers, as the table has always had them.
+            row.push(serde_json::to_string(&m.train_mse)?);
+            row.push(serde_json::to_string(&m.true_mse)?);
             writeln!(csv, "{}", row.join(",")).expect("writing to a string");
             writeln!(md, "| {} |", row.join(" | ")).expect("writing to a string");
         }

@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::risk::weight::WeightRule;
+use crate::stages::json_file::JsonArtifact;
 use crate::systems::pendulum::epoch_loss::EpochLoss;
 
 /// `dataset.json`: how a training set was drawn.
@@ -114,4 +115,20 @@ pub struct Evaluation {
     pub returns: Vec<usize>,
     /// Their mean.
     pub mean_time_to_failure: f64,
+}
+
+impl JsonArtifact for DataInfo {
+    const FILE: &'static str = "dataset.json";
+}
+
+impl JsonArtifact for RiskTermInfo {
+    const FILE: &'static str = "risk_term.json";
+}
+
+impl JsonArtifact for ModelInfo {
+    const FILE: &'static str = "model.json";
+}
+
+impl JsonArtifact for Evaluation {
+    const FILE: &'static str = "evaluation.json";
 }

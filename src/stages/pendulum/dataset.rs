@@ -12,7 +12,7 @@ use crate::report::table::write_table;
 use crate::risk::rejection::rejection_sample;
 use crate::risk::solution_io::load;
 use crate::risk::weight::WeightRule;
-use crate::stages::json_file::write_json;
+use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
 use crate::stages::pendulum::artifacts::{DataInfo, Sampler};
 use crate::systems::pendulum::dataset::{self, render, uniform_state};
@@ -94,13 +94,16 @@ fn write(
             ("omega", data.states.iter().map(|s| s[1]).collect()),
         ],
     )?;
-    write_json(&out, "dataset.json", info)?;
+    info.write(&out)?;
     ctx.log(&format!(
         "{} states rendered with pixel noise σ = {}",
         data.states.len(),
         info.pixel_noise
     ))
 }
+
+/// Input `tables`.
+pub const TABLES: InputDecl = InputDecl::one("tables", "a `pendulum.risk_solve` result");
 
 impl Stage for Dataset {
     const KIND: &'static str = "pendulum.dataset";
@@ -134,8 +137,7 @@ impl Stage for RiskDataset {
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "pendulum states drawn by risk-weight rejection sampling, rendered into observations";
-    const INPUTS: &'static [InputDecl] =
-        &[InputDecl::one("tables", "a `pendulum.risk_solve` result")];
+    const INPUTS: &'static [InputDecl] = &[TABLES];
 
     fn validate(&self) -> Vec<ParamIssue> {
         let mut issues = common_issues(self.samples, self.pixel_noise, self.omega_max);
@@ -147,7 +149,7 @@ impl Stage for RiskDataset {
 
 impl Run for RiskDataset {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let (meta, solution) = load(ctx.input("tables")?, "tables")?;
+        let (meta, solution) = load(ctx.input(TABLES.name)?, "tables")?;
         let risk = PendulumRisk::new(&meta, solution)?;
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let accepted = rejection_sample(

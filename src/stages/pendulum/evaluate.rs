@@ -34,12 +34,15 @@ pub struct Evaluate {
     pub episode_seed: u64,
 }
 
+/// Input `model`.
+pub const MODEL: InputDecl = InputDecl::one("model", "a `pendulum.train` result");
+
 impl Stage for Evaluate {
     const KIND: &'static str = "pendulum.evaluate";
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "mean time to failure of a pendulum perception network in closed loop";
-    const INPUTS: &'static [InputDecl] = &[InputDecl::one("model", "a `pendulum.train` result")];
+    const INPUTS: &'static [InputDecl] = &[MODEL];
 
     fn validate(&self) -> Vec<ParamIssue> {
         params::issues([

@@ -16,7 +16,7 @@ use crate::report::document::{Block, Document};
 use crate::report::image::{GrayPanel, write_gray};
 use crate::report::table::{Values, write_columns};
 use crate::risk::weight::WeightRule;
-use crate::stages::json_file::read_json;
+use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
 use crate::stages::pendulum::artifacts::{Evaluation, RiskSource, Sampler};
 use crate::systems::pendulum::render::{COLS, ROWS, observe};
@@ -153,24 +153,31 @@ fn fmt_bar(b: Bar, trials: Option<usize>) -> String {
     }
 }
 
+/// Input `risk_data`.
+pub const RISK_DATA: InputDecl =
+    InputDecl::many("risk_data", "`pendulum.evaluate` of the risk-data designs").optional();
+/// Input `risk_data_baseline`.
+pub const RISK_DATA_BASELINE: InputDecl = InputDecl::many(
+    "risk_data_baseline",
+    "`pendulum.evaluate` of the uniform-data baselines",
+)
+.optional();
+/// Input `risk_loss`.
+pub const RISK_LOSS: InputDecl =
+    InputDecl::many("risk_loss", "`pendulum.evaluate` of the risk-loss designs").optional();
+/// Input `risk_loss_baseline`.
+pub const RISK_LOSS_BASELINE: InputDecl = InputDecl::many(
+    "risk_loss_baseline",
+    "`pendulum.evaluate` of the MSE baselines",
+)
+.optional();
+
 impl Stage for Report {
     const KIND: &'static str = "pendulum.report";
     const VERSION: u32 = 1;
     const DOC: &'static str = "Table 1 (mean time to failure per design) from pendulum evaluations, with the paper's values";
-    const INPUTS: &'static [InputDecl] = &[
-        InputDecl::many(
-            "risk_loss_baseline",
-            "`pendulum.evaluate` of the MSE baselines",
-        )
-        .optional(),
-        InputDecl::many("risk_loss", "`pendulum.evaluate` of the risk-loss designs").optional(),
-        InputDecl::many(
-            "risk_data_baseline",
-            "`pendulum.evaluate` of the uniform-data baselines",
-        )
-        .optional(),
-        InputDecl::many("risk_data", "`pendulum.evaluate` of the risk-data designs").optional(),
-    ];
+    const INPUTS: &'static [InputDecl] =
+        &[RISK_LOSS_BASELINE, RISK_LOSS, RISK_DATA_BASELINE, RISK_DATA];
     const PUBLISH: bool = true;
 
     fn validate(&self) -> Vec<ParamIssue> {
@@ -289,7 +296,7 @@ fn read_trials(ctx: &StageContext<'_>) -> anyhow::Result<Vec<Trial>> {
             continue;
         }
         for a in ctx.inputs(name)? {
-            let eval: Evaluation = read_json(&a.dir, "evaluation.json")?;
+            let eval = Evaluation::read(&a.dir)?;
             let alpha = experiment.alpha(&eval);
             anyhow::ensure!(
                 alpha.is_none() == baseline,

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, ParamIssue, Run, Stage, StageContext};
 use crate::risk::solution_io::{load, write_f64s};
-use crate::stages::json_file::write_json;
+use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
 use crate::stages::pendulum::artifacts::{RiskSource, RiskTermInfo};
 use crate::systems::pendulum::risk_function::PendulumRisk;
@@ -21,13 +21,17 @@ pub struct RiskFunction {
     pub alpha: f64,
 }
 
+/// Input `risk`.
+pub const RISK: InputDecl = InputDecl::one("risk", "a `pendulum.risk_function` result");
+/// Input `tables`.
+pub const TABLES: InputDecl = InputDecl::one("tables", "a `pendulum.risk_solve` result");
+
 impl Stage for RiskFunction {
     const KIND: &'static str = "pendulum.risk_function";
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "ρ_α at every (θ, ω, εθ, εω) grid vertex, for the risk-sensitive loss";
-    const INPUTS: &'static [InputDecl] =
-        &[InputDecl::one("tables", "a `pendulum.risk_solve` result")];
+    const INPUTS: &'static [InputDecl] = &[TABLES];
 
     fn validate(&self) -> Vec<ParamIssue> {
         params::alpha("alpha", self.alpha).into_iter().collect()
@@ -36,7 +40,7 @@ impl Stage for RiskFunction {
 
 impl Run for RiskFunction {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let (meta, solution) = load(ctx.input("tables")?, "tables")?;
+        let (meta, solution) = load(ctx.input(TABLES.name)?, "tables")?;
         let risk = PendulumRisk::new(&meta, solution)?;
         let values = ctx.parallel(|| risk.vertex_table(self.alpha))?;
         let out = ctx.out_dir().to_path_buf();
@@ -48,7 +52,7 @@ impl Run for RiskFunction {
             cuts,
             surrogate_mse: None,
         };
-        write_json(&out, "risk_term.json", &info)?;
+        info.write(&out)?;
         let (lo, hi) = values
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
@@ -94,8 +98,7 @@ impl Stage for RiskSurrogate {
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "the paper's NN surrogate of ρ_α, fitted to a `pendulum.risk_function` table";
-    const INPUTS: &'static [InputDecl] =
-        &[InputDecl::one("risk", "a `pendulum.risk_function` result")];
+    const INPUTS: &'static [InputDecl] = &[RISK];
 
     fn validate(&self) -> Vec<ParamIssue> {
         params::issues([

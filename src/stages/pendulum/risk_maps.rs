@@ -35,13 +35,15 @@ pub struct RiskMaps {
     pub resolution: usize,
 }
 
+/// Input `tables`.
+pub const TABLES: InputDecl = InputDecl::one("tables", "a `pendulum.risk_solve` result");
+
 impl Stage for RiskMaps {
     const KIND: &'static str = "pendulum.risk_maps";
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "ρ_α slices, max-risk, zero-error risk and weight maps from pendulum tables";
-    const INPUTS: &'static [InputDecl] =
-        &[InputDecl::one("tables", "a `pendulum.risk_solve` result")];
+    const INPUTS: &'static [InputDecl] = &[TABLES];
     const PUBLISH: bool = true;
 
     fn validate(&self) -> Vec<ParamIssue> {
@@ -54,7 +56,7 @@ impl Stage for RiskMaps {
 
 impl Run for RiskMaps {
     fn run(&self, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-        let (meta, solution) = load(ctx.input("tables")?, "tables")?;
+        let (meta, solution) = load(ctx.input(TABLES.name)?, "tables")?;
         let risk = PendulumRisk::new(&meta, solution)?;
         let out = ctx.out_dir().to_path_buf();
         let n = self.resolution;

@@ -34,22 +34,24 @@ pub struct Train {
     pub seed: u64,
 }
 
+/// Input `data`.
+pub const DATA: InputDecl = InputDecl::one(
+    "data",
+    "a `pendulum.dataset` or `pendulum.risk_dataset` result",
+);
+/// Input `risk`.
+pub const RISK: InputDecl = InputDecl::one(
+    "risk",
+    "a `pendulum.risk_function` or `pendulum.risk_surrogate` result: adds the risk term",
+)
+.optional();
+
 impl Stage for Train {
     const KIND: &'static str = "pendulum.train";
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "trains the pendulum perception network (MSE, or MSE + λ·ρ_α when `risk` is bound)";
-    const INPUTS: &'static [InputDecl] = &[
-        InputDecl::one(
-            "data",
-            "a `pendulum.dataset` or `pendulum.risk_dataset` result",
-        ),
-        InputDecl::one(
-            "risk",
-            "a `pendulum.risk_function` or `pendulum.risk_surrogate` result: adds the risk term",
-        )
-        .optional(),
-    ];
+    const INPUTS: &'static [InputDecl] = &[DATA, RISK];
 
     fn validate(&self) -> Vec<ParamIssue> {
         params::issues([

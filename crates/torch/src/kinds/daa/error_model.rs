@@ -1,13 +1,12 @@
-//! The run of `ErrorModelFit` (declared in `pipe::stages::daa::error_model`).
+//! The run of `daa.error_model` (declared in `pipe::stages::daa::error_model`).
 
-use crate::learn::detector::{Detector, STRIDE};
-use crate::learn::error_model_fit::{ErrorFitOptions, fit_error_model};
-use crate::learn::threads::use_threads;
 use pipe::engine::StageContext;
 use pipe::report::table::write_table;
 use pipe::stages::daa::artifacts::{MODEL_FILE, ModelRef};
 use pipe::stages::daa::dataset::{ImageSet, Sampler};
-use pipe::stages::daa::error_model::{ErrorModelFit, FittedErrorModel, write_comparison};
+use pipe::stages::daa::error_model::{
+    DATA, ErrorModelFit, FittedErrorModel, MODEL, WORLD, write_comparison,
+};
 use pipe::stages::daa::world::WorldStage;
 use pipe::stages::json_file::JsonArtifact;
 use pipe::systems::daa::detection::ErrorModel;
@@ -18,15 +17,19 @@ use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
+use crate::learn::detector::{Detector, STRIDE};
+use crate::learn::error_model_fit::{ErrorFitOptions, fit_error_model};
+use crate::learn::threads::use_threads;
+
 pub(crate) fn run(stage: &ErrorModelFit, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
-    let world = WorldStage::build(ctx.input("world")?)?;
-    let set = ImageSet::read(ctx.input("data")?)?;
+    let world = WorldStage::build(ctx.input(WORLD.name)?)?;
+    let set = ImageSet::read(ctx.input(DATA.name)?)?;
     anyhow::ensure!(
         set.sampler == Sampler::State,
         "input `data` was drawn by sampler `{}`; the error model is fitted on state-uniform images (sampler `state`, §4.3), which put intruders out of view too",
         set.sampler.name()
     );
-    let bound = ctx.input_artifact("model")?;
+    let bound = ctx.input_artifact(MODEL.name)?;
     let detector_ref = ModelRef::of(bound)?;
     let detector = Detector::load(&bound.dir.join(MODEL_FILE), tch::Device::Cpu)?;
     let p = &world.params;

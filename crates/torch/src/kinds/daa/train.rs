@@ -5,7 +5,7 @@ use pipe::engine::StageContext;
 use pipe::stages::daa::artifacts::{MODEL_FILE, ModelInfo};
 use pipe::stages::daa::dataset::{Image, ImageSet};
 use pipe::stages::daa::risk_labels::RiskLabelSet;
-use pipe::stages::daa::train::{Train, Where};
+use pipe::stages::daa::train::{DATA, RISK, Train, WORLD, Where};
 use pipe::stages::daa::world::WorldStage;
 use pipe::stages::json_file::JsonArtifact as _;
 use pipe::systems::daa::camera;
@@ -59,8 +59,8 @@ pub(crate) fn device(w: Where) -> anyhow::Result<Device> {
 
 pub(crate) fn run(stage: &Train, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
     let device = device(stage.device)?;
-    let world = WorldStage::build(ctx.input("world")?)?;
-    let set = ImageSet::read(ctx.input("data")?)?;
+    let world = WorldStage::build(ctx.input(WORLD.name)?)?;
+    let set = ImageSet::read(ctx.input(DATA.name)?)?;
     let frames: Vec<Vec<u8>> = ctx.parallel(|| {
         set.images
             .par_iter()
@@ -68,7 +68,7 @@ pub(crate) fn run(stage: &Train, ctx: &mut StageContext<'_>) -> anyhow::Result<(
             .collect()
     })?;
     let targets: Vec<Option<Target>> = set.images.iter().map(|im| target(&world, im)).collect();
-    let risk = match ctx.optional_input("risk")? {
+    let risk = match ctx.optional_input(RISK.name)? {
         Some(dir) => {
             let labels = RiskLabelSet::read(dir)?;
             anyhow::ensure!(

@@ -1,15 +1,18 @@
-//! The run of `Fit` (declared in `pipe::stages::demo::fit`).
+//! The run of `demo.fit` (declared in `pipe::stages::demo::fit`): an MLP fitted to the samples.
+
+use std::fmt::Write as _;
+
+use anyhow::{Context as _, ensure};
+use pipe::engine::StageContext;
+use pipe::stages::demo::fit::{Fit, FitMetrics, SAMPLES};
+use pipe::stages::json_file::JsonArtifact as _;
 
 use crate::learn::mlp::{FitOptions, fit};
 use crate::learn::threads::use_threads;
-use anyhow::{Context as _, ensure};
-use pipe::engine::StageContext;
-use pipe::stages::demo::fit::Fit;
-use std::fmt::Write as _;
 
 pub(crate) fn run(stage: &Fit, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
     use_threads(ctx.threads());
-    let path = ctx.input("samples")?.join("samples.csv");
+    let path = ctx.input(SAMPLES.name)?.join("samples.csv");
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("failed to read {}", path.display()))?;
     let mut x = Vec::new();
@@ -43,16 +46,12 @@ pub(crate) fn run(stage: &Fit, ctx: &mut StageContext<'_>) -> anyhow::Result<()>
         .map(|(r, p)| (p - r[0].sin()).powi(2))
         .sum::<f64>()
         / n;
-    let metrics = serde_json::json!({
-        "train_mse": result.losses.last(),
-        "true_mse": true_mse,
-        "samples": x.len(),
-    });
-    std::fs::write(
-        ctx.out_dir().join("metrics.json"),
-        serde_json::to_vec_pretty(&metrics)?,
-    )
-    .context("failed to write metrics.json")?;
+    FitMetrics {
+        samples: x.len(),
+        train_mse: result.losses.last().copied(),
+        true_mse,
+    }
+    .write(ctx.out_dir())?;
     ctx.log(&format!(
         "final train mse {:?}, true mse {true_mse}",
         result.losses.last()

@@ -1,20 +1,21 @@
-//! The run of `Evaluate` (declared in `pipe::stages::pendulum::evaluate`).
+//! The run of `pendulum.evaluate` (declared in `pipe::stages::pendulum::evaluate`).
 
-use crate::learn::perception::Perception;
-use crate::learn::threads::use_threads;
 use pipe::engine::StageContext;
 use pipe::report::table::write_table;
-use pipe::stages::json_file::{read_json, write_json};
+use pipe::stages::json_file::JsonArtifact as _;
 use pipe::stages::pendulum::artifacts::{Evaluation, ModelInfo};
-use pipe::stages::pendulum::evaluate::Evaluate;
+use pipe::stages::pendulum::evaluate::{Evaluate, MODEL};
 use pipe::systems::pendulum::episode::{
     episode_rngs, initial_states, mean_time_to_failure, run_episodes,
 };
 
+use crate::learn::perception::Perception;
+use crate::learn::threads::use_threads;
+
 pub(crate) fn run(stage: &Evaluate, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
     use_threads(ctx.threads());
-    let dir = ctx.input("model")?;
-    let model: ModelInfo = read_json(dir, "model.json")?;
+    let dir = ctx.input(MODEL.name)?;
+    let model = ModelInfo::read(dir)?;
     let net = Perception::load(&dir.join("model.safetensors"))?;
     let mut rngs = episode_rngs(stage.episode_seed, stage.episodes);
     let starts = initial_states(&mut rngs);
@@ -54,19 +55,16 @@ pub(crate) fn run(stage: &Evaluate, ctx: &mut StageContext<'_>) -> anyhow::Resul
             ),
         ],
     )?;
-    write_json(
-        &out,
-        "evaluation.json",
-        &Evaluation {
-            model,
-            episodes: stage.episodes,
-            max_steps: stage.max_steps,
-            pixel_noise: stage.pixel_noise,
-            episode_seed: stage.episode_seed,
-            returns,
-            mean_time_to_failure: mean,
-        },
-    )?;
+    Evaluation {
+        model,
+        episodes: stage.episodes,
+        max_steps: stage.max_steps,
+        pixel_noise: stage.pixel_noise,
+        episode_seed: stage.episode_seed,
+        returns,
+        mean_time_to_failure: mean,
+    }
+    .write(&out)?;
     ctx.log(&format!(
         "mean time to failure {mean:.2} over {} episodes",
         stage.episodes

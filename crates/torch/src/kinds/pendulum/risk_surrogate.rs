@@ -1,23 +1,26 @@
-//! The run of `RiskSurrogate` (declared in `pipe::stages::pendulum::risk_function`).
+//! The run of `pendulum.risk_surrogate` (declared in `pipe::stages::pendulum::risk_function`), and
+//! the risk term a `pendulum.train` reads from either kind of risk input.
 
-use crate::learn::risk_lookup::RiskLookup;
-use crate::learn::risk_surrogate::{Surrogate, SurrogateOptions};
-use crate::learn::risk_term::RiskTerm;
-use crate::learn::threads::use_threads;
+use std::path::Path;
+
 use anyhow::Context as _;
 use pipe::engine::StageContext;
 use pipe::report::table::write_table;
 use pipe::risk::grid::RectangleGrid;
 use pipe::risk::solution_io::read_f64s;
-use pipe::stages::json_file::{read_json, write_json};
+use pipe::stages::json_file::JsonArtifact as _;
 use pipe::stages::pendulum::artifacts::{RiskSource, RiskTermInfo};
-use pipe::stages::pendulum::risk_function::RiskSurrogate;
-use std::path::Path;
+use pipe::stages::pendulum::risk_function::{RISK, RiskSurrogate};
+
+use crate::learn::risk_lookup::RiskLookup;
+use crate::learn::risk_surrogate::{Surrogate, SurrogateOptions};
+use crate::learn::risk_term::RiskTerm;
+use crate::learn::threads::use_threads;
 
 pub(crate) fn run(stage: &RiskSurrogate, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
     use_threads(ctx.threads());
-    let dir = ctx.input("risk")?.to_path_buf();
-    let info: RiskTermInfo = read_json(&dir, "risk_term.json")?;
+    let dir = ctx.input(RISK.name)?.to_path_buf();
+    let info = RiskTermInfo::read(&dir)?;
     anyhow::ensure!(
         info.source == RiskSource::Table,
         "input `risk` must be a `pendulum.risk_function` table"
@@ -52,15 +55,12 @@ pub(crate) fn run(stage: &RiskSurrogate, ctx: &mut StageContext<'_>) -> anyhow::
         vec![("epoch", epochs), ("mse", losses.clone())],
     )?;
     let mse = losses.last().copied();
-    write_json(
-        &out,
-        "risk_term.json",
-        &RiskTermInfo {
-            source: RiskSource::Surrogate,
-            surrogate_mse: mse,
-            ..info
-        },
-    )?;
+    RiskTermInfo {
+        source: RiskSource::Surrogate,
+        surrogate_mse: mse,
+        ..info
+    }
+    .write(&out)?;
     ctx.log(&format!(
         "{} samples, final MSE {:.3e}",
         inputs.len(),
@@ -70,7 +70,7 @@ pub(crate) fn run(stage: &RiskSurrogate, ctx: &mut StageContext<'_>) -> anyhow::
 
 /// The risk term a `pendulum.risk_function` or `pendulum.risk_surrogate` result holds.
 pub(crate) fn load_risk_term(dir: &Path) -> anyhow::Result<(RiskTermInfo, Box<dyn RiskTerm>)> {
-    let info: RiskTermInfo = read_json(dir, "risk_term.json")?;
+    let info = RiskTermInfo::read(dir)?;
     let term: Box<dyn RiskTerm> = match info.source {
         RiskSource::Table => {
             let values = read_f64s(&dir.join("rho.f64"))?;

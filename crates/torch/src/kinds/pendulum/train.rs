@@ -1,22 +1,23 @@
-//! The run of `Train` (declared in `pipe::stages::pendulum::train`).
+//! The run of `pendulum.train` (declared in `pipe::stages::pendulum::train`).
+
+use pipe::engine::StageContext;
+use pipe::report::table::write_table;
+use pipe::stages::json_file::JsonArtifact as _;
+use pipe::stages::pendulum::artifacts::{DataInfo, ModelInfo};
+use pipe::stages::pendulum::train::{DATA, RISK, Train};
+use pipe::systems::pendulum::dataset;
 
 use crate::kinds::pendulum::risk_surrogate::load_risk_term;
 use crate::learn::perception::{Perception, RiskLoss, TrainOptions};
 use crate::learn::threads::use_threads;
-use pipe::engine::StageContext;
-use pipe::report::table::write_table;
-use pipe::stages::json_file::{read_json, write_json};
-use pipe::stages::pendulum::artifacts::{DataInfo, ModelInfo};
-use pipe::stages::pendulum::train::Train;
-use pipe::systems::pendulum::dataset;
 
 pub(crate) fn run(stage: &Train, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
     use_threads(ctx.threads());
-    let data_dir = ctx.input("data")?;
+    let data_dir = ctx.input(DATA.name)?;
     let data = dataset::load(data_dir)?;
-    let data_info: DataInfo = read_json(data_dir, "dataset.json")?;
+    let data_info = DataInfo::read(data_dir)?;
     let risk = ctx
-        .optional_input("risk")?
+        .optional_input(RISK.name)?
         .map(load_risk_term)
         .transpose()?;
     let options = TrainOptions {
@@ -62,7 +63,7 @@ pub(crate) fn run(stage: &Train, ctx: &mut StageContext<'_>) -> anyhow::Result<(
         seed: stage.seed,
         final_loss: last,
     };
-    write_json(&out, "model.json", &info)?;
+    info.write(&out)?;
     ctx.log(&format!(
         "{} samples, {} epochs: loss {:.5} (MSE {:.5}, risk {:.5})",
         data.states.len(),
