@@ -13,7 +13,6 @@
 //! (`crates/torch`) holds everything that does (`learn`) and the `pipe-worker` binary that
 //! runs the kinds needing it.
 
-pub mod allocator;
 pub mod cli;
 pub mod engine;
 pub mod report;

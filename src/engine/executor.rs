@@ -101,7 +101,7 @@ fn lay_out_inputs(
         let mut laid = Vec::with_capacity(list.len());
         for (j, src) in list.into_iter().enumerate() {
             let dir = store
-                .lay_out(reservation, &format!("{k}/{j}"), &src.manifest)
+                .lay_out(reservation, &format!("{k}-{j}"), &src.manifest)
                 .map_err(|e| format!("failed to lay out input `{name}`: {e}"))?;
             laid.push(InputArtifact {
                 instance: src.instance,

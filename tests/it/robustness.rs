@@ -169,15 +169,18 @@ stages:
   make:
     kind: command
     params:
-      argv: [sh, -c, 'echo precious > {out}/data.txt']
+      argv: [sh, -c, 'yes precious | head -c 100000 > {out}/data.txt']
 "#,
     );
     p.run("s", &[]).success();
-    assert!(!p.cache_entries("stamps").is_empty(), "a hit leaves stamps");
+    assert!(
+        !p.cache_entries("stamps").is_empty(),
+        "a large blob is stamped"
+    );
     let blob = p
         .cache_entries("cas")
         .into_iter()
-        .find(|b| std::fs::read_to_string(b).is_ok_and(|s| s == "precious\n"))
+        .find(|b| std::fs::metadata(b).is_ok_and(|m| m.len() == 100_000))
         .unwrap();
     // Same length, same inode, the old mtime put back: only a rehash can tell.
     let mtime = std::fs::metadata(&blob).unwrap().modified().unwrap();
@@ -190,13 +193,10 @@ stages:
     std::fs::set_permissions(&blob, perms).unwrap();
     let f = std::fs::OpenOptions::new().write(true).open(&blob).unwrap();
     use std::io::Write as _;
-    (&f).write_all(b"tampered\n").unwrap();
+    (&f).write_all(b"tampered\n").unwrap(); // over the first of its 100,000 bytes
     f.set_modified(mtime).unwrap();
     drop(f);
-    assert_eq!(
-        std::fs::metadata(&blob).unwrap().len(),
-        "precious\n".len() as u64
-    );
+    assert_eq!(std::fs::metadata(&blob).unwrap().len(), 100_000);
 
     let r = p.run("s", &[]).success();
     assert!(

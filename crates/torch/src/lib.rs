@@ -9,6 +9,7 @@
 //! The `pipe-worker` binary serves [`registry`]'s kinds to a planning `pipe`
 //! ([`pipe::engine::worker`]).
 
+pub mod allocator;
 pub mod kinds;
 pub mod learn;
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    pipe::allocator::tune();
+    pipe_torch::allocator::tune();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cache = match args.as_slice() {
         [serve, flag, dir] if serve == "serve" && flag == "--cache" => PathBuf::from(dir),

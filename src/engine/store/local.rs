@@ -383,8 +383,14 @@ impl LocalStore {
     /// [`check_artifact`](Self::check_artifact), rehashing only the blobs whose stat
     /// changed since they last verified (`stamps.rs`), and recording the new stamps.
     fn check_artifact_stamped(&self, key: &Fingerprint, r: &Record) -> Result<Manifest, String> {
-        let known = stamps::read(&self.root, key);
         let manifest = self.read_manifest(&r.outputs)?;
+        let stamped = |size: Option<u64>| size.is_none_or(|s| s >= stamps::MIN_SIZE);
+        let any_large = manifest.files.values().any(|f| f.size >= stamps::MIN_SIZE);
+        let known = if any_large {
+            stamps::read(&self.root, key)
+        } else {
+            stamps::Stamps::new()
+        };
         let mut now = stamps::Stamps::new();
         let mut rehashed = false;
         let blobs = manifest
@@ -394,10 +400,14 @@ impl LocalStore {
             .chain([("log".to_string(), r.log, None)]);
         for (what, digest, size) in blobs {
             let path = self.blob_path(&digest);
-            let stamp = fs::symlink_metadata(&path)
-                .ok()
-                .filter(|m| m.file_type().is_file())
-                .map(|m| Stamp::of(&m));
+            let stamp = if stamped(size) {
+                fs::symlink_metadata(&path)
+                    .ok()
+                    .filter(|m| m.file_type().is_file())
+                    .map(|m| Stamp::of(&m))
+            } else {
+                None
+            };
             match stamp {
                 Some(s) if known.get(&digest) == Some(&s) => {
                     now.insert(digest, s);
@@ -405,14 +415,16 @@ impl LocalStore {
                 _ => {
                     self.verify_blob(&digest, size)
                         .map_err(|e| format!("{what}: {e}"))?;
-                    rehashed = true;
-                    if let Ok(m) = fs::symlink_metadata(&path) {
+                    if let Ok(m) = fs::symlink_metadata(&path)
+                        && m.len() >= stamps::MIN_SIZE
+                    {
+                        rehashed = true;
                         now.insert(digest, Stamp::of(&m));
                     }
                 }
             }
         }
-        if rehashed || now.len() != known.len() {
+        if rehashed {
             stamps::write(&self.root, key, &now, &unique());
         }
         Ok(manifest)
@@ -544,7 +556,7 @@ impl Store for LocalStore {
         slot: &str,
         manifest: &Manifest,
     ) -> Result<PathBuf, StoreError> {
-        let dest = reservation.dir.join("in").join(slot);
+        let dest = reservation.dir.join(format!("in-{slot}"));
         layout::lay_out(
             manifest,
             &dest,
@@ -599,10 +611,12 @@ impl Store for LocalStore {
             .chain([log])
             .filter_map(|d| {
                 let m = fs::symlink_metadata(self.blob_path(&d)).ok()?;
-                Some((d, Stamp::of(&m)))
+                (m.len() >= stamps::MIN_SIZE).then(|| (d, Stamp::of(&m)))
             })
             .collect();
-        stamps::write(&self.root, &reservation.key, &published, &unique());
+        if !published.is_empty() {
+            stamps::write(&self.root, &reservation.key, &published, &unique());
+        }
         drop(reservation);
         Ok(Artifact { record, manifest })
     }

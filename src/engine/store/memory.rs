@@ -230,7 +230,7 @@ impl Store for MemoryStore {
         for f in manifest.files.values() {
             files.insert(f.digest, self.blob_file(&f.digest)?);
         }
-        let dest = reservation.dir.join("in").join(slot);
+        let dest = reservation.dir.join(format!("in-{slot}"));
         layout::lay_out(
             manifest,
             &dest,

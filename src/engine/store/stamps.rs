@@ -4,7 +4,8 @@
 //! changed since (Bazel's and make's trade-off: a blob rewritten with its old size and
 //! mtime restored is not noticed; blobs are read-only files, and `pipe cache verify`
 //! rehashes everything regardless). A missing or unreadable stamp file only means
-//! rehashing.
+//! rehashing. Blobs under [`MIN_SIZE`] are not stamped: hashing them costs no more than
+//! reading their stamp, and a result made only of them has no stamp file at all.
 
 use std::collections::BTreeMap;
 use std::fs;
@@ -12,6 +13,9 @@ use std::path::{Path, PathBuf};
 
 use crate::engine::fingerprint::{Digest, Fingerprint};
 use crate::engine::regular_file::{Stamp, read_regular};
+
+/// The smallest blob worth a stamp.
+pub(crate) const MIN_SIZE: u64 = 64 << 10;
 
 /// The stamps of one record's blobs.
 pub(crate) type Stamps = BTreeMap<Digest, Stamp>;

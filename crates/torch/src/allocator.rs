@@ -1,4 +1,4 @@
-//! The process's allocator settings, for both binaries. glibc hands large buffers straight
+//! `pipe-worker`'s allocator settings. glibc hands large buffers straight
 //! back to the kernel (above its mmap threshold, at most 32 MiB by default, and from the
 //! bounded heaps of the per-thread arenas a stage's worker thread allocates in), so each
 //! training step's activations and gradients were fresh pages to fault in and zero: 30 % of
