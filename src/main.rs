@@ -1,10 +1,22 @@
 //! The `pipe` binary: parse arguments, set up logging, run, map the result to an exit code.
+//! (`pipe __watchdog` is the watchdog of its stage processes: `engine::watchdog`.)
 
 use std::process::ExitCode;
 
 use clap::Parser as _;
 
 fn main() -> ExitCode {
+    use pipe::engine::watchdog;
+    if std::env::args_os()
+        .nth(1)
+        .is_some_and(|a| a == watchdog::ARG)
+    {
+        watchdog::serve();
+        return ExitCode::from(pipe::cli::exit_code::OK);
+    }
+    if let Ok(exe) = std::env::current_exe() {
+        watchdog::enable(exe);
+    }
     let cli = pipe::cli::Cli::parse();
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::from_env("PIPE_LOG"))

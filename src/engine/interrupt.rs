@@ -4,8 +4,9 @@
 //! stage process (each in a process group of its own) is sent SIGTERM, then SIGKILL after a
 //! grace period; the scheduler records what finished, the reservations of what did not are
 //! dropped (their locks released, their staging removed), the summary is printed and `pipe`
-//! exits with 130 or 143. A second signal exits at once. Stage processes are started with
-//! `PR_SET_PDEATHSIG`, so even a SIGKILLed `pipe` takes them with it.
+//! exits with 130 or 143. A second signal exits at once. Stage processes are registered
+//! with the [`watchdog`](crate::engine::watchdog) (or started with `PR_SET_PDEATHSIG`), so
+//! even a SIGKILLed `pipe` takes them with it.
 
 use std::collections::BTreeSet;
 use std::io;
@@ -16,6 +17,8 @@ use std::sync::{Mutex, OnceLock, mpsc};
 use std::time::Duration;
 
 use rustix::process::{Pid, Signal, kill_process_group};
+
+use crate::engine::watchdog;
 
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 static GROUPS: Mutex<BTreeSet<i32>> = Mutex::new(BTreeSet::new());
@@ -117,7 +120,7 @@ fn spawner() -> &'static Mutex<mpsc::Sender<SpawnRequest>> {
 /// Starts `cmd` as a stage or worker process: in a process group of its own (which a stop
 /// request signals as a whole), dying with `pipe`. Refused once a stop was requested. Call
 /// [`forget_group`] with its pid once it has been waited for.
-pub(crate) fn spawn_in_group(mut cmd: Command) -> io::Result<Child> {
+pub(crate) fn spawn_in_group(mut cmd: Command, persistent: bool) -> io::Result<Child> {
     if requested().is_some() {
         return Err(io::Error::new(
             io::ErrorKind::Interrupted,
@@ -125,17 +128,28 @@ pub(crate) fn spawn_in_group(mut cmd: Command) -> io::Result<Child> {
         ));
     }
     cmd.process_group(0);
-    die_with_parent(&mut cmd);
-    let (back, spawned) = mpsc::channel();
-    spawner()
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-        .send((cmd, back))
-        .map_err(|_| io::Error::other("the spawner thread is gone"))?;
-    let child = spawned
-        .recv()
-        .map_err(|_| io::Error::other("the spawner thread is gone"))??;
+    // A stage process is waited for by the thread that starts it; with the watchdog it is
+    // `vfork`ed from that thread. A persistent worker, or a stage without a watchdog, gets
+    // `PR_SET_PDEATHSIG`, forked from the one thread that lives as long as the process.
+    let watched = !persistent && watchdog::available();
+    let child = if watched {
+        cmd.spawn()?
+    } else {
+        die_with_parent(&mut cmd);
+        let (back, spawned) = mpsc::channel();
+        spawner()
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .send((cmd, back))
+            .map_err(|_| io::Error::other("the spawner thread is gone"))?;
+        spawned
+            .recv()
+            .map_err(|_| io::Error::other("the spawner thread is gone"))??
+    };
     let pgid = i32::try_from(child.id()).unwrap_or(0);
+    if watched {
+        watchdog::register(pgid);
+    }
     GROUPS
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner)
@@ -155,6 +169,7 @@ pub(crate) fn forget_group(pid: u32) {
     if let Some(pid) = Pid::from_raw(pgid) {
         let _ = kill_process_group(pid, Signal::KILL);
     }
+    watchdog::release(pgid);
     GROUPS
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner)
@@ -163,7 +178,7 @@ pub(crate) fn forget_group(pid: u32) {
 
 /// Runs `cmd` to completion as a stage process ([`spawn_in_group`]).
 pub fn run_stage_process(cmd: Command) -> io::Result<ExitStatus> {
-    let mut child = spawn_in_group(cmd)?;
+    let mut child = spawn_in_group(cmd, false)?;
     let status = child.wait();
     // Whatever the stage left running in its group (`cmd &`) ends with it: nothing may
     // write into its outputs once they are being recorded.

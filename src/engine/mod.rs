@@ -21,6 +21,7 @@ mod scheduler;
 mod stage;
 pub mod store;
 mod summary;
+pub mod watchdog;
 pub mod worker;
 
 pub use events::{Event, Observer, Silent};

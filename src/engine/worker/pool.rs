@@ -151,7 +151,7 @@ impl WorkerPool {
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit());
-        let mut child = interrupt::spawn_in_group(cmd).map_err(|e| {
+        let mut child = interrupt::spawn_in_group(cmd, true).map_err(|e| {
             format!(
                 "failed to start the worker `{}`: {e}",
                 self.program.display()
