@@ -132,13 +132,7 @@ stages:
         .into_iter()
         .find(|b| std::fs::read_to_string(b).is_ok_and(|s| s == "precious\n"))
         .unwrap();
-    let mut perms = std::fs::metadata(&blob).unwrap().permissions();
-    #[expect(
-        clippy::permissions_set_readonly_false,
-        reason = "the test corrupts the blob"
-    )]
-    perms.set_readonly(false);
-    std::fs::set_permissions(&blob, perms).unwrap();
+    writable(&blob);
     std::fs::write(&blob, "tampered\n").unwrap();
 
     let v = p.pipe(&["cache", "verify"]);
@@ -184,13 +178,7 @@ stages:
         .unwrap();
     // Same length, same inode, the old mtime put back: only a rehash can tell.
     let mtime = std::fs::metadata(&blob).unwrap().modified().unwrap();
-    let mut perms = std::fs::metadata(&blob).unwrap().permissions();
-    #[expect(
-        clippy::permissions_set_readonly_false,
-        reason = "the test corrupts the blob"
-    )]
-    perms.set_readonly(false);
-    std::fs::set_permissions(&blob, perms).unwrap();
+    writable(&blob);
     let f = std::fs::OpenOptions::new().write(true).open(&blob).unwrap();
     use std::io::Write as _;
     (&f).write_all(b"tampered\n").unwrap(); // over the first of its 100,000 bytes
@@ -213,4 +201,15 @@ stages:
     drop(f);
     let r = p.run("s", &[]).success();
     assert_eq!(r.ran(), ["make"], "{}", r.stderr);
+}
+
+/// Makes a (read-only) blob writable, so a test can corrupt it.
+fn writable(blob: &std::path::Path) {
+    let mut perms = std::fs::metadata(blob).unwrap().permissions();
+    #[expect(
+        clippy::permissions_set_readonly_false,
+        reason = "the test corrupts the blob"
+    )]
+    perms.set_readonly(false);
+    std::fs::set_permissions(blob, perms).unwrap();
 }

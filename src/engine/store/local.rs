@@ -32,8 +32,8 @@ use crate::engine::fingerprint::{Digest, Fingerprint, canonical_json};
 use crate::engine::regular_file::{self as files, Stamp, hash_regular, read_regular};
 use crate::engine::store::layout::{self, Layout};
 use crate::engine::store::{
-    Artifact, Check, FileEntry, Lookup, Manifest, RECORD_SCHEMA, Record, RecordDraft, Reservation,
-    Store, StoreError, io_err,
+    Artifact, Check, FileEntry, Lookup, Manifest, Record, RecordDraft, Reservation, Store,
+    StoreError, io_err,
 };
 use crate::engine::store::{outputs, stamps};
 
@@ -581,18 +581,7 @@ impl Store for LocalStore {
         }
         let outputs = self.put_bytes(&canonical_json(&manifest))?;
         let (log, _) = self.put_file(&reservation.log_path())?;
-        let record = Record {
-            schema: RECORD_SCHEMA,
-            fingerprint: reservation.key,
-            key: draft.key,
-            instance: draft.instance,
-            outputs,
-            log,
-            started_unix: draft.started_unix,
-            duration_s: draft.duration_s,
-            host: outputs::hostname(),
-            pipe_version: env!("CARGO_PKG_VERSION").to_string(),
-        };
+        let record = draft.into_record(reservation.key, outputs, log);
         let tmp = reservation.dir.join("record");
         let bytes = serde_json::to_vec_pretty(&record).expect("records serialize");
         fs::write(&tmp, bytes).map_err(io_err("write", &tmp))?;

@@ -13,8 +13,8 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use crate::engine::fingerprint::{Digest, Fingerprint, canonical_json};
 use crate::engine::store::layout::{self, Layout};
 use crate::engine::store::{
-    Artifact, Check, FileEntry, Lookup, Manifest, RECORD_SCHEMA, Record, RecordDraft, Reservation,
-    Store, StoreError, io_err, outputs,
+    Artifact, Check, FileEntry, Lookup, Manifest, Record, RecordDraft, Reservation, Store,
+    StoreError, io_err, outputs,
 };
 
 /// A store in memory (see the module doc).
@@ -201,18 +201,7 @@ impl Store for MemoryStore {
         let outputs = self.put(canonical_json(&manifest));
         let log_path = reservation.log_path();
         let log = self.put(fs::read(&log_path).map_err(io_err("read", &log_path))?);
-        let record = Record {
-            schema: RECORD_SCHEMA,
-            fingerprint: reservation.key,
-            key: draft.key,
-            instance: draft.instance,
-            outputs,
-            log,
-            started_unix: draft.started_unix,
-            duration_s: draft.duration_s,
-            host: outputs::hostname(),
-            pipe_version: env!("CARGO_PKG_VERSION").to_string(),
-        };
+        let record = draft.into_record(reservation.key, outputs, log);
         lock(&self.inner.records)
             .entry(reservation.key)
             .or_insert_with(|| record.clone());

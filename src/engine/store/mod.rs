@@ -161,6 +161,24 @@ pub struct RecordDraft {
     pub duration_s: f64,
 }
 
+impl RecordDraft {
+    /// The record of the result committed under `key`, with its manifest and log blobs.
+    pub(crate) fn into_record(self, key: Fingerprint, outputs: Digest, log: Digest) -> Record {
+        Record {
+            schema: RECORD_SCHEMA,
+            fingerprint: key,
+            key: self.key,
+            instance: self.instance,
+            outputs,
+            log,
+            started_unix: self.started_unix,
+            duration_s: self.duration_s,
+            host: self::outputs::hostname(),
+            pipe_version: env!("CARGO_PKG_VERSION").to_string(),
+        }
+    }
+}
+
 /// A store operation that failed.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
