@@ -28,13 +28,13 @@ fn worker() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_pipe-worker"))
 }
 
-fn run_demo(dir: &Path, registry: &StageRegistry, worker: PathBuf) -> RunSummary {
+fn run_demo(dir: &Path, registry: &StageRegistry, worker: PathBuf, jobs: usize) -> RunSummary {
     let file = dir.join("demo.yaml");
     std::fs::write(&file, DEMO).unwrap();
     let pipeline = load(&file, registry, &[]).expect("the demo loads");
     let store = LocalStore::open(&dir.join("cache")).unwrap();
     let options = RunOptions {
-        jobs: 2,
+        jobs,
         worker,
         ..RunOptions::default()
     };
@@ -61,19 +61,22 @@ fn a_worker_gives_the_bytes_of_an_in_process_run() {
         planned.get("demo.fit").unwrap().runs_in,
         pipe::engine::RunsIn::Worker
     );
-    let by_worker = run_demo(a.path(), &planned, worker());
+    let by_worker = run_demo(a.path(), &planned, worker(), 2);
     assert!(by_worker.ok, "{by_worker:?}");
     assert!(by_worker.instances.iter().all(|i| i.status == Status::Ran));
-    // The worker's own registry runs the same kinds in this process.
+    // The worker's own registry runs the same kinds in this process, one at a time:
+    // `demo.fit` seeds libtorch's process-wide generator, so two fits in one process race
+    // on it (which one process per concurrent training, as the workers give, rules out).
     let in_process = run_demo(
         b.path(),
         &pipe_torch::registry(),
         PathBuf::from("/nonexistent"),
+        1,
     );
     assert!(in_process.ok, "{in_process:?}");
     assert_eq!(outputs(&by_worker), outputs(&in_process));
     // And a second planned run finds everything in the cache, starting no worker.
-    let again = run_demo(a.path(), &planned, PathBuf::from("/nonexistent"));
+    let again = run_demo(a.path(), &planned, PathBuf::from("/nonexistent"), 2);
     assert!(again.instances.iter().all(|i| i.status == Status::Cached));
 }
 
@@ -84,6 +87,7 @@ fn a_planner_without_a_worker_fails_the_worker_kinds_and_says_how_to_build_one()
         dir.path(),
         &pipe::stages::registry(),
         dir.path().join("no-worker"),
+        2,
     );
     let fit = s.instances.iter().find(|i| i.kind == "demo.fit").unwrap();
     assert_eq!(fit.status, Status::Failed);
