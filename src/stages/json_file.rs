@@ -7,23 +7,6 @@ use anyhow::Context as _;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-/// Writes `value` as pretty JSON to `dir/name`.
-pub fn write_json(dir: &Path, name: &str, value: &impl Serialize) -> anyhow::Result<()> {
-    let path = dir.join(name);
-    let text =
-        serde_json::to_vec_pretty(value).with_context(|| format!("failed to encode {name}"))?;
-    std::fs::write(&path, text).with_context(|| format!("failed to write {}", path.display()))
-}
-
-/// Reads `dir/name` as JSON.
-pub fn read_json<T: DeserializeOwned>(dir: &Path, name: &str) -> anyhow::Result<T> {
-    let path = dir.join(name);
-    let bytes =
-        std::fs::read(&path).with_context(|| format!("failed to read {}", path.display()))?;
-    serde_json::from_slice(&bytes)
-        .with_context(|| format!("{} is not a valid {name}", path.display()))
-}
-
 /// A stage output that is one JSON file: its name defined once, read and written through it.
 pub trait JsonArtifact: Serialize + DeserializeOwned {
     /// The file's name in its stage's output folder.
@@ -31,7 +14,11 @@ pub trait JsonArtifact: Serialize + DeserializeOwned {
 
     /// Reads it from an upstream result's folder.
     fn read(dir: &Path) -> anyhow::Result<Self> {
-        read_json(dir, Self::FILE)
+        let path = dir.join(Self::FILE);
+        let bytes =
+            std::fs::read(&path).with_context(|| format!("failed to read {}", path.display()))?;
+        serde_json::from_slice(&bytes)
+            .with_context(|| format!("{} is not a valid {}", path.display(), Self::FILE))
     }
 
     /// Writes it into an output folder.

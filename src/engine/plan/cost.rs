@@ -4,6 +4,7 @@
 
 use std::collections::HashMap;
 
+use crate::engine::fingerprint::Fingerprint;
 use crate::engine::store::{Journal, Store};
 
 /// Recorded durations of a pipeline's latest run, by instance, stage and kind.
@@ -20,21 +21,26 @@ fn stage_of(name: &str) -> &str {
 }
 
 impl History {
-    /// The durations recorded for the instances of `last` that `store` still holds.
-    pub(super) fn of(store: &dyn Store, last: Option<&Journal>) -> History {
+    /// The durations recorded for the instances of `last` that `store` still holds;
+    /// `seen` holds (duration, kind) of the records the plan already read, by fingerprint,
+    /// so only the others are read here.
+    pub(super) fn of(
+        store: &dyn Store,
+        last: Option<&Journal>,
+        seen: &HashMap<Fingerprint, (f64, String)>,
+    ) -> History {
         let mut h = History::default();
         for e in last.iter().flat_map(|j| &j.instances) {
-            let Some(record) = e
-                .fingerprint
-                .and_then(|fp| store.record(&fp).ok().flatten())
-            else {
-                continue;
-            };
-            let secs = record.duration_s;
+            let Some(fp) = e.fingerprint else { continue };
+            let known = seen.get(&fp).cloned().or_else(|| {
+                let r = store.record(&fp).ok().flatten()?;
+                Some((r.duration_s, r.key.kind))
+            });
+            let Some((secs, kind)) = known else { continue };
             h.by_instance.insert(e.name.clone(), secs);
             for (map, key) in [
                 (&mut h.by_stage, stage_of(&e.name).to_string()),
-                (&mut h.by_kind, record.key.kind.clone()),
+                (&mut h.by_kind, kind),
             ] {
                 let slot = map.entry(key).or_insert((0.0, 0));
                 slot.0 += secs;

@@ -84,6 +84,8 @@ pub fn plan(
     last: Option<&Journal>,
 ) -> Result<Plan, StoreError> {
     let mut outputs: Vec<Option<Digest>> = vec![None; pipeline.instances.len()];
+    // Durations (and kinds) of the records the checks below read, for the cost estimate.
+    let mut seen = HashMap::new();
     let mut entries = Vec::with_capacity(pipeline.instances.len());
     let previous: HashMap<&str, &KeyComponents> = last
         .iter()
@@ -109,6 +111,7 @@ pub fn plan(
                 match store.check(&fp)? {
                     Check::Hit(a) => {
                         outputs[i] = Some(a.record.outputs);
+                        seen.insert(fp, (a.record.duration_s, a.record.key.kind));
                         (PlanStatus::Cached, Some(fp), Vec::new())
                     }
                     Check::Corrupt(why) => {
@@ -146,7 +149,7 @@ pub fn plan(
     }
     // Records are read only when something would run.
     if entries.iter().any(|e| e.status != PlanStatus::Cached) {
-        let history = History::of(store, last);
+        let history = History::of(store, last, &seen);
         for (e, inst) in entries.iter_mut().zip(&pipeline.instances) {
             if e.status != PlanStatus::Cached {
                 e.estimate_s = history.estimate(&e.name, &e.stage, &inst.kind);

@@ -227,11 +227,11 @@ impl LocalStore {
         }
     }
 
-    /// Checks one blob against its digest (and expected size).
-    pub(crate) fn verify_blob(&self, digest: &Digest, size: Option<u64>) -> Result<(), String> {
+    /// Checks one blob against its digest (and expected size); the stamp of what it hashed.
+    pub(crate) fn verify_blob(&self, digest: &Digest, size: Option<u64>) -> Result<Stamp, String> {
         let path = self.blob_path(digest);
         match hash_regular(&path) {
-            Ok((actual, len, _)) => {
+            Ok((actual, len, stamp)) => {
                 if let Some(size) = size
                     && len != size
                 {
@@ -241,7 +241,7 @@ impl LocalStore {
                     ));
                 }
                 if actual == *digest {
-                    Ok(())
+                    Ok(stamp)
                 } else {
                     Err(format!(
                         "blob `{}` does not match its digest",
@@ -380,66 +380,65 @@ impl LocalStore {
         self.set_aside(&self.record_path(key), "record")
     }
 
-    /// [`check_artifact`](Self::check_artifact), rehashing only the blobs whose stat
-    /// changed since they last verified (`stamps.rs`), and recording the new stamps.
-    fn check_artifact_stamped(&self, key: &Fingerprint, r: &Record) -> Result<Manifest, String> {
+    /// Checks a record's blobs against their digests, except those whose stat is still
+    /// the one `trusted` (given the manifest) recorded when they last verified. Returns the
+    /// manifest and the stamps of the blobs worth one ([`stamps::MIN_SIZE`]), as verified.
+    fn verify_artifact(
+        &self,
+        r: &Record,
+        trusted: impl FnOnce(&Manifest) -> stamps::Stamps,
+    ) -> Result<(Manifest, stamps::Stamps), String> {
         let manifest = self.read_manifest(&r.outputs)?;
-        let stamped = |size: Option<u64>| size.is_none_or(|s| s >= stamps::MIN_SIZE);
-        let any_large = manifest.files.values().any(|f| f.size >= stamps::MIN_SIZE);
-        let known = if any_large {
-            stamps::read(&self.root, key)
-        } else {
-            stamps::Stamps::new()
+        let trusted = trusted(&manifest);
+        let unchanged = |digest: &Digest, path: &Path| {
+            trusted.get(digest).copied().filter(|t| {
+                fs::symlink_metadata(path)
+                    .is_ok_and(|m| m.file_type().is_file() && Stamp::of(&m) == *t)
+            })
         };
-        let mut now = stamps::Stamps::new();
-        let mut rehashed = false;
         let blobs = manifest
             .files
             .iter()
             .map(|(path, f)| (format!("output `{path}`"), f.digest, Some(f.size)))
             .chain([("log".to_string(), r.log, None)]);
+        let mut verified = stamps::Stamps::new();
         for (what, digest, size) in blobs {
-            let path = self.blob_path(&digest);
-            let stamp = if stamped(size) {
-                fs::symlink_metadata(&path)
-                    .ok()
-                    .filter(|m| m.file_type().is_file())
-                    .map(|m| Stamp::of(&m))
-            } else {
-                None
+            let stamp = match unchanged(&digest, &self.blob_path(&digest)) {
+                Some(stamp) => stamp,
+                None => self
+                    .verify_blob(&digest, size)
+                    .map_err(|e| format!("{what}: {e}"))?,
             };
-            match stamp {
-                Some(s) if known.get(&digest) == Some(&s) => {
-                    now.insert(digest, s);
-                }
-                _ => {
-                    self.verify_blob(&digest, size)
-                        .map_err(|e| format!("{what}: {e}"))?;
-                    if let Ok(m) = fs::symlink_metadata(&path)
-                        && m.len() >= stamps::MIN_SIZE
-                    {
-                        rehashed = true;
-                        now.insert(digest, Stamp::of(&m));
-                    }
-                }
+            if stamp.parts().2 >= stamps::MIN_SIZE {
+                verified.insert(digest, stamp);
             }
         }
-        if rehashed {
-            stamps::write(&self.root, key, &now, &unique());
+        Ok((manifest, verified))
+    }
+
+    /// Checks a record's blobs for a hit: those of [`stamps::MIN_SIZE`] or more are rehashed
+    /// only when their stat changed since they last verified (`stamps.rs`).
+    fn check_artifact_stamped(&self, key: &Fingerprint, r: &Record) -> Result<Manifest, String> {
+        let mut known = None;
+        let (manifest, verified) = self.verify_artifact(r, |m| {
+            // Results made only of small blobs have no stamp file to read.
+            let read = if m.files.values().any(|f| f.size >= stamps::MIN_SIZE) {
+                stamps::read(&self.root, key)
+            } else {
+                stamps::Stamps::new()
+            };
+            known = Some(read.clone());
+            read
+        })?;
+        if known.is_some_and(|k| k != verified) {
+            stamps::write(&self.root, key, &verified, &unique());
         }
         Ok(manifest)
     }
 
     /// Checks every blob of a record by rehashing it (`pipe cache verify`).
     pub(crate) fn check_artifact(&self, r: &Record) -> Result<Manifest, String> {
-        let manifest = self.read_manifest(&r.outputs)?;
-        for (path, f) in &manifest.files {
-            self.verify_blob(&f.digest, Some(f.size))
-                .map_err(|e| format!("output `{path}`: {e}"))?;
-        }
-        self.verify_blob(&r.log, None)
-            .map_err(|e| format!("log: {e}"))?;
-        Ok(manifest)
+        Ok(self.verify_artifact(r, |_| stamps::Stamps::new())?.0)
     }
 
     /// A folder of an artifact's files for a person to look at (`pipe show`): hard links
