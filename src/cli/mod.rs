@@ -12,6 +12,7 @@ mod report;
 mod run;
 mod show;
 mod stages;
+mod status;
 mod why;
 
 use std::path::PathBuf;
@@ -53,6 +54,11 @@ enum Command {
     /// Inspect and maintain the cache.
     #[command(subcommand)]
     Cache(cache::CacheCommand),
+    /// Where the latest Slurm submission of a pipeline stands, instance by instance.
+    Status(status::StatusArgs),
+    /// Executes one instance of a Slurm submission (what each job runs).
+    #[command(name = "__slurm-job", hide = true)]
+    SlurmJob(status::SlurmJobArgs),
 }
 
 /// Runs the parsed command line.
@@ -67,6 +73,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Stages(a) => stages::run(&a),
         Command::Show(a) => show::run(&a, cache),
         Command::Cache(c) => cache::run(&c, cache),
+        Command::Status(a) => status::run(&a, cache),
+        Command::SlurmJob(a) => status::slurm_job(&a, cache),
     }
 }
 

@@ -10,7 +10,10 @@ use crate::cli::error::CliError;
 use crate::cli::progress::{Bars, Lines};
 use crate::cli::project::{Project, open};
 use crate::cli::{err_line, out};
-use crate::engine::{Observer, RunOptions, RunSummary, interrupt, run as run_pipeline};
+use crate::engine::slurm::SlurmOptions;
+use crate::engine::{
+    ExecutorChoice, Observer, RunOptions, RunSummary, interrupt, run as run_pipeline,
+};
 
 #[derive(Debug, Args)]
 pub(crate) struct RunArgs {
@@ -34,14 +37,78 @@ pub(crate) struct RunArgs {
     /// Plain lines instead of progress bars, and a line for every cached instance.
     #[arg(long, short)]
     verbose: bool,
+    /// Where instances execute: `local` (this machine) or `slurm` (one `sbatch` job per
+    /// instance that is not cached; the cache must be on a filesystem the nodes share).
+    #[arg(long, value_enum, default_value_t = Executor::Local)]
+    executor: Executor,
+    /// With `--executor slurm`: return once the jobs are submitted (`pipe status` follows them).
+    #[arg(long, requires = "executor")]
+    detach: bool,
+    /// With `--executor slurm`: an extra `sbatch` option for every job, as one argument
+    /// (`--sbatch=--partition=gpu`; repeatable; after the pipeline's `slurm:` options).
+    #[arg(long = "sbatch", value_name = "OPTION", allow_hyphen_values = true)]
+    sbatch: Vec<String>,
+}
+
+/// `--executor`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Executor {
+    /// This machine.
+    Local,
+    /// Slurm jobs.
+    Slurm,
+}
+
+/// The Slurm options of a run: the jobs run this very `pipe`, polled every
+/// `PIPE_SLURM_POLL_S` seconds (default 1).
+fn slurm_options(args: &RunArgs) -> Result<SlurmOptions, CliError> {
+    let program = std::env::current_exe().map_err(|e| {
+        CliError::Internal(anyhow::Error::new(e).context("failed to find the pipe program"))
+    })?;
+    let poll = match std::env::var("PIPE_SLURM_POLL_S") {
+        Ok(v) => v
+            .parse::<f64>()
+            .ok()
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .map(Duration::from_secs_f64)
+            .ok_or_else(|| {
+                CliError::Usage(format!(
+                    "PIPE_SLURM_POLL_S=`{v}` is not a number of seconds"
+                ))
+            })?,
+        Err(_) => Duration::from_secs(1),
+    };
+    for o in &args.sbatch {
+        if !o.starts_with("--") || o.contains(char::is_whitespace) {
+            return Err(CliError::Usage(format!(
+                "`--sbatch {o}`: give one `--name[=value]` sbatch option per `--sbatch`, without spaces"
+            )));
+        }
+    }
+    Ok(SlurmOptions {
+        program,
+        detach: args.detach,
+        poll,
+        sbatch: args.sbatch.clone(),
+    })
 }
 
 pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> {
+    if args.executor == Executor::Local && (args.detach || !args.sbatch.is_empty()) {
+        return Err(CliError::Usage(
+            "`--detach` and `--sbatch` need `--executor slurm`".to_string(),
+        ));
+    }
     let project = open(&args.pipeline, cache, &args.sets)?;
     stop_on_signals()?;
+    let executor = match args.executor {
+        Executor::Local => ExecutorChoice::Local,
+        Executor::Slurm => ExecutorChoice::Slurm(slurm_options(args)?),
+    };
     let options = RunOptions {
         jobs: args.jobs.unwrap_or(RunOptions::default().jobs).max(1),
         keep_going: args.keep_going,
+        executor,
         ..RunOptions::default()
     };
     let summary = execute(&project, options, args.verbose)?;
@@ -53,6 +120,13 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
         out(&(json + "\n"));
     }
     print_summary(&summary);
+    if summary.counts.submitted > 0 {
+        err_line(&format!(
+            "submitted {} instance(s) to Slurm; `pipe status {}` shows where they stand",
+            summary.counts.submitted,
+            args.pipeline.display()
+        ));
+    }
     if let Some(sig) = interrupt::requested() {
         return Err(CliError::Interrupted(sig));
     }
@@ -122,6 +196,9 @@ pub(crate) fn print_summary(s: &RunSummary) {
     }
     if c.not_run > 0 {
         parts.push(format!("{} not run", c.not_run));
+    }
+    if c.submitted > 0 {
+        parts.push(format!("{} submitted", c.submitted));
     }
     err_line(&format!(
         "{}: {} instances: {} in {:.2}s",

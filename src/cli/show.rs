@@ -9,6 +9,7 @@ use clap::Args;
 use crate::cli::error::CliError;
 use crate::cli::out;
 use crate::cli::project::open;
+use crate::engine::slurm;
 use crate::engine::{PlanStatus, ReadOnly, Store, store::Manifest};
 
 #[derive(Debug, Args)]
@@ -63,6 +64,15 @@ pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError>
             let _ = writeln!(
                 text,
                 "\nlog of its last failed attempt ({} bytes):",
+                log.len()
+            );
+            text.push_str(&String::from_utf8_lossy(&log));
+        }
+        if let Some((job, log)) = slurm::job_log(&project.pipeline, &project.store, &entry.name) {
+            let _ = writeln!(
+                text,
+                "
+log of its Slurm job {job} in the latest submission ({} bytes):",
                 log.len()
             );
             text.push_str(&String::from_utf8_lossy(&log));

@@ -1,10 +1,123 @@
-//! The key of an instance once its inputs' output digests are known.
+//! The key of an instance once its inputs' output digests are known: a [`KeyTemplate`] (all
+//! of the key but those digests, fixed when the pipeline is loaded) resolved against them.
+//! A Slurm job resolves the template it was submitted with, so the key it runs under is the
+//! one the planner would compute.
 
 use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
 
 use crate::engine::fingerprint::{Digest, GatheredKey, InputKey, KeyComponents};
 use crate::engine::pipeline::Pipeline;
 use crate::engine::stage::ContextValue;
+
+/// An instance's key before its inputs have results.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct KeyTemplate {
+    pub(crate) kind: String,
+    pub(crate) version: u32,
+    pub(crate) params: serde_json::Value,
+    /// Input name → the upstream instances (indices into the pipeline) it binds.
+    pub(crate) inputs: BTreeMap<String, TemplateInput>,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub(crate) context: BTreeMap<String, String>,
+}
+
+/// What one input will contribute.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub(crate) enum TemplateInput {
+    /// One upstream's output digest.
+    One(usize),
+    /// Each gathered upstream's matrix values and output digest.
+    Many(Vec<(usize, BTreeMap<String, serde_json::Value>)>),
+}
+
+impl TemplateInput {
+    /// The upstream instances it names.
+    pub(crate) fn upstream(&self) -> Vec<usize> {
+        match self {
+            TemplateInput::One(u) => vec![*u],
+            TemplateInput::Many(list) => list.iter().map(|(u, _)| *u).collect(),
+        }
+    }
+}
+
+impl KeyTemplate {
+    /// The template of instance `i`.
+    pub(crate) fn of(pipeline: &Pipeline, i: usize) -> KeyTemplate {
+        let inst = &pipeline.instances[i];
+        let inputs = inst
+            .inputs
+            .iter()
+            .map(|(name, binding)| {
+                let input = if binding.many {
+                    TemplateInput::Many(
+                        binding
+                            .instances
+                            .iter()
+                            .map(|&u| (u, pipeline.instances[u].axes.clone()))
+                            .collect(),
+                    )
+                } else {
+                    TemplateInput::One(binding.instances[0])
+                };
+                (name.clone(), input)
+            })
+            .collect();
+        let context = inst
+            .stage_impl
+            .key_context()
+            .into_iter()
+            .map(|c| match c {
+                ContextValue::Instance => ("instance".to_string(), inst.name.clone()),
+                ContextValue::PipelineDir => (
+                    "pipeline_dir".to_string(),
+                    pipeline.dir.display().to_string(),
+                ),
+            })
+            .collect();
+        KeyTemplate {
+            kind: inst.kind.clone(),
+            version: inst.version,
+            params: inst.params.clone(),
+            inputs,
+            context,
+        }
+    }
+
+    /// The key, given each upstream's output digest, or the first upstream without one.
+    pub(crate) fn resolve(
+        self,
+        outputs: impl Fn(usize) -> Option<Digest>,
+    ) -> Result<KeyComponents, usize> {
+        let mut inputs = BTreeMap::new();
+        for (name, input) in self.inputs {
+            let key = match input {
+                TemplateInput::One(u) => InputKey::One(outputs(u).ok_or(u)?),
+                TemplateInput::Many(list) => {
+                    let mut gathered = Vec::with_capacity(list.len());
+                    for (u, axes) in list {
+                        gathered.push(GatheredKey {
+                            axes,
+                            outputs: outputs(u).ok_or(u)?,
+                        });
+                    }
+                    InputKey::Many(gathered)
+                }
+            };
+            inputs.insert(name, key);
+        }
+        Ok(KeyComponents {
+            kind: self.kind,
+            version: self.version,
+            params: self.params,
+            inputs,
+            context: self.context,
+        })
+    }
+}
 
 /// The key components of instance `i`, or the first input whose output is not yet known.
 pub(crate) fn instance_key(
@@ -12,41 +125,5 @@ pub(crate) fn instance_key(
     i: usize,
     outputs: &[Option<Digest>],
 ) -> Result<KeyComponents, usize> {
-    let inst = &pipeline.instances[i];
-    let mut inputs = BTreeMap::new();
-    for (name, binding) in &inst.inputs {
-        let key = if binding.many {
-            let mut gathered = Vec::with_capacity(binding.instances.len());
-            for &u in &binding.instances {
-                gathered.push(GatheredKey {
-                    axes: pipeline.instances[u].axes.clone(),
-                    outputs: outputs[u].ok_or(u)?,
-                });
-            }
-            InputKey::Many(gathered)
-        } else {
-            let u = binding.instances[0];
-            InputKey::One(outputs[u].ok_or(u)?)
-        };
-        inputs.insert(name.clone(), key);
-    }
-    let context = inst
-        .stage_impl
-        .key_context()
-        .into_iter()
-        .map(|c| match c {
-            ContextValue::Instance => ("instance".to_string(), inst.name.clone()),
-            ContextValue::PipelineDir => (
-                "pipeline_dir".to_string(),
-                pipeline.dir.display().to_string(),
-            ),
-        })
-        .collect();
-    Ok(KeyComponents {
-        kind: inst.kind.clone(),
-        version: inst.version,
-        params: inst.params.clone(),
-        inputs,
-        context,
-    })
+    KeyTemplate::of(pipeline, i).resolve(|u| outputs[u])
 }

@@ -18,6 +18,7 @@ mod registry;
 mod regular_file;
 mod run;
 mod scheduler;
+pub mod slurm;
 mod stage;
 pub mod store;
 mod summary;
@@ -34,7 +35,7 @@ pub use plan::{Plan, PlanEntry, PlanStatus, Reason, plan};
 pub use publish::{folder_name, publish};
 pub use registry::{Body, DynStage, KindInfo, ParamsError, StageRegistry};
 pub use run::{run, run_in};
-pub use scheduler::RunOptions;
+pub use scheduler::{ExecutorChoice, RunOptions};
 pub use stage::{
     ContextValue, InputArtifact, InputDecl, ParamIssue, Resources, Run, RunsIn, Stage, StageContext,
 };

@@ -8,7 +8,8 @@ use crate::engine::events::{Event, Observer};
 use crate::engine::executor::Local;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::publish::{folder_name, publish};
-use crate::engine::scheduler::{RunOptions, execute_pipeline};
+use crate::engine::scheduler::{ExecutorChoice, RunOptions, execute_pipeline};
+use crate::engine::slurm;
 use crate::engine::store::{Journal, JournalEntry, LocalStore, Store, StoreError};
 use crate::engine::summary::RunSummary;
 use crate::engine::worker::WorkerPool;
@@ -36,10 +37,29 @@ pub fn run(
     reports: Option<&Path>,
 ) -> Result<RunSummary, StoreError> {
     let _guard = store.begin_run()?;
-    let executor = Local {
-        workers: Some(WorkerPool::new(options.worker.clone(), store.cache_dir())),
+    let executed = match &options.executor {
+        ExecutorChoice::Local => {
+            let executor = Local {
+                workers: Some(WorkerPool::new(options.worker.clone(), store.cache_dir())),
+            };
+            execute_pipeline(pipeline, &executor, store, observer, options)
+        }
+        ExecutorChoice::Slurm(slurm) => {
+            let executed = slurm::execute_pipeline(
+                pipeline,
+                store,
+                observer,
+                options.keep_going,
+                &options.worker,
+                slurm,
+            );
+            if slurm.detach {
+                // Nothing has ended yet: the journal and reports wait for a run that does.
+                return Ok(executed.summary);
+            }
+            executed
+        }
     };
-    let executed = execute_pipeline(pipeline, &executor, store, observer, options);
     let journal = Journal {
         pipeline: pipeline.file.display().to_string(),
         finished_unix: SystemTime::now()

@@ -34,6 +34,18 @@ pub struct RunOptions {
     /// The `pipe-worker` program that runs the kinds needing libtorch
     /// ([`worker::program`](crate::engine::worker::program) by default).
     pub worker: PathBuf,
+    /// Where instances execute.
+    pub executor: ExecutorChoice,
+}
+
+/// Where a run's instances execute.
+#[derive(Clone, Debug, Default)]
+pub enum ExecutorChoice {
+    /// On this machine, `jobs` thread slots at a time.
+    #[default]
+    Local,
+    /// As Slurm jobs (the cache must be on a filesystem the nodes share).
+    Slurm(crate::engine::slurm::SlurmOptions),
 }
 
 impl Default for RunOptions {
@@ -42,6 +54,7 @@ impl Default for RunOptions {
             jobs: std::thread::available_parallelism().map_or(1, usize::from),
             keep_going: false,
             worker: crate::engine::worker::program(),
+            executor: ExecutorChoice::Local,
         }
     }
 }

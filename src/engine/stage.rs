@@ -157,6 +157,10 @@ pub struct Resources {
     pub threads: usize,
     /// Whether it needs the one `gpu` slot.
     pub gpu: bool,
+    /// Memory to ask a cluster for, in MiB (`--mem`; a local run does not limit it).
+    pub memory_mb: Option<u64>,
+    /// Wall time to ask a cluster for, in seconds (`--time`; a local run does not limit it).
+    pub time_s: Option<u64>,
 }
 
 impl Default for Resources {
@@ -164,6 +168,8 @@ impl Default for Resources {
         Resources {
             threads: 1,
             gpu: false,
+            memory_mb: None,
+            time_s: None,
         }
     }
 }

@@ -19,6 +19,8 @@ pub enum Status {
     Skipped,
     /// The run stopped (after a failure, without `--keep-going`) before it started.
     NotRun,
+    /// Handed to a cluster scheduler by a run that did not wait (`--detach`).
+    Submitted,
 }
 
 /// One instance of a run.
@@ -59,6 +61,8 @@ pub struct Counts {
     pub skipped: usize,
     /// Not started.
     pub not_run: usize,
+    /// Handed to a cluster scheduler, not waited for.
+    pub submitted: usize,
 }
 
 /// A whole run.
@@ -89,6 +93,7 @@ impl RunSummary {
                 Status::Failed => counts.failed += 1,
                 Status::Skipped => counts.skipped += 1,
                 Status::NotRun => counts.not_run += 1,
+                Status::Submitted => counts.submitted += 1,
             }
         }
         RunSummary {

@@ -184,6 +184,7 @@ impl<'n> Expander<'_, 'n> {
             publish: stage.publish,
             loc: stage.loc,
             instances: mine.clone(),
+            cluster: stage.cluster.clone(),
         });
         self.done.insert(
             stage.id.as_str(),

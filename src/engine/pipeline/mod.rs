@@ -4,6 +4,7 @@
 //! matrices: every problem reported at once); after it nothing re-checks. Sweeps are
 //! expanded here, so the graph, the scheduler and the store only ever see plain instances.
 
+mod cluster;
 mod expand;
 mod fields;
 mod graph;
@@ -18,6 +19,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+pub use cluster::ClusterOptions;
 pub use load::{DEFAULT_MAX_INSTANCES, MAX_FILE_BYTES, load, load_with};
 pub use problem::Problem;
 pub use raw::Override;
@@ -56,6 +58,8 @@ pub struct StageDef {
     pub loc: Loc,
     /// Indices of its instances in [`Pipeline::instances`].
     pub instances: Vec<usize>,
+    /// What a cluster scheduler is told for its instances (its `slurm:` over the file's).
+    pub cluster: ClusterOptions,
 }
 
 /// One schedulable unit: a stage with one set of matrix values.

@@ -1,6 +1,7 @@
 //! The pipeline file as read, before expansion: stages, their input bindings, `resources:`
 //! overrides and `--set` overrides. `read.rs` builds them, `expand.rs` consumes them.
 
+use crate::engine::pipeline::cluster::ClusterOptions;
 use crate::engine::pipeline::matrix::Matrix;
 use crate::engine::pipeline::yaml::{self, Loc, Node};
 use crate::engine::stage::Resources;
@@ -16,6 +17,8 @@ pub(crate) struct RawStage<'n> {
     pub(crate) resources: Option<ResourcesOverride>,
     pub(crate) publish: bool,
     pub(crate) overrides: Vec<Override>,
+    /// Its `slurm:` block over the file's.
+    pub(crate) cluster: ClusterOptions,
 }
 
 /// One `inputs:` entry.
@@ -76,6 +79,8 @@ impl Override {
 pub(crate) struct ResourcesOverride {
     pub(super) threads: Option<usize>,
     pub(super) gpu: Option<bool>,
+    pub(super) memory_mb: Option<u64>,
+    pub(super) time_s: Option<u64>,
 }
 
 impl ResourcesOverride {
@@ -83,6 +88,8 @@ impl ResourcesOverride {
         Resources {
             threads: self.threads.unwrap_or(base.threads),
             gpu: self.gpu.unwrap_or(base.gpu),
+            memory_mb: self.memory_mb.or(base.memory_mb),
+            time_s: self.time_s.or(base.time_s),
         }
     }
 }

@@ -3,6 +3,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use crate::engine::pipeline::cluster::{parse_memory, parse_time, read_cluster_options};
 use crate::engine::pipeline::fields::{duplicate, duplicate_keys, fields, mapping, quoted};
 use crate::engine::pipeline::matrix::parse_matrix;
 use crate::engine::pipeline::problem::{Problem, did_you_mean};
@@ -10,9 +11,17 @@ use crate::engine::pipeline::raw::{Bind, Override, RawInput, RawStage, Resources
 use crate::engine::pipeline::yaml::{Key, Loc, Node, Value};
 use crate::engine::registry::StageRegistry;
 
-const TOP_FIELDS: &[&str] = &["version", "stages"];
-const STAGE_FIELDS: &[&str] = &["kind", "params", "inputs", "matrix", "resources", "publish"];
-const RESOURCE_FIELDS: &[&str] = &["threads", "gpu"];
+const TOP_FIELDS: &[&str] = &["version", "stages", "slurm"];
+const STAGE_FIELDS: &[&str] = &[
+    "kind",
+    "params",
+    "inputs",
+    "matrix",
+    "resources",
+    "publish",
+    "slurm",
+];
+const RESOURCE_FIELDS: &[&str] = &["threads", "gpu", "memory", "time"];
 const GATHER_FIELDS: &[&str] = &["gather", "over"];
 const PICK_FIELDS: &[&str] = &["pick", "where"];
 
@@ -32,6 +41,10 @@ pub(super) fn read_stages<'n>(
     let top = fields(top, TOP_FIELDS, "a pipeline file", problems);
     let version = top.get("version");
     let stages_node = top.get("stages");
+    let file_cluster = top
+        .get("slurm")
+        .and_then(|n| read_cluster_options(n, "`slurm`", problems))
+        .unwrap_or_default();
     match version {
         None => problems.push(
             Problem::new(root.loc, "missing field `version`").hint("add `version: 1` at the top"),
@@ -71,7 +84,8 @@ pub(super) fn read_stages<'n>(
                     .hint("use letters, digits, `_` and `-`"),
             );
         }
-        if let Some(stage) = read_stage(key, body, registry, &ids, problems) {
+        if let Some(mut stage) = read_stage(key, body, registry, &ids, problems) {
+            stage.cluster = std::mem::take(&mut stage.cluster).over(&file_cluster);
             stages.push(stage);
         }
     }
@@ -186,6 +200,12 @@ fn read_stage<'n>(
     }
     let matrix = matrix.and_then(|m| parse_matrix(m, &info.fields, info.kind, problems));
     let resources = resources.and_then(|r| read_resources(r, problems));
+    let cluster = given
+        .get("slurm")
+        .and_then(|n| {
+            read_cluster_options(n, &format!("`slurm` of stage `{}`", key.name), problems)
+        })
+        .unwrap_or_default();
     let publish = publish.and_then(|p| match p.value {
         Value::Bool(b) => Some(b),
         _ => {
@@ -206,6 +226,7 @@ fn read_stage<'n>(
         resources,
         publish: publish.unwrap_or(info.publish),
         overrides: Vec::new(),
+        cluster,
     })
 }
 
@@ -449,6 +470,14 @@ fn read_resources(node: &Node, problems: &mut Vec<Problem>) -> Option<ResourcesO
                 Problem::new(v.loc, "`gpu` must be true/false or 0/1")
                     .hint("there is one `gpu` slot; a stage holds it or not"),
             ),
+            ("memory", _) => match parse_memory(v) {
+                Ok(mb) => out.memory_mb = Some(mb),
+                Err(e) => problems.push(Problem::new(v.loc, e)),
+            },
+            ("time", _) => match parse_time(v) {
+                Ok(s) => out.time_s = Some(s),
+                Err(e) => problems.push(Problem::new(v.loc, e)),
+            },
             _ => unreachable!("`fields` keeps only the resource fields"),
         }
     }

@@ -80,7 +80,7 @@ pub struct RunGuard {
     _file: Option<File>,
 }
 
-const SUBDIRS: [&str; 9] = [
+const SUBDIRS: [&str; 10] = [
     "ac",
     "stamps",
     "cas",
@@ -90,6 +90,7 @@ const SUBDIRS: [&str; 9] = [
     "runs",
     "failed",
     "quarantine",
+    "slurm",
 ];
 
 impl LocalStore {

@@ -130,12 +130,9 @@ impl LocalStore {
     }
 
     fn journal_path(&self, file: &Path) -> PathBuf {
-        let abs = fs::canonicalize(file).unwrap_or_else(|_| file.to_path_buf());
-        let stem = file
-            .file_stem()
-            .map_or_else(|| "pipeline".into(), |s| s.to_string_lossy().into_owned());
-        let tag = Digest::of(abs.to_string_lossy().as_bytes()).short();
-        self.root.join("runs").join(format!("{stem}-{tag}.json"))
+        self.root
+            .join("runs")
+            .join(format!("{}.json", pipeline_tag(file)))
     }
 
     /// Every journal (one per pipeline that ran), and the files that are not one.
@@ -301,4 +298,14 @@ fn remove_any(path: &Path) -> std::io::Result<()> {
     } else {
         fs::remove_file(path)
     }
+}
+
+/// `<stem>-<digest of the absolute path>`: names what the cache keeps per pipeline file.
+pub(crate) fn pipeline_tag(file: &Path) -> String {
+    let abs = fs::canonicalize(file).unwrap_or_else(|_| file.to_path_buf());
+    let stem = file
+        .file_stem()
+        .map_or_else(|| "pipeline".into(), |s| s.to_string_lossy().into_owned());
+    let tag = Digest::of(abs.to_string_lossy().as_bytes()).short();
+    format!("{stem}-{tag}")
 }

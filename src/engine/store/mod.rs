@@ -24,6 +24,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use local::{LocalStore, RecordRead, RunGuard};
+pub(crate) use maintenance::pipeline_tag;
 pub use maintenance::{GcReport, Journal, JournalEntry, Journals, Usage, VerifyReport};
 pub use memory::MemoryStore;
 pub use read_only::ReadOnly;

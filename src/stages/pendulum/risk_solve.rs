@@ -96,7 +96,7 @@ impl Stage for RiskSolve {
     fn resources(&self) -> Resources {
         Resources {
             threads: 2,
-            gpu: false,
+            ..Resources::default()
         }
     }
 }

@@ -1,0 +1,592 @@
+//! The client of a Slurm run: plan against the cache, submit every instance that is not
+//! cached as one job (its upstream jobs as `afterok` dependencies), then poll the queue
+//! and the cache until every job has ended, reporting the same [`Event`]s as a local run.
+//!
+//! The cache is the only channel between jobs and the one source of truth: a job succeeded
+//! when its result is in the cache under the key the client computes, whatever the queue
+//! says. A failure cancels the jobs downstream of it (whether or not the cluster sets
+//! `kill_invalid_depend`); without `--keep-going` it also cancels every job still pending.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::path::PathBuf;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use crate::engine::events::{Event, Observer};
+use crate::engine::fingerprint::{Digest, KeyComponents};
+use crate::engine::instance_key::{KeyTemplate, instance_key};
+use crate::engine::pipeline::Pipeline;
+use crate::engine::scheduler::Executed;
+use crate::engine::slurm::queue::{self, JobId, JobState, shell_quote};
+use crate::engine::slurm::spec::{Spec, SpecInstance, SpecKey};
+use crate::engine::slurm::state::{self, RunDir, Submitted, template_digest};
+use crate::engine::store::{Artifact, Check, LocalStore, Store};
+use crate::engine::summary::{InstanceResult, RunSummary, Status};
+
+/// How to hand a run to Slurm.
+#[derive(Clone, Debug)]
+pub struct SlurmOptions {
+    /// The `pipe` program a job runs (`pipe __slurm-job …`); nodes must reach it at this path.
+    pub program: PathBuf,
+    /// Return once everything is submitted (`pipe status` shows the rest).
+    pub detach: bool,
+    /// How often to ask the queue.
+    pub poll: Duration,
+    /// `sbatch` options for every job (from the command line), after the pipeline's own.
+    pub sbatch: Vec<String>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum St {
+    Done,
+    /// Submitted (or adopted) and not yet over.
+    Queued,
+    Failed,
+    Skipped(usize),
+    NotRun,
+    /// Not submitted yet.
+    ToRun,
+}
+
+struct Client<'a> {
+    pipeline: &'a Pipeline,
+    store: &'a LocalStore,
+    observer: &'a dyn Observer,
+    st: Vec<St>,
+    outputs: Vec<Option<Digest>>,
+    keys: Vec<Option<KeyComponents>>,
+    artifacts: Vec<Option<Artifact>>,
+    results: Vec<InstanceResult>,
+    jobs: BTreeMap<usize, Submitted>,
+    started: BTreeSet<usize>,
+    submitted_unix: u64,
+}
+
+/// The slice of a job's log worth showing with its failure.
+fn tail(text: &str, lines: usize) -> String {
+    let all: Vec<&str> = text.lines().collect();
+    all[all.len().saturating_sub(lines)..].join("\n")
+}
+
+/// A job name Slurm shows in `squeue`: the instance's name, with anything unusual replaced.
+fn job_name(instance: &str) -> String {
+    let clean: String = instance
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "_.-=,:[]".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(120)
+        .collect();
+    format!("pipe:{clean}")
+}
+
+/// `--time` as Slurm reads it: `D-HH:MM:SS`.
+fn slurm_time(secs: u64) -> String {
+    let (d, r) = (secs / 86_400, secs % 86_400);
+    format!("{d}-{:02}:{:02}:{:02}", r / 3600, r % 3600 / 60, r % 60)
+}
+
+impl Client<'_> {
+    fn name(&self, i: usize) -> &str {
+        &self.pipeline.instances[i].name
+    }
+
+    fn key(&mut self, i: usize) -> Option<KeyComponents> {
+        let key = instance_key(self.pipeline, i, &self.outputs).ok()?;
+        let fp = key.fingerprint();
+        self.keys[i] = Some(key.clone());
+        self.results[i].fingerprint = Some(fp);
+        Some(key)
+    }
+
+    fn complete(&mut self, i: usize, a: Artifact, status: Status) {
+        self.st[i] = St::Done;
+        self.outputs[i] = Some(a.record.outputs);
+        let r = &mut self.results[i];
+        r.status = status;
+        r.outputs = Some(a.record.outputs);
+        if status == Status::Ran {
+            r.duration_s = Some(a.record.duration_s);
+        }
+        self.artifacts[i] = Some(a);
+    }
+
+    /// Fails `i` and cancels (or never submits) everything downstream of it.
+    fn fail(&mut self, i: usize, error: &str) {
+        self.st[i] = St::Failed;
+        self.jobs.remove(&i);
+        let name = self.name(i).to_string();
+        self.observer.on_event(&Event::Failed {
+            instance: &name,
+            error,
+        });
+        self.results[i].status = Status::Failed;
+        self.results[i].error = Some(error.to_string());
+        let mut cancel = Vec::new();
+        for d in self.pipeline.descendants(i) {
+            if matches!(self.st[d], St::Queued | St::ToRun) {
+                if let Some(s) = self.jobs.remove(&d) {
+                    cancel.push(s.job);
+                }
+                self.skip(d, i);
+            }
+        }
+        self.cancel(&cancel);
+    }
+
+    fn skip(&mut self, d: usize, because: usize) {
+        self.st[d] = St::Skipped(because);
+        self.results[d].status = Status::Skipped;
+        self.results[d].skipped_because = Some(self.name(because).to_string());
+        let (dn, bn) = (self.name(d).to_string(), self.name(because).to_string());
+        self.observer.on_event(&Event::Skipped {
+            instance: &dn,
+            because: &bn,
+        });
+    }
+
+    fn cancel(&self, jobs: &[JobId]) {
+        if let Err(e) = queue::cancel(jobs) {
+            self.observer.on_event(&Event::Warning {
+                message: &format!("failed to cancel jobs {}: {e}", jobs.join(",")),
+            });
+        }
+    }
+
+    /// Stops starting anything new: cancels every job still pending (running ones finish),
+    /// and submits nothing more.
+    fn stop(&mut self, states: &HashMap<JobId, JobState>) {
+        let mut cancel = Vec::new();
+        for i in 0..self.st.len() {
+            let pending = match self.jobs.get(&i) {
+                Some(s) => !matches!(states.get(&s.job), Some(JobState::Running)),
+                None => self.st[i] == St::ToRun,
+            };
+            if pending && matches!(self.st[i], St::Queued | St::ToRun) {
+                if let Some(s) = self.jobs.remove(&i) {
+                    cancel.push(s.job);
+                }
+                self.st[i] = St::NotRun;
+            }
+        }
+        self.cancel(&cancel);
+    }
+
+    /// The failed upstream that made `i`'s dependency unsatisfiable.
+    fn failed_upstream(&self, i: usize) -> Option<usize> {
+        let mut seen = BTreeSet::new();
+        let mut stack = self.pipeline.instances[i].deps();
+        while let Some(u) = stack.pop() {
+            if !seen.insert(u) {
+                continue;
+            }
+            match self.st[u] {
+                St::Failed => return Some(u),
+                St::Skipped(b) => return Some(b),
+                _ => stack.extend(self.pipeline.instances[u].deps()),
+            }
+        }
+        None
+    }
+
+    /// `i`'s job left the queue (`state` as the queue or accounting last said): its result
+    /// is in the cache or it failed.
+    fn ended(&mut self, i: usize, state: &str) {
+        let Some(s) = self.jobs.get(&i).cloned() else {
+            return;
+        };
+        if let Some(b) = self.failed_upstream(i) {
+            self.jobs.remove(&i);
+            self.skip(i, b);
+            return;
+        }
+        if let Some(key) = self.key(i) {
+            match self.store.check(&key.fingerprint()) {
+                Ok(Check::Hit(a)) => {
+                    self.jobs.remove(&i);
+                    let ran = a.record.started_unix + 1 >= self.submitted_unix;
+                    let name = self.name(i).to_string();
+                    if ran {
+                        if self.started.insert(i) {
+                            self.observer.on_event(&Event::Started { instance: &name });
+                        }
+                        self.observer.on_event(&Event::Finished {
+                            instance: &name,
+                            elapsed: Duration::from_secs_f64(a.record.duration_s.max(0.0)),
+                        });
+                    } else {
+                        self.observer.on_event(&Event::Cached { instance: &name });
+                    }
+                    self.complete(i, *a, if ran { Status::Ran } else { Status::Cached });
+                    return;
+                }
+                Ok(Check::Corrupt(why)) => {
+                    let e = format!("Slurm job {} left a corrupt result: {why}", s.job);
+                    return self.fail(i, &e);
+                }
+                Ok(Check::Miss) | Err(_) => {}
+            }
+        }
+        let log = state::log_path(self.store, &s.run, i);
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let mut message = format!(
+            "Slurm job {} ended {state} without a result in the cache (its log: {})",
+            s.job,
+            log.display()
+        );
+        if !text.trim().is_empty() {
+            message.push_str("\nlast lines of the job's log:\n");
+            message.push_str(&tail(&text, 25));
+        }
+        self.fail(i, &message);
+    }
+
+    fn sbatch_args(
+        &self,
+        i: usize,
+        run: &str,
+        deps: &[JobId],
+        slurm: &SlurmOptions,
+    ) -> Vec<String> {
+        let inst = &self.pipeline.instances[i];
+        let res = inst.resources;
+        let log = state::log_path(self.store, run, i);
+        let mut args = vec![
+            format!("--job-name={}", job_name(&inst.name)),
+            format!("--output={}", log.display()),
+            format!("--chdir={}", self.pipeline.dir.display()),
+            format!("--cpus-per-task={}", res.threads.max(1)),
+            "--kill-on-invalid-dep=yes".to_string(),
+        ];
+        if res.gpu {
+            args.push("--gres=gpu:1".to_string());
+        }
+        if let Some(mb) = res.memory_mb {
+            args.push(format!("--mem={mb}M"));
+        }
+        if let Some(s) = res.time_s {
+            args.push(format!("--time={}", slurm_time(s)));
+        }
+        if !deps.is_empty() {
+            args.push(format!("--dependency=afterok:{}", deps.join(":")));
+        }
+        args.extend(self.pipeline.stages[inst.stage].cluster.sbatch_args());
+        args.extend(slurm.sbatch.iter().cloned());
+        args
+    }
+}
+
+fn now_unix() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
+/// Runs `pipeline` on Slurm against the cache `store` (which the nodes must see at the same
+/// path). `worker` is the `pipe-worker` the jobs use.
+pub(crate) fn execute_pipeline(
+    pipeline: &Pipeline,
+    store: &LocalStore,
+    observer: &dyn Observer,
+    keep_going: bool,
+    worker: &std::path::Path,
+    slurm: &SlurmOptions,
+) -> Executed {
+    let clock = Instant::now();
+    let n = pipeline.instances.len();
+    let results = pipeline
+        .instances
+        .iter()
+        .map(|inst| InstanceResult {
+            name: inst.name.clone(),
+            stage: pipeline.stages[inst.stage].id.clone(),
+            kind: inst.kind.clone(),
+            status: Status::NotRun,
+            fingerprint: None,
+            outputs: None,
+            duration_s: None,
+            error: None,
+            skipped_because: None,
+        })
+        .collect();
+    let mut c = Client {
+        pipeline,
+        store,
+        observer,
+        st: vec![St::ToRun; n],
+        outputs: vec![None; n],
+        keys: vec![None; n],
+        artifacts: vec![None; n],
+        results,
+        jobs: BTreeMap::new(),
+        started: BTreeSet::new(),
+        submitted_unix: now_unix(),
+    };
+    observer.on_event(&Event::Planned { total: n });
+    // What the cache already holds.
+    for i in 0..n {
+        let Some(key) = c.key(i) else { continue };
+        match store.check(&key.fingerprint()) {
+            Ok(Check::Hit(a)) => {
+                observer.on_event(&Event::Cached {
+                    instance: &pipeline.instances[i].name,
+                });
+                c.complete(i, *a, Status::Cached);
+            }
+            Ok(Check::Corrupt(why)) => observer.on_event(&Event::Warning {
+                message: &format!(
+                    "cached result of `{}` is corrupt ({why}); recomputing it",
+                    pipeline.instances[i].name
+                ),
+            }),
+            Ok(Check::Miss) => {}
+            Err(e) => c.fail(i, &format!("failed to read the cache: {e}")),
+        }
+    }
+    let to_run: Vec<usize> = (0..n).filter(|&i| c.st[i] == St::ToRun).collect();
+    if !to_run.is_empty() {
+        submit(&mut c, &to_run, keep_going, worker, slurm);
+        if !slurm.detach {
+            poll(&mut c, keep_going, slurm.poll);
+        }
+    }
+    for i in 0..n {
+        if c.st[i] == St::Queued {
+            c.results[i].status = if slurm.detach {
+                Status::Submitted
+            } else {
+                Status::NotRun
+            };
+        }
+    }
+    Executed {
+        summary: RunSummary::new(
+            pipeline.file.display().to_string(),
+            c.results,
+            clock.elapsed().as_secs_f64(),
+        ),
+        keys: c.keys,
+        artifacts: c.artifacts,
+    }
+}
+
+fn submit(
+    c: &mut Client<'_>,
+    to_run: &[usize],
+    keep_going: bool,
+    worker: &std::path::Path,
+    slurm: &SlurmOptions,
+) {
+    let pipeline = c.pipeline;
+    let templates: BTreeMap<usize, KeyTemplate> = to_run
+        .iter()
+        .map(|&i| (i, KeyTemplate::of(pipeline, i)))
+        .collect();
+    let mut spec = Spec {
+        pipeline: pipeline.file.display().to_string(),
+        pipeline_dir: pipeline.dir.clone(),
+        instances: BTreeMap::new(),
+    };
+    for (&i, t) in &templates {
+        let inst = &pipeline.instances[i];
+        spec.instances.insert(
+            i,
+            SpecInstance {
+                name: inst.name.clone(),
+                axes: inst.axes.clone(),
+                threads: inst.resources.threads.max(1),
+                key: SpecKey::Template(t.clone()),
+            },
+        );
+        for u in inst.deps() {
+            if let Some(fp) = c.results[u].fingerprint.filter(|_| c.st[u] == St::Done) {
+                spec.instances.entry(u).or_insert_with(|| SpecInstance {
+                    name: pipeline.instances[u].name.clone(),
+                    axes: pipeline.instances[u].axes.clone(),
+                    threads: 1,
+                    key: SpecKey::Cached(fp),
+                });
+            }
+        }
+    }
+    let mut run = match RunDir::create(c.store, &pipeline.file, &spec) {
+        Ok(r) => r,
+        Err(e) => {
+            for &i in to_run {
+                if c.st[i] == St::ToRun {
+                    c.fail(i, &format!("failed to record the submission: {e}"));
+                }
+            }
+            return;
+        }
+    };
+    // Jobs of the latest submission still in the queue under the same key are adopted, not
+    // submitted twice (a client killed mid-run, then rerun).
+    let previous: HashMap<usize, Submitted> = state::latest(c.store, &pipeline.file)
+        .into_iter()
+        .filter(|s| {
+            s.index < pipeline.instances.len() && pipeline.instances[s.index].name == s.instance
+        })
+        .map(|s| (s.index, s))
+        .collect();
+    let states = if previous.is_empty() {
+        HashMap::new()
+    } else {
+        queue::states().unwrap_or_default()
+    };
+    let program = slurm.program.display().to_string();
+    let cache = c.store.cache_dir().display().to_string();
+    let worker_env = worker.display().to_string();
+    let mut adopted = BTreeSet::new();
+    for &i in to_run {
+        if c.st[i] != St::ToRun {
+            continue;
+        }
+        let digest = template_digest(&templates[&i]);
+        let upstream: Vec<usize> = pipeline.instances[i]
+            .deps()
+            .into_iter()
+            .filter(|u| c.jobs.contains_key(u))
+            .collect();
+        let adoptable = previous.get(&i).filter(|s| {
+            s.template == digest
+                && states
+                    .get(&s.job)
+                    .is_some_and(|st| st.active() && !st.never_satisfied())
+                && upstream.iter().all(|u| adopted.contains(u))
+        });
+        let submitted = if let Some(s) = adoptable {
+            adopted.insert(i);
+            s.clone()
+        } else {
+            let deps: Vec<JobId> = upstream.iter().map(|u| c.jobs[u].job.clone()).collect();
+            let args = c.sbatch_args(i, &run.id, &deps, slurm);
+            let command = format!(
+                "exec {} --cache {} {} {} {}",
+                shell_quote(&program),
+                shell_quote(&cache),
+                crate::engine::slurm::node::ARG,
+                shell_quote(&state::spec_path(c.store, &run.id).display().to_string()),
+                i
+            );
+            match queue::submit(
+                &args,
+                &command,
+                &[(crate::engine::worker::PROGRAM_ENV, &worker_env)],
+            ) {
+                Ok(job) => Submitted {
+                    index: i,
+                    instance: pipeline.instances[i].name.clone(),
+                    job,
+                    run: run.id.clone(),
+                    template: digest,
+                },
+                Err(e) => {
+                    c.fail(i, &format!("failed to submit it: {e}"));
+                    if !keep_going {
+                        c.stop(&HashMap::new());
+                        return;
+                    }
+                    continue;
+                }
+            }
+        };
+        if let Err(e) = run.record(&submitted) {
+            c.observer.on_event(&Event::Warning { message: &e });
+        }
+        c.st[i] = St::Queued;
+        c.jobs.insert(i, submitted);
+    }
+    if !adopted.is_empty() {
+        c.observer.on_event(&Event::Warning {
+            message: &format!(
+                "{} job(s) of an earlier submission were still queued under the same keys; waiting for them instead of submitting them again",
+                adopted.len()
+            ),
+        });
+    }
+}
+
+fn poll(c: &mut Client<'_>, keep_going: bool, every: Duration) {
+    let mut failures = 0u32;
+    let mut stopped = false;
+    while !c.jobs.is_empty() {
+        if crate::engine::interrupt::requested().is_some() {
+            let all: Vec<JobId> = c.jobs.values().map(|s| s.job.clone()).collect();
+            c.cancel(&all);
+            for i in c.jobs.keys().copied().collect::<Vec<_>>() {
+                c.st[i] = St::NotRun;
+            }
+            c.jobs.clear();
+            return;
+        }
+        std::thread::sleep(every);
+        let states = match queue::states() {
+            Ok(s) => {
+                failures = 0;
+                s
+            }
+            Err(e) => {
+                failures += 1;
+                if failures == 1 || failures.is_multiple_of(30) {
+                    c.observer.on_event(&Event::Warning {
+                        message: &format!(
+                            "failed to ask Slurm about the run's jobs (retrying): {e}"
+                        ),
+                    });
+                }
+                continue;
+            }
+        };
+        let left: Vec<JobId> = c
+            .jobs
+            .values()
+            .filter(|s| !states.contains_key(&s.job))
+            .map(|s| s.job.clone())
+            .collect();
+        let accounted = if left.is_empty() {
+            HashMap::new()
+        } else {
+            queue::accounted(&left).unwrap_or_default()
+        };
+        let ids: Vec<usize> = c.jobs.keys().copied().collect();
+        for i in ids {
+            let Some(s) = c.jobs.get(&i).cloned() else {
+                continue;
+            };
+            match states.get(&s.job) {
+                Some(st) if st.never_satisfied() => {
+                    c.cancel(std::slice::from_ref(&s.job));
+                    let because = c.failed_upstream(i);
+                    c.jobs.remove(&i);
+                    match because {
+                        Some(b) => c.skip(i, b),
+                        None => c.fail(i, &format!("Slurm job {} can never start: an upstream job failed outside this run", s.job)),
+                    }
+                }
+                Some(JobState::Pending(_)) => {}
+                Some(JobState::Running) => {
+                    if c.started.insert(i) {
+                        let name = c.name(i).to_string();
+                        c.observer.on_event(&Event::Started { instance: &name });
+                    }
+                }
+                Some(JobState::Ended(state)) => c.ended(i, state),
+                None => {
+                    let state = accounted
+                        .get(&s.job)
+                        .cloned()
+                        .unwrap_or_else(|| "and left the queue".to_string());
+                    c.ended(i, &state);
+                }
+            }
+        }
+        if !keep_going && !stopped && c.st.contains(&St::Failed) {
+            stopped = true;
+            c.stop(&states);
+        }
+    }
+}

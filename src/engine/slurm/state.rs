@@ -1,0 +1,145 @@
+//! What a Slurm submission leaves in the cache, under `cache/v1/slurm/`:
+//!
+//! ```text
+//! slurm/<run>/spec.json         the frozen keys its jobs resolve (spec.rs)
+//! slurm/<run>/jobs.jsonl        one line per instance it waits on: index, name, job id, the
+//!                               submission holding the job's spec, the template's digest
+//! slurm/<run>/logs/<index>.log  each job's stdout and stderr
+//! slurm/latest/<pipeline-tag>   the pipeline's latest submission (`pipe status`, reruns)
+//! ```
+//!
+//! Lines are appended as jobs are submitted, so a client killed mid-submission leaves every
+//! job it submitted on record, and a rerun adopts them instead of submitting them again.
+
+use std::fs::{self, File, OpenOptions};
+use std::io::{BufRead as _, BufReader, Write as _};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::engine::fingerprint::{Digest, canonical_json};
+use crate::engine::instance_key::KeyTemplate;
+use crate::engine::slurm::queue::JobId;
+use crate::engine::slurm::spec::Spec;
+use crate::engine::store::{LocalStore, pipeline_tag};
+
+/// One job a submission waits on.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct Submitted {
+    /// The instance's index in the pipeline.
+    pub(crate) index: usize,
+    /// Its name.
+    pub(crate) instance: String,
+    /// Its Slurm job.
+    pub(crate) job: JobId,
+    /// The submission that submitted the job (and holds its spec and log).
+    pub(crate) run: String,
+    /// The digest of the key template it was submitted with.
+    pub(crate) template: Digest,
+}
+
+/// The digest a [`Submitted`] line keeps of a template.
+pub(crate) fn template_digest(t: &KeyTemplate) -> Digest {
+    Digest::of(&canonical_json(t))
+}
+
+fn slurm_dir(store: &LocalStore) -> PathBuf {
+    store.root().join("slurm")
+}
+
+/// One submission's folder.
+pub(crate) struct RunDir {
+    pub(crate) id: String,
+    dir: PathBuf,
+    jobs: File,
+}
+
+fn io(what: &str, path: &Path) -> impl FnOnce(std::io::Error) -> String {
+    let m = format!("failed to {what} `{}`", path.display());
+    move |e| format!("{m}: {e}")
+}
+
+impl RunDir {
+    /// A new submission of `pipeline` with its spec written, recorded as the pipeline's latest.
+    pub(crate) fn create(
+        store: &LocalStore,
+        pipeline: &Path,
+        spec: &Spec,
+    ) -> Result<RunDir, String> {
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let id = format!("{secs}-{}", std::process::id());
+        let dir = slurm_dir(store).join(&id);
+        fs::create_dir_all(dir.join("logs")).map_err(io("create", &dir))?;
+        let spec_path = dir.join("spec.json");
+        let tmp = dir.join("spec.json.tmp");
+        fs::write(&tmp, serde_json::to_vec(spec).expect("specs serialize"))
+            .and_then(|()| fs::rename(&tmp, &spec_path))
+            .map_err(io("write", &spec_path))?;
+        let jobs_path = dir.join("jobs.jsonl");
+        let jobs = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&jobs_path)
+            .map_err(io("create", &jobs_path))?;
+        let latest = slurm_dir(store).join("latest");
+        fs::create_dir_all(&latest).map_err(io("create", &latest))?;
+        let pointer = latest.join(pipeline_tag(pipeline));
+        let tmp = latest.join(format!("{}.tmp-{id}", pipeline_tag(pipeline)));
+        fs::write(&tmp, &id)
+            .and_then(|()| fs::rename(&tmp, &pointer))
+            .map_err(io("write", &pointer))?;
+        Ok(RunDir { id, dir, jobs })
+    }
+
+    /// Records one job it waits on.
+    pub(crate) fn record(&mut self, s: &Submitted) -> Result<(), String> {
+        let mut line = serde_json::to_string(s).expect("lines serialize");
+        line.push('\n');
+        self.jobs
+            .write_all(line.as_bytes())
+            .map_err(io("append to", &self.dir.join("jobs.jsonl")))
+    }
+}
+
+/// The spec file of submission `run`.
+pub(crate) fn spec_path(store: &LocalStore, run: &str) -> PathBuf {
+    slurm_dir(store).join(run).join("spec.json")
+}
+
+/// The log of instance `index`'s job in submission `run`.
+pub(crate) fn log_path(store: &LocalStore, run: &str, index: usize) -> PathBuf {
+    slurm_dir(store)
+        .join(run)
+        .join("logs")
+        .join(format!("{index}.log"))
+}
+
+/// The jobs the latest submission of `pipeline` waited on (empty when there was none).
+/// Unreadable lines (a client killed mid-line) are skipped.
+pub(crate) fn latest(store: &LocalStore, pipeline: &Path) -> Vec<Submitted> {
+    let pointer = slurm_dir(store).join("latest").join(pipeline_tag(pipeline));
+    let Ok(id) = fs::read_to_string(pointer) else {
+        return Vec::new();
+    };
+    if !valid_run_id(id.trim()) {
+        return Vec::new();
+    }
+    let Ok(f) = File::open(slurm_dir(store).join(id.trim()).join("jobs.jsonl")) else {
+        return Vec::new();
+    };
+    BufReader::new(f)
+        .lines()
+        .map_while(Result::ok)
+        .filter_map(|l| serde_json::from_str::<Submitted>(&l).ok())
+        .filter(|s| valid_run_id(&s.run))
+        .collect()
+}
+
+/// A run id as [`RunDir::create`] makes them: digits and one `-` (so one read from the cache
+/// cannot name a path outside it).
+fn valid_run_id(id: &str) -> bool {
+    !id.is_empty() && id.chars().all(|c| c.is_ascii_digit() || c == '-')
+}
