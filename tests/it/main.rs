@@ -18,5 +18,6 @@ mod pendulum; // pipelines/pendulum-quick.yaml end to end, pipe report
 mod risk; // the distributional DP against Monte Carlo
 mod risk_tables; // pipelines/risk-tables.yaml end to end
 mod robustness; // SIGKILL, concurrent runs, corrupt blobs
+mod slurm; // --executor slurm on a real single-node Slurm: reports, failures, detach, kills
 mod soak; // random kills and concurrent runs against clean runs
 mod support;

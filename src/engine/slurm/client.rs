@@ -412,17 +412,6 @@ fn submit(
             }
         }
     }
-    let mut run = match RunDir::create(c.store, &pipeline.file, &spec) {
-        Ok(r) => r,
-        Err(e) => {
-            for &i in to_run {
-                if c.st[i] == St::ToRun {
-                    c.fail(i, &format!("failed to record the submission: {e}"));
-                }
-            }
-            return;
-        }
-    };
     // Jobs of the latest submission still in the queue under the same key are adopted, not
     // submitted twice (a client killed mid-run, then rerun).
     let previous: HashMap<usize, Submitted> = state::latest(c.store, &pipeline.file)
@@ -436,6 +425,17 @@ fn submit(
         HashMap::new()
     } else {
         queue::states().unwrap_or_default()
+    };
+    let mut run = match RunDir::create(c.store, &pipeline.file, &spec) {
+        Ok(r) => r,
+        Err(e) => {
+            for &i in to_run {
+                if c.st[i] == St::ToRun {
+                    c.fail(i, &format!("failed to record the submission: {e}"));
+                }
+            }
+            return;
+        }
     };
     let program = slurm.program.display().to_string();
     let cache = c.store.cache_dir().display().to_string();
