@@ -8,7 +8,8 @@
 # no cgroup plugins (sandboxes and containers lack a usable cgroup fs); DefMemPerCPU, else
 # every job takes all memory and jobs serialise; batch_sched_delay=0, else one scheduling
 # pass per 3 s; kill_invalid_depend under DependencyParameters (pipe cancels dependants of
-# a failed job itself, so clusters without it work too).
+# a failed job itself, so clusters without it work too: PIPE_SLURM_KILL_INVALID_DEPEND=0
+# leaves it out, as scripts/test does).
 set -euo pipefail
 D=${PIPE_SLURM_DIR:-/tmp/pipe-slurm}
 export SLURM_CONF="$D/slurm.conf"
@@ -57,7 +58,7 @@ JobCompType=jobcomp/none
 MpiDefault=none
 MailProg=/bin/true
 SchedulerType=sched/backfill
-DependencyParameters=${PIPE_SLURM_DEPENDENCY_PARAMETERS:-kill_invalid_depend}
+$( [ "${PIPE_SLURM_KILL_INVALID_DEPEND:-1}" = 1 ] && echo DependencyParameters=kill_invalid_depend )
 SchedulerParameters=batch_sched_delay=0
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core_Memory

@@ -214,6 +214,26 @@ fn a_failed_job_cancels_what_reads_it_and_independent_jobs_complete() {
     let again = run_slurm(&p, "branches", &[]);
     assert_eq!(again.code, 4);
     assert_eq!(again.summary()["counts"]["cached"], 2);
+    // gc keeps the latest submission (its spec, jobs and logs), not the one before.
+    let runs = |p: &TestProject| -> Vec<String> {
+        p.cache_entries("slurm")
+            .iter()
+            .map(|d| d.file_name().unwrap().to_string_lossy().into_owned())
+            .collect()
+    };
+    let before = runs(&p);
+    assert_eq!(before.len(), 3, "{before:?}");
+    p.pipe(&["cache", "gc"]).success();
+    let after = runs(&p);
+    assert_eq!(
+        after,
+        [before[1].clone(), "latest".to_string()],
+        "{before:?}"
+    );
+    let show = p
+        .pipe(&["show", "pipelines/branches.yaml", "bad"])
+        .success();
+    assert!(show.stdout.contains("Slurm job"), "{}", show.stdout);
 }
 
 fn status(p: &TestProject, name: &str) -> Vec<(String, String)> {
@@ -363,4 +383,41 @@ fn sigterm_cancels_what_the_run_submitted() {
     for (_, instance, job) in submissions(&p) {
         assert_eq!(job_field(&job, "JobState"), "CANCELLED", "{instance}");
     }
+}
+
+#[test]
+fn cluster_settings_change_no_key_and_need_no_slurm_locally() {
+    let p = TestProject::new();
+    let stage = format!(
+        "version: 1\nstages:\n  a:\n    kind: command\n    params: {{ argv: {}, outputs: [x] }}\n",
+        sh("echo a > {out}/x")
+    );
+    p.pipeline("plain", &stage);
+    assert_eq!(p.run("plain", &[]).success().ran(), ["a"]);
+    let with_cluster = stage.replace(
+        "version: 1\n",
+        "version: 1\nslurm: { partition: gpu, account: lab, options: [\"--exclusive\"] }\n",
+    ) + "    resources: { memory: 2G, time: 1-00:00:00 }\n    slurm: { qos: high }\n";
+    p.pipeline("plain", &with_cluster);
+    let again = p.run("plain", &[]).success();
+    assert!(again.ran().is_empty(), "cluster settings changed a key");
+    // `--detach` and `--sbatch` belong to the Slurm executor.
+    let r = p.pipe(&["run", "pipelines/plain.yaml", "--detach"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    let r = p.pipe(&[
+        "run",
+        "pipelines/plain.yaml",
+        "--executor",
+        "slurm",
+        "--sbatch",
+        "--nice 10",
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("--sbatch"), "{}", r.stderr);
+    // Nothing was ever submitted: `pipe status` answers from the cache alone.
+    let s = p
+        .pipe(&["status", "pipelines/plain.yaml", "--json"])
+        .success();
+    let v: Value = serde_json::from_str(&s.stdout).unwrap();
+    assert_eq!(v[0]["state"], "done", "{v}");
 }

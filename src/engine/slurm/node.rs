@@ -48,6 +48,8 @@ pub fn run_job(
     let spec: Spec = serde_json::from_slice(&bytes)
         .map_err(|e| format!("the submission `{}` is not valid: {e}", spec.display()))?;
     let store = LocalStore::open(cache_dir).map_err(|e| e.to_string())?;
+    // Held like a local run's: `pipe cache gc` waits rather than sweep this job's staging.
+    let _guard = store.begin_run().map_err(|e| e.to_string())?;
     let entry = spec
         .instances
         .get(&index)

@@ -11,6 +11,7 @@
 //! Lines are appended as jobs are submitted, so a client killed mid-submission leaves every
 //! job it submitted on record, and a rerun adopts them instead of submitting them again.
 
+use std::collections::BTreeSet;
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufRead as _, BufReader, Write as _};
 use std::path::{Path, PathBuf};
@@ -142,4 +143,33 @@ pub(crate) fn latest(store: &LocalStore, pipeline: &Path) -> Vec<Submitted> {
 /// cannot name a path outside it).
 fn valid_run_id(id: &str) -> bool {
     !id.is_empty() && id.chars().all(|c| c.is_ascii_digit() || c == '-')
+}
+
+/// The submissions gc keeps: each pipeline's latest, and those its jobs came from (adopted
+/// jobs keep their spec and log in the submission that submitted them).
+pub(crate) fn live_runs(store: &LocalStore) -> BTreeSet<String> {
+    let mut live = BTreeSet::new();
+    let Ok(pointers) = fs::read_dir(slurm_dir(store).join("latest")) else {
+        return live;
+    };
+    for p in pointers.flatten() {
+        let Ok(id) = fs::read_to_string(p.path()) else {
+            continue;
+        };
+        let id = id.trim().to_string();
+        if !valid_run_id(&id) {
+            continue;
+        }
+        if let Ok(f) = File::open(slurm_dir(store).join(&id).join("jobs.jsonl")) {
+            live.extend(
+                BufReader::new(f)
+                    .lines()
+                    .map_while(Result::ok)
+                    .filter_map(|l| serde_json::from_str::<Submitted>(&l).ok())
+                    .map(|s| s.run),
+            );
+        }
+        live.insert(id);
+    }
+    live
 }

@@ -254,7 +254,9 @@ impl LocalStore {
                 }
             }
         }
-        for sub in ["views", "tmp", "locks", "failed", "stamps"] {
+        // Slurm submissions: each pipeline's latest and those its jobs came from.
+        let live_runs = crate::engine::slurm::live_runs(self);
+        for sub in ["views", "tmp", "locks", "failed", "stamps", "slurm"] {
             let dir = self.root.join(sub);
             for entry in fs::read_dir(&dir).map_err(io_err("list", &dir))? {
                 let entry = entry.map_err(io_err("list", &dir))?;
@@ -266,6 +268,7 @@ impl LocalStore {
                     "failed" | "stamps" => name
                         .parse::<Digest>()
                         .is_ok_and(|d| keep_records.contains(&d)),
+                    "slurm" => name == "latest" || live_runs.contains(&name),
                     _ => false,
                 };
                 if !keep && !dry_run {
