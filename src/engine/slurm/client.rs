@@ -349,7 +349,7 @@ pub(crate) fn execute_pipeline(
     let to_run: Vec<usize> = (0..n).filter(|&i| c.st[i] == St::ToRun).collect();
     if !to_run.is_empty() {
         submit(&mut c, &to_run, keep_going, worker, slurm);
-        if !slurm.detach {
+        if !slurm.detach || crate::engine::interrupt::requested().is_some() {
             poll(&mut c, keep_going, slurm.poll);
         }
     }
@@ -442,6 +442,10 @@ fn submit(
     let worker_env = worker.display().to_string();
     let mut adopted = BTreeSet::new();
     for &i in to_run {
+        if crate::engine::interrupt::requested().is_some() {
+            // What was submitted is cancelled by the poll that follows; the rest never is.
+            break;
+        }
         if c.st[i] != St::ToRun {
             continue;
         }
