@@ -1,13 +1,16 @@
 //! `pipe cache ls | du | verify | gc`.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use clap::Subcommand;
 
 use crate::cli::error::CliError;
 use crate::cli::out;
 use crate::cli::project::open_store;
+use crate::engine::store::Artifact;
+use crate::engine::{Recomputed, cached_instances, recompute};
 
 #[derive(Debug, Subcommand)]
 pub(crate) enum CacheCommand {
@@ -16,7 +19,19 @@ pub(crate) enum CacheCommand {
     /// How much the cache holds.
     Du,
     /// Check every record and blob against its digest (exit 5 if any is corrupt).
-    Verify,
+    Verify {
+        /// Also recompute N results of `--pipeline`, drawn at random, and compare their output
+        /// digests with the cached ones (exit 5 if any differs): catches a poisoned or
+        /// non-reproducible cache, which digests alone cannot.
+        #[arg(long, value_name = "N", requires = "pipeline")]
+        recompute: Option<usize>,
+        /// The pipeline whose results `--recompute` draws from.
+        #[arg(long, value_name = "FILE")]
+        pipeline: Option<PathBuf>,
+        /// The seed of the draw (default: from the clock; printed, to redo a draw).
+        #[arg(long, requires = "recompute")]
+        seed: Option<u64>,
+    },
     /// Remove what the latest run of each pipeline does not use.
     Gc {
         /// Only report what would be removed.
@@ -59,7 +74,11 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
                 u.blob_bytes
             );
         }
-        CacheCommand::Verify => {
+        CacheCommand::Verify {
+            recompute,
+            pipeline,
+            seed,
+        } => {
             let report = store.verify()?;
             if report.problems.is_empty() {
                 let _ = writeln!(
@@ -75,6 +94,11 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
                     report.problems.len(),
                     report.problems.join("\n  ")
                 )));
+            }
+            if let (Some(n), Some(file)) = (recompute, pipeline) {
+                out(&text);
+                text.clear();
+                recompute_some(file, cache, *n, *seed)?;
             }
         }
         CacheCommand::Gc { dry_run } => {
@@ -94,5 +118,71 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
         }
     }
     out(&text);
+    Ok(())
+}
+
+/// `--recompute N --pipeline FILE`: draws `n` cached results of the pipeline and recomputes
+/// each in a scratch cache.
+fn recompute_some(
+    file: &Path,
+    cache: Option<&Path>,
+    n: usize,
+    seed: Option<u64>,
+) -> Result<(), CliError> {
+    use rand::SeedableRng as _;
+    use rand::seq::IndexedRandom as _;
+    let project = crate::cli::project::open(file, cache, &[])?;
+    let cached: BTreeMap<usize, Artifact> = cached_instances(&project.pipeline, &project.store)?
+        .into_iter()
+        .collect();
+    let seed = seed.unwrap_or_else(|| {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs())
+    });
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let all: Vec<usize> = cached.keys().copied().collect();
+    let mut chosen: Vec<usize> = all.choose_multiple(&mut rng, n).copied().collect();
+    chosen.sort_unstable();
+    crate::cli::err_line(&format!(
+        "recomputing {} of the {} cached results of {} (seed {seed})",
+        chosen.len(),
+        all.len(),
+        file.display()
+    ));
+    let worker = crate::engine::worker::program();
+    let (mut differ, mut failed) = (Vec::new(), Vec::new());
+    for i in chosen {
+        let name = &project.pipeline.instances[i].name;
+        match recompute(&project.pipeline, &project.store, &cached, i, &worker)? {
+            Recomputed::Same => out(&format!("same     {name}\n")),
+            Recomputed::Differs { cached, recomputed } => {
+                out(&format!(
+                    "DIFFERS  {name}: cached outputs {}, recomputed {}\n",
+                    cached.short(),
+                    recomputed.short()
+                ));
+                differ.push(name.clone());
+            }
+            Recomputed::Failed(why) => {
+                out(&format!("failed   {name}: {}\n", why.replace('\n', "\n  ")));
+                failed.push(name.clone());
+            }
+        }
+    }
+    if !differ.is_empty() {
+        return Err(CliError::CacheCorrupt(format!(
+            "{} recomputed result(s) differ from the cache: {}\n\nhint: the cache holds bytes their keys do not produce here: it was altered, or the stage is not reproducible (`pipe show` prints each result's host and numerics)",
+            differ.len(),
+            differ.join(", ")
+        )));
+    }
+    if !failed.is_empty() {
+        return Err(CliError::StageFailed(format!(
+            "{} result(s) could not be recomputed: {}",
+            failed.len(),
+            failed.join(", ")
+        )));
+    }
     Ok(())
 }

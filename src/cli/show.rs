@@ -97,6 +97,10 @@ log of its Slurm job {job} in the latest submission ({} bytes):",
         "ran       on {} with pipe {}, {:.2}s, started at unix time {}",
         r.host, r.pipe_version, r.duration_s, r.started_unix
     );
+    if !r.numerics.is_empty() {
+        let facts: Vec<String> = r.numerics.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let _ = writeln!(text, "numerics  {}", facts.join(", "));
+    }
     let _ = writeln!(text, "\nfiles:");
     for (path, f) in &manifest.files {
         let _ = writeln!(text, "  {path}  {} bytes  {}", f.size, f.digest.short());

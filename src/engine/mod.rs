@@ -14,6 +14,7 @@ pub mod interrupt;
 pub mod pipeline;
 mod plan;
 mod publish;
+mod recompute;
 mod registry;
 mod regular_file;
 mod run;
@@ -33,6 +34,7 @@ pub use pipeline::{
 };
 pub use plan::{Plan, PlanEntry, PlanStatus, Reason, plan};
 pub use publish::{folder_name, publish};
+pub use recompute::{Recomputed, cached_instances, recompute};
 pub use registry::{Body, DynStage, KindInfo, ParamsError, StageRegistry};
 pub use run::{run, run_in};
 pub use scheduler::{ExecutorChoice, RunOptions};

@@ -8,6 +8,9 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     pipe_torch::allocator::tune();
+    pipe::engine::worker::numerics::declare(pipe::engine::worker::numerics::observed(env!(
+        "PIPE_LIBTORCH_VERSION"
+    )));
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cache = match args.as_slice() {
         [serve, flag, dir] if serve == "serve" && flag == "--cache" => PathBuf::from(dir),

@@ -10,7 +10,7 @@
 //! an S3 bucket can sit behind it: none of its operations needs a conditional write, since
 //! blobs are idempotent and a record is only ever written once its blobs are in place.
 
-mod layout;
+pub(crate) mod layout;
 pub(crate) mod local;
 mod maintenance;
 mod memory;
@@ -55,6 +55,10 @@ pub struct Record {
     pub host: String,
     /// Which `pipe` ran it.
     pub pipe_version: String,
+    /// What decided its bytes besides its key, for results computed with libtorch: the
+    /// libtorch version and the instruction-set pin (`engine::worker::numerics`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub numerics: BTreeMap<String, String>,
 }
 
 /// The current record format.
@@ -176,6 +180,7 @@ impl RecordDraft {
             duration_s: self.duration_s,
             host: self::outputs::hostname(),
             pipe_version: env!("CARGO_PKG_VERSION").to_string(),
+            numerics: crate::engine::worker::numerics::facts(),
         }
     }
 }

@@ -144,7 +144,9 @@ impl WorkerPool {
                 super::PROGRAM_ENV
             ));
         }
+        let isa = super::numerics::requested()?;
         let mut cmd = Command::new(&self.program);
+        super::numerics::pin(&mut cmd, isa);
         cmd.arg("serve")
             .arg("--cache")
             .arg(&self.cache)
