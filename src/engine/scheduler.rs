@@ -216,21 +216,7 @@ pub(crate) fn execute_pipeline(
         }
         state.push(State::Waiting(deps.len()));
     }
-    let results = pipeline
-        .instances
-        .iter()
-        .map(|inst| InstanceResult {
-            name: inst.name.clone(),
-            stage: pipeline.stages[inst.stage].id.clone(),
-            kind: inst.kind.clone(),
-            status: Status::NotRun,
-            fingerprint: None,
-            outputs: None,
-            duration_s: None,
-            error: None,
-            skipped_because: None,
-        })
-        .collect();
+    let results = InstanceResult::not_run(pipeline);
     let mut run = Run {
         pipeline,
         store,

@@ -46,6 +46,27 @@ pub struct InstanceResult {
     pub skipped_because: Option<String>,
 }
 
+impl InstanceResult {
+    /// Every instance of `pipeline`, not run yet: where a run starts from.
+    pub(crate) fn not_run(pipeline: &crate::engine::pipeline::Pipeline) -> Vec<InstanceResult> {
+        pipeline
+            .instances
+            .iter()
+            .map(|inst| InstanceResult {
+                name: inst.name.clone(),
+                stage: pipeline.stages[inst.stage].id.clone(),
+                kind: inst.kind.clone(),
+                status: Status::NotRun,
+                fingerprint: None,
+                outputs: None,
+                duration_s: None,
+                error: None,
+                skipped_because: None,
+            })
+            .collect()
+    }
+}
+
 /// Counts by status.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct Counts {

@@ -3,29 +3,9 @@
 //! pinned to the x86-64 baseline) against a narrower machine, and
 //! `pipe cache verify --recompute`.
 
-use std::path::Path;
-
 use pipe::engine::Digest;
 
-use crate::support::{TestProject, sh};
-
-fn files_under(root: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let e = e.unwrap();
-            if e.file_type().unwrap().is_dir() {
-                stack.push(e.path());
-            } else {
-                let rel = e.path().strip_prefix(root).unwrap().display().to_string();
-                out.push((rel, std::fs::read(e.path()).unwrap()));
-            }
-        }
-    }
-    out.sort();
-    out
-}
+use crate::support::{TestProject, files_under, sh, writable};
 
 #[test]
 fn the_baseline_pin_writes_the_same_bytes_on_a_narrower_machine() {
@@ -99,16 +79,6 @@ fn the_baseline_pin_writes_the_same_bytes_on_a_narrower_machine() {
         ])
         .success();
     assert!(native.stdout.contains("isa=native"), "{}", native.stdout);
-}
-
-fn writable(path: &Path) {
-    let mut perms = std::fs::metadata(path).unwrap().permissions();
-    #[expect(
-        clippy::permissions_set_readonly_false,
-        reason = "the test poisons the cache"
-    )]
-    perms.set_readonly(false);
-    std::fs::set_permissions(path, perms).unwrap();
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use crate::support::{TestProject, finish};
+use crate::support::{TestProject, finish, writable};
 
 const SLOW: &str = r#"version: 1
 stages:
@@ -201,15 +201,4 @@ stages:
     drop(f);
     let r = p.run("s", &[]).success();
     assert_eq!(r.ran(), ["make"], "{}", r.stderr);
-}
-
-/// Makes a (read-only) blob writable, so a test can corrupt it.
-fn writable(blob: &std::path::Path) {
-    let mut perms = std::fs::metadata(blob).unwrap().permissions();
-    #[expect(
-        clippy::permissions_set_readonly_false,
-        reason = "the test corrupts the blob"
-    )]
-    perms.set_readonly(false);
-    std::fs::set_permissions(blob, perms).unwrap();
 }

@@ -3,13 +3,12 @@
 //! mandatory; without it and without `SLURM_CONF` they say they are skipped).
 
 use std::collections::BTreeSet;
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use crate::support::{Ran, TestProject, finish, sh};
+use crate::support::{Ran, TestProject, files_under, finish, sh};
 
 /// Whether a Slurm cluster is there to test against.
 fn slurm() -> bool {
@@ -72,24 +71,6 @@ fn job_field(job: &str, field: &str) -> String {
         .find_map(|kv| kv.strip_prefix(&format!("{field}=")))
         .unwrap_or_default()
         .to_string()
-}
-
-fn files_under(root: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let e = e.unwrap();
-            if e.file_type().unwrap().is_dir() {
-                stack.push(e.path());
-            } else {
-                let rel = e.path().strip_prefix(root).unwrap().display().to_string();
-                out.push((rel, std::fs::read(e.path()).unwrap()));
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 #[test]
