@@ -32,6 +32,30 @@ pub(crate) enum CacheCommand {
         #[arg(long, requires = "recompute")]
         seed: Option<u64>,
     },
+    /// Upload what a pipeline's latest run used (every result, without one) to the remote.
+    Push {
+        /// The pipeline.
+        pipeline: Option<PathBuf>,
+        /// The remote (default: `cache.remote` of `pipe.toml`, or $PIPE_REMOTE).
+        #[arg(long)]
+        remote: Option<String>,
+    },
+    /// Download every result a pipeline needs that the remote has (verified).
+    Pull {
+        /// The pipeline.
+        pipeline: PathBuf,
+        /// The remote (default: `cache.remote` of `pipe.toml`, or $PIPE_REMOTE).
+        #[arg(long)]
+        remote: Option<String>,
+    },
+    /// Which of a pipeline's results are local, on the remote, or nowhere.
+    Status {
+        /// The pipeline.
+        pipeline: PathBuf,
+        /// The remote (default: `cache.remote` of `pipe.toml`, or $PIPE_REMOTE).
+        #[arg(long)]
+        remote: Option<String>,
+    },
     /// Remove what the latest run of each pipeline does not use.
     Gc {
         /// Only report what would be removed.
@@ -41,6 +65,19 @@ pub(crate) enum CacheCommand {
 }
 
 pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliError> {
+    use crate::cli::remote_cmds::{pull_cmd, push_cmd, status_cmd};
+    match cmd {
+        CacheCommand::Push { pipeline, remote } => {
+            return push_cmd(pipeline.as_deref(), cache, remote.as_deref());
+        }
+        CacheCommand::Pull { pipeline, remote } => {
+            return pull_cmd(pipeline, cache, remote.as_deref());
+        }
+        CacheCommand::Status { pipeline, remote } => {
+            return status_cmd(pipeline, cache, remote.as_deref());
+        }
+        _ => {}
+    }
     let store = open_store(cache)?;
     let mut text = String::new();
     match cmd {
@@ -100,6 +137,9 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
                 text.clear();
                 recompute_some(file, cache, *n, *seed)?;
             }
+        }
+        CacheCommand::Push { .. } | CacheCommand::Pull { .. } | CacheCommand::Status { .. } => {
+            unreachable!("handled above")
         }
         CacheCommand::Gc { dry_run } => {
             let r = store.gc(*dry_run)?;

@@ -21,6 +21,8 @@ pub enum CliError {
     CacheCorrupt(String),
     /// Results a command needs are not in the cache (`pipe report`).
     NotCached(String),
+    /// A remote cache could not be used.
+    Remote(String),
     /// A signal stopped the run (its number); the summary was already reported.
     Interrupted(i32),
     /// Anything else.
@@ -37,6 +39,7 @@ impl CliError {
                 exit_code::CACHE
             }
             CliError::StageFailed(_) => exit_code::STAGE_FAILED,
+            CliError::Remote(_) => exit_code::REMOTE,
             CliError::Interrupted(sig) if *sig == libc::SIGINT => exit_code::INTERRUPTED,
             CliError::Interrupted(_) => exit_code::TERMINATED,
             CliError::Internal(_) => exit_code::INTERNAL,
@@ -50,7 +53,8 @@ impl fmt::Display for CliError {
             CliError::Usage(m)
             | CliError::StageFailed(m)
             | CliError::CacheCorrupt(m)
-            | CliError::NotCached(m) => {
+            | CliError::NotCached(m)
+            | CliError::Remote(m) => {
                 write!(f, "error: {m}")
             }
             CliError::Pipeline(PipelineError::Invalid { file, problems }) => {

@@ -13,6 +13,10 @@ pub const STAGE_FAILED: u8 = 4;
 /// The cache is unreadable, busy (gc during a run) or corrupt (`pipe cache verify`), or
 /// lacks results a command needs from it alone (`pipe report`).
 pub const CACHE: u8 = 5;
+/// A remote cache could not be used: unreachable, access refused, read-only on push, or
+/// it serves results that fail verification (`pipe cache push/pull/status`,
+/// `pipe run --require-remote`).
+pub const REMOTE: u8 = 6;
 /// The run was stopped by SIGINT (Ctrl-C): what had finished is kept.
 pub const INTERRUPTED: u8 = 130;
 /// The run was stopped by SIGTERM: what had finished is kept.

@@ -8,6 +8,8 @@ pub mod exit_code;
 mod plan;
 mod progress;
 mod project;
+mod remote_cmds;
+mod remotes;
 mod report;
 mod run;
 mod show;
@@ -25,7 +27,7 @@ pub use error::CliError;
 #[derive(Debug, Parser)]
 #[command(name = "pipe", version, about, long_about = None)]
 #[command(
-    after_help = "Exit codes: 0 ok, 1 internal error, 2 usage, 3 invalid pipeline, 4 a stage failed, 5 cache error."
+    after_help = "Exit codes: 0 ok, 1 internal error, 2 usage, 3 invalid pipeline, 4 a stage failed, 5 cache error, 6 remote error."
 )]
 pub struct Cli {
     /// The cache folder (default: the nearest `cache/` above the pipeline, else `./cache`).

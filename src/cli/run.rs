@@ -10,6 +10,7 @@ use crate::cli::error::CliError;
 use crate::cli::progress::{Bars, Lines};
 use crate::cli::project::{Project, open};
 use crate::cli::{err_line, out};
+use crate::engine::remote::RemoteSettings;
 use crate::engine::slurm::SlurmOptions;
 use crate::engine::{
     ExecutorChoice, Observer, RunOptions, RunSummary, interrupt, run as run_pipeline,
@@ -48,6 +49,19 @@ pub(crate) struct RunArgs {
     /// (`--sbatch=--partition=gpu`; repeatable; after the pipeline's `slurm:` options).
     #[arg(long = "sbatch", value_name = "OPTION", allow_hyphen_values = true)]
     sbatch: Vec<String>,
+    /// The shared cache to pull results from before computing them (default: `cache.remote`
+    /// of `pipe.toml`, or $PIPE_REMOTE).
+    #[arg(long, value_name = "NAME")]
+    remote: Option<String>,
+    /// Also push every result this run computes to the remote.
+    #[arg(long, conflicts_with = "offline")]
+    push: bool,
+    /// Never touch a remote.
+    #[arg(long)]
+    offline: bool,
+    /// Fail instead of computing locally when the remote cannot be used.
+    #[arg(long, conflicts_with = "offline")]
+    require_remote: bool,
 }
 
 /// `--executor`.
@@ -106,10 +120,34 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
         Executor::Local => ExecutorChoice::Local,
         Executor::Slurm => ExecutorChoice::Slurm(slurm_options(args)?),
     };
+    let remote = if args.offline {
+        None
+    } else {
+        let start = args
+            .pipeline
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        match crate::cli::remotes::choose(start, args.remote.as_deref())? {
+            Some(chosen) => Some(std::sync::Arc::new(RemoteSettings {
+                remote: chosen.remote,
+                push: args.push || chosen.push,
+                require: args.require_remote,
+            })),
+            None if args.push || args.require_remote => {
+                return Err(CliError::Usage(
+                    "`--push` and `--require-remote` need a remote: configure one in pipe.toml"
+                        .to_string(),
+                ));
+            }
+            None => None,
+        }
+    };
     let options = RunOptions {
         jobs: args.jobs.unwrap_or(RunOptions::default().jobs).max(1),
         keep_going: args.keep_going,
         executor,
+        remote,
         ..RunOptions::default()
     };
     let summary = execute(&project, options, args.verbose)?;

@@ -15,6 +15,7 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 use crate::engine::events::{Event, Observer};
 use crate::engine::fingerprint::{Fingerprint, KeyComponents};
 use crate::engine::registry::DynStage;
+use crate::engine::remote::RemoteUse;
 use crate::engine::stage::{InputArtifact, RunsIn, StageContext};
 use crate::engine::store::{Artifact, Lookup, Manifest, RecordDraft, Reservation, Store};
 use crate::engine::worker::WorkerPool;
@@ -125,10 +126,30 @@ pub(crate) trait Executor: Sync {
 /// processes kept for the run (one per concurrently running worker instance).
 pub(crate) struct Local {
     pub(crate) workers: Option<WorkerPool>,
+    /// A shared cache: pulled from before computing, pushed to after.
+    pub(crate) remote: Option<RemoteUse>,
 }
 
 impl Executor for Local {
     fn execute(&self, job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
+        let fp = job.fingerprint;
+        if let Some(r) = &self.remote
+            && let Some(pulled) = r.pull(job.name, &fp, observer)
+        {
+            return pulled;
+        }
+        let outcome = self.compute(job, store, observer);
+        if let (Some(r), Outcome::Ran(..)) = (&self.remote, &outcome)
+            && let Some(failed) = r.push(&fp, observer)
+        {
+            return failed;
+        }
+        outcome
+    }
+}
+
+impl Local {
+    fn compute(&self, job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
         match (job.stage.runs_in(), &self.workers) {
             (RunsIn::Process, _) => execute(job, store, observer),
             (RunsIn::Worker, Some(pool)) => pool.execute(job, store, observer),

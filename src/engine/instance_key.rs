@@ -127,3 +127,24 @@ pub(crate) fn instance_key(
 ) -> Result<KeyComponents, usize> {
     KeyTemplate::of(pipeline, i).resolve(|u| outputs[u])
 }
+
+/// Keys every instance of `pipeline` in dependency order, asking `outputs(i, fingerprint)`
+/// for the output digest of each keyed instance (`None`: unknown, so what reads it cannot be
+/// keyed). Returns each instance's fingerprint, when its inputs were known.
+pub fn walk_keys(
+    pipeline: &Pipeline,
+    mut outputs: impl FnMut(usize, &crate::engine::fingerprint::Fingerprint) -> Option<Digest>,
+) -> Vec<Option<crate::engine::fingerprint::Fingerprint>> {
+    let n = pipeline.instances.len();
+    let mut known: Vec<Option<Digest>> = vec![None; n];
+    let mut fps = vec![None; n];
+    for i in 0..n {
+        let Ok(key) = instance_key(pipeline, i, &known) else {
+            continue;
+        };
+        let fp = key.fingerprint();
+        known[i] = outputs(i, &fp);
+        fps[i] = Some(fp);
+    }
+    fps
+}

@@ -17,6 +17,7 @@ mod publish;
 mod recompute;
 mod registry;
 mod regular_file;
+pub mod remote;
 mod run;
 mod scheduler;
 pub mod slurm;
@@ -28,6 +29,7 @@ pub mod worker;
 
 pub use events::{Event, Observer, Silent};
 pub use fingerprint::{Digest, Fingerprint, GatheredKey, InputKey, KeyComponents};
+pub use instance_key::walk_keys;
 pub use pipeline::{
     Binding, DEFAULT_MAX_INSTANCES, Instance, Override, Pipeline, PipelineError, StageDef, load,
     load_with,

@@ -146,6 +146,7 @@ pub fn recompute(
         };
         let local = Local {
             workers: Some(WorkerPool::new(worker.to_path_buf(), scratch.cache_dir())),
+            remote: None,
         };
         Ok(match local.execute(job, &scratch, &Silent) {
             Outcome::Ran(a, _) | Outcome::Cached(a) if a.record.outputs == mine.record.outputs => {

@@ -8,6 +8,7 @@ use crate::engine::events::{Event, Observer};
 use crate::engine::executor::Local;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::publish::{folder_name, publish};
+use crate::engine::remote::RemoteUse;
 use crate::engine::scheduler::{ExecutorChoice, RunOptions, execute_pipeline};
 use crate::engine::slurm;
 use crate::engine::store::{Journal, JournalEntry, LocalStore, Store, StoreError};
@@ -23,7 +24,17 @@ pub fn run_in(
     observer: &dyn Observer,
     options: RunOptions,
 ) -> RunSummary {
-    execute_pipeline(pipeline, &Local { workers: None }, store, observer, options).summary
+    execute_pipeline(
+        pipeline,
+        &Local {
+            workers: None,
+            remote: None,
+        },
+        store,
+        observer,
+        options,
+    )
+    .summary
 }
 
 /// Runs `pipeline`; with `reports`, copies the results of publishing stages to
@@ -41,6 +52,10 @@ pub fn run(
         ExecutorChoice::Local => {
             let executor = Local {
                 workers: Some(WorkerPool::new(options.worker.clone(), store.cache_dir())),
+                remote: options
+                    .remote
+                    .clone()
+                    .map(|settings| RemoteUse::new(settings, store.clone())),
             };
             execute_pipeline(pipeline, &executor, store, observer, options)
         }

@@ -36,6 +36,8 @@ pub struct RunOptions {
     pub worker: PathBuf,
     /// Where instances execute.
     pub executor: ExecutorChoice,
+    /// A shared cache to pull from (and push to), for local runs.
+    pub remote: Option<std::sync::Arc<crate::engine::remote::RemoteSettings>>,
 }
 
 /// Where a run's instances execute.
@@ -55,6 +57,7 @@ impl Default for RunOptions {
             keep_going: false,
             worker: crate::engine::worker::program(),
             executor: ExecutorChoice::Local,
+            remote: None,
         }
     }
 }

@@ -15,6 +15,7 @@ mod invalid_pipelines; // one fixture per mistake → message with file:line:col
 mod matrix; // sweeps: expansion, fan-out, gathering, adding values
 mod nesting; // instances never run inside one another
 mod pendulum; // pipelines/pendulum-quick.yaml end to end, pipe report
+mod remote; // shared caches on a dir remote: team, poison, unusable remotes, killed pushes
 mod reproducibility; // PIPE_ISA=baseline on a narrower machine; verify --recompute
 mod risk; // the distributional DP against Monte Carlo
 mod risk_tables; // pipelines/risk-tables.yaml end to end

@@ -89,6 +89,7 @@ pub fn run_job(
     let fingerprint = job.fingerprint.to_hex();
     let local = Local {
         workers: Some(WorkerPool::new(worker.to_path_buf(), store.cache_dir())),
+        remote: None,
     };
     let end = match local.execute(job, &store, observer) {
         Outcome::Ran(_, secs) => JobEnd::Ran(secs),

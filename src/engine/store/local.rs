@@ -496,6 +496,48 @@ impl LocalStore {
         }
     }
 
+    /// Writes `record` for `reservation`'s key, create-only (a record another process
+    /// published first stays), after its blobs.
+    fn publish_record(&self, reservation: &Reservation, record: &Record) -> Result<(), StoreError> {
+        let tmp = reservation.dir.join("record");
+        let bytes = serde_json::to_vec_pretty(record).expect("records serialize");
+        fs::write(&tmp, bytes).map_err(io_err("write", &tmp))?;
+        let dest = self.record_path(&reservation.key);
+        match fs::hard_link(&tmp, &dest) {
+            Ok(()) => {}
+            Err(e) if e.kind() == ErrorKind::AlreadyExists => {}
+            Err(e) => return Err(io_err("publish", &dest)(e)),
+        }
+        let _ = fs::remove_file(self.failed_log_path(&reservation.key));
+        Ok(())
+    }
+
+    /// Publishes a result pulled from a remote: each verified blob file into `cas/`, then
+    /// `record`, as a commit does.
+    pub(crate) fn import(
+        &self,
+        reservation: Reservation,
+        record: Record,
+        manifest: &Manifest,
+        blobs: &[(Digest, PathBuf)],
+    ) -> Result<Artifact, StoreError> {
+        for (digest, path) in blobs {
+            let (got, _) = self.put_file(path)?;
+            if got != *digest {
+                return Err(StoreError::Corrupt {
+                    path: path.clone(),
+                    reason: "a pulled blob changed while it was published".into(),
+                });
+            }
+        }
+        self.publish_record(&reservation, &record)?;
+        drop(reservation);
+        Ok(Artifact {
+            record,
+            manifest: manifest.clone(),
+        })
+    }
+
     /// The log of the latest failed attempt at `key`, if one was kept.
     pub fn failed_log(&self, key: &Fingerprint) -> Option<Vec<u8>> {
         read_regular(&self.failed_log_path(key), MAX_METADATA_BYTES).ok()
@@ -582,16 +624,7 @@ impl Store for LocalStore {
         let outputs = self.put_bytes(&canonical_json(&manifest))?;
         let (log, _) = self.put_file(&reservation.log_path())?;
         let record = draft.into_record(reservation.key, outputs, log);
-        let tmp = reservation.dir.join("record");
-        let bytes = serde_json::to_vec_pretty(&record).expect("records serialize");
-        fs::write(&tmp, bytes).map_err(io_err("write", &tmp))?;
-        let dest = self.record_path(&reservation.key);
-        match fs::hard_link(&tmp, &dest) {
-            Ok(()) => {}
-            Err(e) if e.kind() == ErrorKind::AlreadyExists => {}
-            Err(e) => return Err(io_err("publish", &dest)(e)),
-        }
-        let _ = fs::remove_file(self.failed_log_path(&reservation.key));
+        self.publish_record(&reservation, &record)?;
         // Every blob was hashed on its way in: its stat is the verified one.
         let published: stamps::Stamps = manifest
             .files

@@ -1,0 +1,129 @@
+//! A remote in a folder (a shared filesystem): objects are files under it, written to a
+//! private name in its `tmp/` and renamed into place.
+
+use std::fs::{self, File};
+use std::io::{ErrorKind, Read as _, Write};
+use std::path::{Path, PathBuf};
+
+use crate::engine::remote::{Remote, RemoteError};
+use crate::engine::store::local::unique;
+
+/// A folder holding `cas/`, `ac/` and `tmp/`.
+pub struct DirRemote {
+    name: String,
+    root: PathBuf,
+    writable: bool,
+}
+
+impl DirRemote {
+    /// The remote `name` in `root` (which must exist: a missing folder is an unreachable
+    /// remote, not an empty one).
+    pub fn new(name: &str, root: &Path, writable: bool) -> DirRemote {
+        DirRemote {
+            name: name.to_string(),
+            root: root.to_path_buf(),
+            writable,
+        }
+    }
+
+    fn reachable(&self) -> Result<(), RemoteError> {
+        match fs::metadata(&self.root) {
+            Ok(m) if m.is_dir() => Ok(()),
+            Ok(_) => Err(self.unreachable("it is not a folder")),
+            Err(e) => Err(self.unreachable(&e.to_string())),
+        }
+    }
+
+    fn unreachable(&self, detail: &str) -> RemoteError {
+        RemoteError::Unreachable {
+            remote: self.describe(),
+            detail: detail.to_string(),
+        }
+    }
+
+    fn object_error(&self, action: &'static str, name: &str, e: &std::io::Error) -> RemoteError {
+        if e.kind() == ErrorKind::PermissionDenied || e.raw_os_error() == Some(libc::EROFS) {
+            return RemoteError::Denied {
+                remote: self.describe(),
+                detail: format!("{action} `{name}`: {e}"),
+            };
+        }
+        RemoteError::Object {
+            remote: self.describe(),
+            action,
+            name: name.to_string(),
+            detail: e.to_string(),
+        }
+    }
+}
+
+impl Remote for DirRemote {
+    fn describe(&self) -> String {
+        format!("`{}` (dir {})", self.name, self.root.display())
+    }
+
+    fn writable(&self) -> bool {
+        self.writable
+    }
+
+    fn get(&self, name: &str, sink: &mut dyn Write, limit: u64) -> Result<bool, RemoteError> {
+        self.reachable()?;
+        let path = self.root.join(name);
+        let file = match File::open(&path) {
+            Ok(f) => f,
+            Err(e) if e.kind() == ErrorKind::NotFound => return Ok(false),
+            Err(e) => return Err(self.object_error("read", name, &e)),
+        };
+        let meta = file
+            .metadata()
+            .map_err(|e| self.object_error("read", name, &e))?;
+        if !meta.is_file() {
+            return Err(self.object_error(
+                "read",
+                name,
+                &std::io::Error::new(ErrorKind::InvalidData, "not a regular file"),
+            ));
+        }
+        let copied = std::io::copy(&mut file.take(limit.saturating_add(1)), sink)
+            .map_err(|e| self.object_error("read", name, &e))?;
+        if copied > limit {
+            return Err(self.object_error(
+                "read",
+                name,
+                &std::io::Error::new(ErrorKind::InvalidData, format!("larger than {limit} bytes")),
+            ));
+        }
+        Ok(true)
+    }
+
+    fn exists(&self, name: &str) -> Result<bool, RemoteError> {
+        self.reachable()?;
+        Ok(fs::symlink_metadata(self.root.join(name)).is_ok_and(|m| m.is_file()))
+    }
+
+    fn put(&self, name: &str, from: &Path) -> Result<(), RemoteError> {
+        if !self.writable {
+            return Err(RemoteError::ReadOnly {
+                remote: self.describe(),
+            });
+        }
+        self.reachable()?;
+        let dest = self.root.join(name);
+        let tmp_dir = self.root.join("tmp");
+        let tmp = tmp_dir.join(format!("put-{}", unique()));
+        let written = (|| {
+            fs::create_dir_all(&tmp_dir)?;
+            if let Some(parent) = dest.parent() {
+                fs::create_dir_all(parent)?;
+            }
+            fs::copy(from, &tmp)?;
+            File::open(&tmp)?.sync_all()?;
+            fs::rename(&tmp, &dest)
+        })();
+        if let Err(e) = written {
+            let _ = fs::remove_file(&tmp);
+            return Err(self.object_error("write", name, &e));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,189 @@
+//! Shared caches: a team pulls each other's results instead of recomputing them.
+//!
+//! A remote holds the local cache's two kinds of object under the same names — `cas/<hex>`
+//! blobs and `ac/<hex>` records — and is reached through [`Remote`]: get, exists, put. Only
+//! this module forms the names, from typed digests, so nothing read from or written to a
+//! remote can name another path. What a remote serves is never trusted:
+//!
+//! - a record is taken only if it parses, has the current schema, and belongs to its key
+//!   (its fingerprint and the hash of its key components are the one asked for);
+//! - every blob it names is downloaded into the pulling instance's private reservation,
+//!   hashed while it streams, and rejected unless it has its digest and size; only then are
+//!   blobs published and the record written, create-only, as a local commit would;
+//! - pushes put blobs first and the record last, each object written whole or not at all,
+//!   so a reader (or a killed push) never sees a record whose blobs are missing; blobs are
+//!   content-addressed, so two clients pushing the same result write the same bytes.
+//!
+//! [`dir`] is a folder on a shared filesystem.
+
+pub mod dir;
+mod transfer;
+
+use std::io::Write;
+use std::path::Path;
+
+pub use transfer::{Pulled, Pushed, pull, push, remote_record};
+
+/// A shared cache, as [`pull`] and [`push`] use it. Implementations write each object
+/// atomically (readers see all of it or none).
+pub trait Remote: Send + Sync {
+    /// Its name and where it is, for messages.
+    fn describe(&self) -> String;
+    /// Whether pushes are allowed.
+    fn writable(&self) -> bool;
+    /// Streams object `name` into `sink`, at most `limit` bytes; `Ok(false)` if absent.
+    fn get(&self, name: &str, sink: &mut dyn Write, limit: u64) -> Result<bool, RemoteError>;
+    /// Whether object `name` exists.
+    fn exists(&self, name: &str) -> Result<bool, RemoteError>;
+    /// Writes object `name` from the file at `from`.
+    fn put(&self, name: &str, from: &Path) -> Result<(), RemoteError>;
+}
+
+/// A remote that could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum RemoteError {
+    /// It cannot be reached (a missing folder, a server that does not answer).
+    #[error("remote {remote} cannot be reached: {detail}")]
+    Unreachable {
+        /// Which remote.
+        remote: String,
+        /// Why.
+        detail: String,
+    },
+    /// It refused us (credentials, permissions).
+    #[error("remote {remote} refused access: {detail}")]
+    Denied {
+        /// Which remote.
+        remote: String,
+        /// Why.
+        detail: String,
+    },
+    /// It is read-only and a push was asked for.
+    #[error("remote {remote} is read-only: pushing needs a writable remote")]
+    ReadOnly {
+        /// Which remote.
+        remote: String,
+    },
+    /// Reading or writing one object failed.
+    #[error("remote {remote}: failed to {action} `{name}`: {detail}")]
+    Object {
+        /// Which remote.
+        remote: String,
+        /// What was being done.
+        action: &'static str,
+        /// The object.
+        name: String,
+        /// Why.
+        detail: String,
+    },
+    /// The local cache failed while pulling or pushing.
+    #[error(transparent)]
+    Local(#[from] crate::engine::store::StoreError),
+}
+
+/// How a run uses a remote: read-through always, write-through when `push`.
+pub struct RemoteSettings {
+    /// The remote.
+    pub remote: Box<dyn Remote>,
+    /// Push each result this run computes.
+    pub push: bool,
+    /// Fail instead of computing locally when the remote cannot be used.
+    pub require: bool,
+}
+
+impl std::fmt::Debug for RemoteSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "RemoteSettings({}, push: {}, require: {})",
+            self.remote.describe(),
+            self.push,
+            self.require
+        )
+    }
+}
+
+/// A run's remote with the local cache it pulls into, and whether it has failed (a remote
+/// that is down is warned about once, then left alone for the rest of the run).
+pub(crate) struct RemoteUse {
+    pub(crate) settings: std::sync::Arc<RemoteSettings>,
+    pub(crate) local: crate::engine::store::LocalStore,
+    down: std::sync::atomic::AtomicBool,
+    push_down: std::sync::atomic::AtomicBool,
+}
+
+use crate::engine::events::{Event, Observer};
+use crate::engine::executor::Outcome;
+use crate::engine::fingerprint::Fingerprint;
+use std::sync::atomic::Ordering;
+
+impl RemoteUse {
+    pub(crate) fn new(
+        settings: std::sync::Arc<RemoteSettings>,
+        local: crate::engine::store::LocalStore,
+    ) -> RemoteUse {
+        RemoteUse {
+            settings,
+            local,
+            down: false.into(),
+            push_down: false.into(),
+        }
+    }
+
+    /// Before computing `fp`: the pulled result, a failure (with `require`), or `None` to
+    /// compute it here.
+    pub(crate) fn pull(
+        &self,
+        instance: &str,
+        fp: &Fingerprint,
+        observer: &dyn Observer,
+    ) -> Option<Outcome> {
+        if self.down.load(Ordering::Relaxed) {
+            return None;
+        }
+        match pull(&self.local, self.settings.remote.as_ref(), fp) {
+            Ok(Pulled::Got(a, _)) => Some(Outcome::Cached(*a)),
+            Ok(Pulled::Absent) => None,
+            Ok(Pulled::Rejected(why)) => {
+                observer.on_event(&Event::Warning {
+                    message: &format!(
+                        "rejected the remote's copy of `{instance}`: {why}; computing it here"
+                    ),
+                });
+                None
+            }
+            Err(e) if self.settings.require => Some(Outcome::Failed(format!(
+                "{e} (and `--require-remote` was given)"
+            ))),
+            Err(e) => {
+                if !self.down.swap(true, Ordering::Relaxed) {
+                    observer.on_event(&Event::Warning {
+                        message: &format!("{e}; computing locally (no more pulls this run)"),
+                    });
+                }
+                None
+            }
+        }
+    }
+
+    /// After `fp` ran: pushes it when asked to; a failure only with `require`.
+    pub(crate) fn push(&self, fp: &Fingerprint, observer: &dyn Observer) -> Option<Outcome> {
+        if !self.settings.push || self.push_down.load(Ordering::Relaxed) {
+            return None;
+        }
+        match push(&self.local, self.settings.remote.as_ref(), fp) {
+            Ok(_) => None,
+            Err(e) if self.settings.require => Some(Outcome::Failed(format!(
+                "its result is kept locally, but pushing it failed: {e}"
+            ))),
+            Err(e) => {
+                if !self.push_down.swap(true, Ordering::Relaxed) {
+                    observer.on_event(&Event::Warning {
+                        message: &format!("{e}; results stay local (no more pushes this run)"),
+                    });
+                }
+                None
+            }
+        }
+    }
+}

@@ -1,0 +1,244 @@
+//! Moving one result between the local cache and a remote, verified on the way in.
+
+use std::fs::{self, File};
+use std::io::{self, Write};
+use std::os::unix::fs::PermissionsExt as _;
+use std::path::{Path, PathBuf};
+
+use crate::engine::fingerprint::{Digest, Fingerprint};
+use crate::engine::remote::{Remote, RemoteError};
+use crate::engine::store::{
+    Artifact, Check, LocalStore, Lookup, Manifest, RECORD_SCHEMA, Record, Store,
+};
+
+/// The largest record or manifest taken from a remote.
+const MAX_METADATA_BYTES: u64 = 64 << 20;
+
+fn blob_name(d: &Digest) -> String {
+    format!("cas/{}", d.to_hex())
+}
+
+fn record_name(fp: &Fingerprint) -> String {
+    format!("ac/{}", fp.to_hex())
+}
+
+/// What a pull of one key found.
+#[derive(Debug)]
+pub enum Pulled {
+    /// The result is in the local cache now (or already was), with the bytes downloaded.
+    Got(Box<Artifact>, u64),
+    /// The remote does not have it.
+    Absent,
+    /// The remote's copy is wrong: the message names remote and object; nothing of it
+    /// entered the local cache.
+    Rejected(String),
+}
+
+/// A file being downloaded, hashed as it is written.
+struct Hashing {
+    file: File,
+    hasher: blake3::Hasher,
+    len: u64,
+}
+
+impl Write for Hashing {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.file.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        self.len += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.file.flush()
+    }
+}
+
+/// Downloads blob `digest` to `to`, checking its digest (and `size`, when known) while it
+/// streams. `Ok(Err(why))` when the remote's bytes are wrong or missing.
+fn fetch_blob(
+    remote: &dyn Remote,
+    digest: &Digest,
+    size: Option<u64>,
+    to: &Path,
+) -> Result<Result<(), String>, RemoteError> {
+    let name = blob_name(digest);
+    let file = File::create(to).map_err(|e| RemoteError::Object {
+        remote: remote.describe(),
+        action: "stage",
+        name: name.clone(),
+        detail: e.to_string(),
+    })?;
+    let mut sink = Hashing {
+        file,
+        hasher: blake3::Hasher::new(),
+        len: 0,
+    };
+    let limit = size.unwrap_or(u64::MAX / 2);
+    let found = match remote.get(&name, &mut sink, limit) {
+        Ok(found) => found,
+        Err(RemoteError::Object { detail, .. }) if detail.contains("larger than") => {
+            return Ok(Err(format!("blob {name} is larger than its record says")));
+        }
+        Err(e) => return Err(e),
+    };
+    if !found {
+        return Ok(Err(format!("blob {name} is missing")));
+    }
+    if size.is_some_and(|s| s != sink.len) {
+        return Ok(Err(format!(
+            "blob {name} has {} bytes, its record says {}",
+            sink.len,
+            size.unwrap_or_default()
+        )));
+    }
+    if Digest::from_hash(sink.hasher.finalize()) != *digest {
+        return Ok(Err(format!("blob {name} does not match its digest")));
+    }
+    Ok(Ok(()))
+}
+
+/// Pulls the result `fp` from `remote` into `store`, verified (see the module notes).
+pub fn pull(
+    store: &LocalStore,
+    remote: &dyn Remote,
+    fp: &Fingerprint,
+) -> Result<Pulled, RemoteError> {
+    let reservation = match store.reserve(fp)? {
+        Lookup::Hit(a) => return Ok(Pulled::Got(a, 0)),
+        Lookup::Miss(r) => r,
+    };
+    let reject = |why: String| Ok(Pulled::Rejected(format!("{}: {why}", remote.describe())));
+    let mut bytes = Vec::new();
+    if !remote.get(&record_name(fp), &mut bytes, MAX_METADATA_BYTES)? {
+        return Ok(Pulled::Absent);
+    }
+    let record: Record = match serde_json::from_slice::<serde_json::Value>(&bytes) {
+        Ok(v)
+            if v.get("schema").and_then(serde_json::Value::as_u64)
+                != Some(u64::from(RECORD_SCHEMA)) =>
+        {
+            return reject(format!(
+                "record {} is of another cache format (schema {}; this pipe reads {RECORD_SCHEMA})",
+                record_name(fp),
+                v.get("schema")
+                    .map_or_else(|| "none".to_string(), ToString::to_string)
+            ));
+        }
+        Ok(v) => match serde_json::from_value(v) {
+            Ok(r) => r,
+            Err(e) => return reject(format!("record {} does not parse: {e}", record_name(fp))),
+        },
+        Err(e) => return reject(format!("record {} is not JSON: {e}", record_name(fp))),
+    };
+    if record.fingerprint != *fp || record.key.fingerprint() != *fp {
+        return reject(format!(
+            "record {} does not belong to its key",
+            record_name(fp)
+        ));
+    }
+    let staging = reservation.out_dir().with_file_name("pulled");
+    fs::create_dir_all(&staging).map_err(crate::engine::store::io_err("create", &staging))?;
+    let mut downloaded = 0u64;
+    let manifest_path = staging.join("manifest");
+    if let Err(why) = fetch_blob(remote, &record.outputs, None, &manifest_path)? {
+        return reject(why);
+    }
+    let manifest: Manifest = match fs::read(&manifest_path)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+    {
+        Some(m) => m,
+        None => {
+            return reject(format!(
+                "manifest {} does not parse",
+                blob_name(&record.outputs)
+            ));
+        }
+    };
+    let mut blobs: Vec<(Digest, PathBuf)> = vec![(record.outputs, manifest_path)];
+    let log_path = staging.join("log");
+    if let Err(why) = fetch_blob(remote, &record.log, None, &log_path)? {
+        return reject(why);
+    }
+    blobs.push((record.log, log_path));
+    for (k, entry) in manifest.files.values().enumerate() {
+        if blobs.iter().any(|(d, _)| *d == entry.digest) {
+            continue;
+        }
+        let to = staging.join(format!("file-{k}"));
+        if let Err(why) = fetch_blob(remote, &entry.digest, Some(entry.size), &to)? {
+            return reject(why);
+        }
+        if entry.executable {
+            let _ = fs::set_permissions(&to, fs::Permissions::from_mode(0o755));
+        }
+        downloaded += entry.size;
+        blobs.push((entry.digest, to));
+    }
+    let artifact = store.import(reservation, record, &manifest, &blobs)?;
+    Ok(Pulled::Got(Box::new(artifact), downloaded))
+}
+
+/// What a push of one result did.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Pushed {
+    /// Blobs uploaded (those the remote lacked).
+    pub blobs: usize,
+    /// Their bytes.
+    pub bytes: u64,
+}
+
+/// Pushes the result `fp` of `store` to `remote`: blobs it lacks, then the record.
+pub fn push(
+    store: &LocalStore,
+    remote: &dyn Remote,
+    fp: &Fingerprint,
+) -> Result<Pushed, RemoteError> {
+    if !remote.writable() {
+        return Err(RemoteError::ReadOnly {
+            remote: remote.describe(),
+        });
+    }
+    let artifact = match store.check(fp)? {
+        Check::Hit(a) => a,
+        Check::Miss | Check::Corrupt(_) => {
+            return Err(RemoteError::Object {
+                remote: remote.describe(),
+                action: "push",
+                name: record_name(fp),
+                detail: "it is not (intact) in the local cache".to_string(),
+            });
+        }
+    };
+    let r = &artifact.record;
+    let mut pushed = Pushed::default();
+    let digests = artifact
+        .manifest
+        .files
+        .values()
+        .map(|f| f.digest)
+        .chain([r.outputs, r.log]);
+    for d in digests {
+        let name = blob_name(&d);
+        if remote.exists(&name)? {
+            continue;
+        }
+        let path = store.blob_path(&d);
+        remote.put(&name, &path)?;
+        pushed.blobs += 1;
+        pushed.bytes += fs::metadata(&path).map_or(0, |m| m.len());
+    }
+    remote.put(&record_name(fp), &store.record_path(fp))?;
+    Ok(pushed)
+}
+
+/// The record `remote` holds for `fp`, if it has one that parses and belongs to its key.
+pub fn remote_record(remote: &dyn Remote, fp: &Fingerprint) -> Result<Option<Record>, RemoteError> {
+    let mut bytes = Vec::new();
+    if !remote.get(&record_name(fp), &mut bytes, MAX_METADATA_BYTES)? {
+        return Ok(None);
+    }
+    Ok(serde_json::from_slice::<Record>(&bytes).ok().filter(|r| {
+        r.schema == RECORD_SCHEMA && r.fingerprint == *fp && r.key.fingerprint() == *fp
+    }))
+}

@@ -1,0 +1,315 @@
+//! Shared caches on the `dir` remote (a folder standing in for a shared filesystem): the
+//! team scenario, poisoned remotes, unusable remotes, and killed pushes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use serde_json::Value;
+
+use crate::support::{Ran, TestProject, files_under, finish, sh, writable};
+
+/// A project whose `pipe.toml` names the `dir` remote `team` at `remote`.
+fn member(remote: &Path, extra: &str) -> TestProject {
+    let p = TestProject::new();
+    std::fs::write(
+        p.path().join("pipe.toml"),
+        format!(
+            "[cache]\nremote = \"team\"\n\n[remotes.team]\nkind = \"dir\"\npath = \"{}\"\n{extra}",
+            remote.display()
+        ),
+    )
+    .unwrap();
+    p
+}
+
+fn remote_dir() -> (tempfile::TempDir, PathBuf) {
+    let d = tempfile::tempdir().unwrap();
+    let r = d.path().join("remote");
+    std::fs::create_dir_all(&r).unwrap();
+    (d, r)
+}
+
+fn quick() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/pipelines/pendulum-quick.yaml"
+    ))
+    .unwrap()
+}
+
+#[test]
+fn a_team_shares_pendulum_quick_through_a_dir_remote() {
+    let (_keep, remote) = remote_dir();
+    let a = member(&remote, "");
+    a.pipeline("pendulum-quick", &quick());
+    let first = a
+        .run("pendulum-quick", &["--jobs", "2", "--push"])
+        .success();
+    assert_eq!(first.ran().len(), 37);
+    // B: a fresh clone with an empty local cache computes nothing.
+    let b = member(&remote, "");
+    b.pipeline("pendulum-quick", &quick());
+    let pulled = b.run("pendulum-quick", &["--jobs", "2"]).success();
+    assert!(pulled.ran().is_empty(), "B computed {:?}", pulled.ran());
+    assert_eq!(pulled.summary()["counts"]["cached"], 37);
+    let report = |p: &TestProject| files_under(&p.path().join("reports/pendulum-quick"));
+    assert_eq!(report(&a), report(&b), "B's reports differ from A's");
+    // B changes one α: only what depends on it runs, and B pushes it.
+    let edited = quick().replace("&alphas [0, 0.5]", "&alphas [0, 0.2]");
+    assert_ne!(edited, quick());
+    b.pipeline("pendulum-quick", &edited);
+    let changed = b
+        .run("pendulum-quick", &["--jobs", "2", "--push"])
+        .success();
+    let ran = changed.ran();
+    assert!(!ran.is_empty());
+    assert!(
+        ran.iter().all(|n| n.contains("alpha=0.2") || n == "report"),
+        "{ran:?}"
+    );
+    // A pulls them and then computes nothing either.
+    a.pipeline("pendulum-quick", &edited);
+    let pull = a
+        .pipe(&["cache", "pull", "pipelines/pendulum-quick.yaml"])
+        .success();
+    assert!(
+        pull.stdout.contains(&format!("{} pulled", ran.len())),
+        "{}",
+        pull.stdout
+    );
+    assert!(a.run("pendulum-quick", &[]).success().ran().is_empty());
+    let status = a
+        .pipe(&["cache", "status", "pipelines/pendulum-quick.yaml"])
+        .success();
+    assert!(status.stderr.contains("37 local"), "{}", status.stderr);
+}
+
+const TWO: &str = "version: 1\nstages:\n  a:\n    kind: command\n    params: { argv: SHA, outputs: [x] }\n  b:\n    kind: command\n    inputs: { x: a }\n    params: { argv: SHB, outputs: [x] }\n";
+
+fn two() -> String {
+    TWO.replace("SHA", &sh("echo honest > {out}/x"))
+        .replace("SHB", &sh("cat {inputs.x}/x > {out}/x"))
+}
+
+/// `a`'s record on the remote, parsed, and its path.
+fn record_of_a(p: &TestProject, remote: &Path) -> (PathBuf, Value) {
+    let show = p.pipe(&["show", "pipelines/two.yaml", "a"]).success();
+    let fp = show
+        .stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("fingerprint "))
+        .unwrap()
+        .trim()
+        .to_string();
+    let path = remote.join("ac").join(fp);
+    let v = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    (path, v)
+}
+
+/// The file `x` of `instance`'s cached result, through `pipe show`'s outputs folder.
+fn output_of(p: &TestProject, instance: &str) -> String {
+    let show = p.pipe(&["show", "pipelines/two.yaml", instance]).success();
+    let line = show
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("outputs"))
+        .unwrap();
+    let folder = line.split('(').nth(1).unwrap().trim_end_matches(')');
+    std::fs::read_to_string(Path::new(folder).join("x")).unwrap()
+}
+
+#[test]
+fn a_poisoned_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache() {
+    type Poison = fn(&Path, &Path, &Value);
+    let poisons: [(&str, Poison); 4] = [
+        ("a blob's bytes altered", |remote, _, rec| {
+            let manifest: Value = serde_json::from_slice(
+                &std::fs::read(remote.join("cas").join(rec["outputs"].as_str().unwrap())).unwrap(),
+            )
+            .unwrap();
+            let blob = remote
+                .join("cas")
+                .join(manifest["files"]["x"]["digest"].as_str().unwrap());
+            writable(&blob);
+            std::fs::write(&blob, "evil!!\n").unwrap();
+        }),
+        ("a blob deleted", |remote, _, rec| {
+            std::fs::remove_file(remote.join("cas").join(rec["log"].as_str().unwrap())).unwrap();
+        }),
+        ("a record pointing at a missing blob", |_, path, rec| {
+            let mut rec = rec.clone();
+            rec["outputs"] = Value::String("ab".repeat(32));
+            writable(path);
+            std::fs::write(path, serde_json::to_vec(&rec).unwrap()).unwrap();
+        }),
+        ("a garbage record", |_, path, _| {
+            writable(path);
+            std::fs::write(path, b"{\"schema\": 1, \"garbage\": tru").unwrap();
+        }),
+    ];
+    for (what, poison) in poisons {
+        let (_keep, remote) = remote_dir();
+        let a = member(&remote, "");
+        a.pipeline("two", &two());
+        a.run("two", &["--push"]).success();
+        let (path, rec) = record_of_a(&a, &remote);
+        poison(&remote, &path, &rec);
+        // A run recomputes `a` locally, warning about the remote's copy.
+        let b = member(&remote, "");
+        b.pipeline("two", &two());
+        let r = b.run("two", &[]).success();
+        assert!(r.ran().contains(&"a".to_string()), "{what}: {:?}", r.ran());
+        assert!(r.stderr.contains("rejected"), "{what}: {}", r.stderr);
+        assert_eq!(b.pipe(&["cache", "verify"]).code, 0, "{what}");
+        assert_eq!(
+            output_of(&b, "b"),
+            "honest\n",
+            "{what}: a wrong result was served"
+        );
+        // A pull fails, naming the remote and the object; nothing of it is kept.
+        let c = member(&remote, "");
+        c.pipeline("two", &two());
+        let pull = c.pipe(&["cache", "pull", "pipelines/two.yaml"]);
+        assert_eq!(pull.code, 6, "{what}: {}{}", pull.stdout, pull.stderr);
+        assert!(
+            pull.stderr.contains("rejected") && pull.stderr.contains("team"),
+            "{what}: {}",
+            pull.stderr
+        );
+        assert!(
+            c.cache_entries("ac").is_empty(),
+            "{what}: a record entered the cache"
+        );
+    }
+}
+
+#[test]
+fn unusable_remotes_say_so_and_offline_touches_none() {
+    let (_keep, remote) = remote_dir();
+    let gone = remote.join("not-there");
+    let p = member(&gone, "");
+    p.pipeline("two", &two());
+    // Unreachable: one warning, computed locally.
+    let r = p.run("two", &[]).success();
+    assert_eq!(r.ran().len(), 2);
+    assert_eq!(
+        r.stderr.matches("cannot be reached").count(),
+        1,
+        "{}",
+        r.stderr
+    );
+    // --offline: not a word about it.
+    let q = member(&gone, "");
+    q.pipeline("two", &two());
+    let off = q.run("two", &["--offline"]).success();
+    assert!(!off.stderr.contains("remote"), "{}", off.stderr);
+    // --require-remote: the instances fail instead (exit 4).
+    let s = member(&gone, "");
+    s.pipeline("two", &two());
+    let req = s.run("two", &["--require-remote"]);
+    assert_eq!(req.code, 4, "{}", req.stderr);
+    assert!(req.stderr.contains("cannot be reached"), "{}", req.stderr);
+    // Pushing to it: exit 6.
+    let push = p.pipe(&["cache", "push", "pipelines/two.yaml"]);
+    assert_eq!(push.code, 6, "{}", push.stderr);
+    assert!(push.stderr.contains("cannot be reached"), "{}", push.stderr);
+    // A read-only remote serves pulls and refuses pushes with exit 6.
+    let ro = member(&remote, "read_only = true\n");
+    ro.pipeline("two", &two());
+    ro.run("two", &[]).success();
+    let refused = ro.pipe(&["cache", "push", "pipelines/two.yaml"]);
+    assert_eq!(refused.code, 6, "{}", refused.stderr);
+    assert!(refused.stderr.contains("read-only"), "{}", refused.stderr);
+    assert!(
+        std::fs::read_dir(&remote).unwrap().next().is_none(),
+        "a read-only remote was written"
+    );
+    // A remote the file does not define is a usage error.
+    let bad = p.pipe(&[
+        "cache",
+        "push",
+        "pipelines/two.yaml",
+        "--remote",
+        "elsewhere",
+    ]);
+    assert_eq!(bad.code, 2, "{}", bad.stderr);
+}
+
+/// Every record on `remote` has all its blobs there.
+fn consistent(remote: &Path) -> Result<usize, String> {
+    let Ok(records) = std::fs::read_dir(remote.join("ac")) else {
+        return Ok(0);
+    };
+    let mut n = 0;
+    for e in records {
+        let rec: Value = serde_json::from_slice(&std::fs::read(e.unwrap().path()).unwrap())
+            .map_err(|e| format!("a partial record: {e}"))?;
+        let blob = |d: &str| remote.join("cas").join(d);
+        let outputs = rec["outputs"].as_str().unwrap();
+        let manifest: Value = serde_json::from_slice(
+            &std::fs::read(blob(outputs))
+                .map_err(|_| "a record without its manifest".to_string())?,
+        )
+        .map_err(|e| format!("a partial manifest: {e}"))?;
+        for f in manifest["files"].as_object().unwrap().values() {
+            if !blob(f["digest"].as_str().unwrap()).is_file() {
+                return Err("a record without one of its blobs".into());
+            }
+        }
+        if !blob(rec["log"].as_str().unwrap()).is_file() {
+            return Err("a record without its log".into());
+        }
+        n += 1;
+    }
+    Ok(n)
+}
+
+#[test]
+fn killed_pushes_never_leave_a_record_without_its_blobs() {
+    let (_keep, remote) = remote_dir();
+    let p = member(&remote, "");
+    let big = sh("head -c 3000000 /dev/urandom > {out}/x");
+    p.pipeline(
+        "wide",
+        &format!(
+            "version: 1\nstages:\n  a:\n    kind: command\n    matrix: {{ vars.i: [1, 2, 3, 4, 5, 6, 7, 8] }}\n    params: {{ argv: {big}, outputs: [x] }}\n"
+        ),
+    );
+    p.run("wide", &[]).success();
+    let mut complete = 0;
+    for k in 0..24u64 {
+        let _ = std::fs::remove_dir_all(&remote);
+        std::fs::create_dir_all(&remote).unwrap();
+        let mut child = p
+            .command(&["cache", "push", "pipelines/wide.yaml"])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(2 + (k * 7) % 60));
+        let _ = child.kill();
+        let status = child.wait().unwrap();
+        let n = consistent(&remote).unwrap_or_else(|e| panic!("kill {k}: {e}"));
+        if status.success() {
+            assert_eq!(n, 8);
+            complete += 1;
+        }
+    }
+    assert!(
+        complete < 24,
+        "no push was ever interrupted: the test proves nothing"
+    );
+    // After the kills, a full push completes the remote.
+    let done: Ran = finish(
+        Command::new(crate::support::pipe_bin())
+            .args(["cache", "push", "pipelines/wide.yaml"])
+            .current_dir(p.path())
+            .output()
+            .unwrap(),
+    )
+    .success();
+    assert!(done.stdout.contains("pushed 8 results"), "{}", done.stdout);
+    assert_eq!(consistent(&remote).unwrap(), 8);
+}
