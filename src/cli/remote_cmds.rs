@@ -28,6 +28,18 @@ fn remote_for(start: &Path, name: Option<&str>) -> Result<Chosen, CliError> {
     })
 }
 
+/// The project of `file` and its remote.
+fn with_remote(
+    file: &Path,
+    cache: Option<&Path>,
+    remote: Option<&str>,
+) -> Result<(crate::cli::project::Project, Chosen), CliError> {
+    Ok((
+        open(file, cache, &[])?,
+        remote_for(folder_of(file), remote)?,
+    ))
+}
+
 fn bar(total: usize) -> Option<indicatif::ProgressBar> {
     std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new(total as u64);
@@ -106,8 +118,7 @@ pub(crate) fn pull_cmd(
     cache: Option<&Path>,
     remote: Option<&str>,
 ) -> Result<(), CliError> {
-    let project = open(file, cache, &[])?;
-    let chosen = remote_for(folder_of(file), remote)?;
+    let (project, chosen) = with_remote(file, cache, remote)?;
     let progress = bar(project.pipeline.instances.len());
     let (mut local, mut pulled, mut bytes, mut absent) = (0usize, 0usize, 0u64, 0usize);
     let mut rejected = Vec::new();
@@ -170,8 +181,7 @@ pub(crate) fn status_cmd(
     cache: Option<&Path>,
     remote: Option<&str>,
 ) -> Result<(), CliError> {
-    let project = open(file, cache, &[])?;
-    let chosen = remote_for(folder_of(file), remote)?;
+    let (project, chosen) = with_remote(file, cache, remote)?;
     let n = project.pipeline.instances.len();
     let mut place = vec!["unknown (an input is nowhere)"; n];
     let mut failure = None;

@@ -5,7 +5,7 @@
 
 use polars::prelude::{ParquetReader, SerReader as _};
 
-use crate::support::TestProject;
+use crate::support::{TestProject, pendulum_quick};
 
 const COLUMNS: &[&str] = &[
     "design",
@@ -38,17 +38,9 @@ stages:
     )
 }
 
-fn quick() -> String {
-    std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/pipelines/pendulum-quick.yaml"
-    ))
-    .unwrap()
-}
-
 #[test]
 fn quick_pendulum_pipeline_reports_table_one() {
-    let text = quick();
+    let text = pendulum_quick();
     let p = TestProject::new();
     p.pipeline("pendulum-quick", &text);
     let first = p.run("pendulum-quick", &["--jobs", "2"]).success();
@@ -140,7 +132,7 @@ fn quick_pendulum_pipeline_reports_table_one() {
 #[test]
 fn report_needs_the_cache_to_hold_every_result() {
     let p = TestProject::new();
-    p.pipeline("pendulum-quick", &quick());
+    p.pipeline("pendulum-quick", &pendulum_quick());
     let r = p.pipe(&["report", "pipelines/pendulum-quick.yaml"]);
     assert_eq!(r.code, 5, "{}", r.stderr);
     assert!(

@@ -7,7 +7,9 @@ use std::time::Duration;
 
 use serde_json::Value;
 
-use crate::support::{Ran, TestProject, files_under, finish, sh, writable};
+use crate::support::{
+    Ran, TestProject, files_under, fingerprint_of, finish, pendulum_quick, sh, writable,
+};
 
 /// A project whose `pipe.toml` names the `dir` remote `team` at `remote`.
 fn member(remote: &Path, extra: &str) -> TestProject {
@@ -30,34 +32,26 @@ fn remote_dir() -> (tempfile::TempDir, PathBuf) {
     (d, r)
 }
 
-fn quick() -> String {
-    std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/pipelines/pendulum-quick.yaml"
-    ))
-    .unwrap()
-}
-
 #[test]
 fn a_team_shares_pendulum_quick_through_a_dir_remote() {
     let (_keep, remote) = remote_dir();
     let a = member(&remote, "");
-    a.pipeline("pendulum-quick", &quick());
+    a.pipeline("pendulum-quick", &pendulum_quick());
     let first = a
         .run("pendulum-quick", &["--jobs", "2", "--push"])
         .success();
     assert_eq!(first.ran().len(), 37);
     // B: a fresh clone with an empty local cache computes nothing.
     let b = member(&remote, "");
-    b.pipeline("pendulum-quick", &quick());
+    b.pipeline("pendulum-quick", &pendulum_quick());
     let pulled = b.run("pendulum-quick", &["--jobs", "2"]).success();
     assert!(pulled.ran().is_empty(), "B computed {:?}", pulled.ran());
     assert_eq!(pulled.summary()["counts"]["cached"], 37);
     let report = |p: &TestProject| files_under(&p.path().join("reports/pendulum-quick"));
     assert_eq!(report(&a), report(&b), "B's reports differ from A's");
     // B changes one α: only what depends on it runs, and B pushes it.
-    let edited = quick().replace("&alphas [0, 0.5]", "&alphas [0, 0.2]");
-    assert_ne!(edited, quick());
+    let edited = pendulum_quick().replace("&alphas [0, 0.5]", "&alphas [0, 0.2]");
+    assert_ne!(edited, pendulum_quick());
     b.pipeline("pendulum-quick", &edited);
     let changed = b
         .run("pendulum-quick", &["--jobs", "2", "--push"])
@@ -94,15 +88,7 @@ fn two() -> String {
 
 /// `a`'s record on the remote, parsed, and its path.
 fn record_of_a(p: &TestProject, remote: &Path) -> (PathBuf, Value) {
-    let show = p.pipe(&["show", "pipelines/two.yaml", "a"]).success();
-    let fp = show
-        .stdout
-        .lines()
-        .find_map(|l| l.strip_prefix("fingerprint "))
-        .unwrap()
-        .trim()
-        .to_string();
-    let path = remote.join("ac").join(fp);
+    let path = remote.join("ac").join(fingerprint_of(p, "two", "a"));
     let v = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
     (path, v)
 }

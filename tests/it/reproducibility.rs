@@ -5,15 +5,11 @@
 
 use pipe::engine::Digest;
 
-use crate::support::{TestProject, files_under, sh, writable};
+use crate::support::{TestProject, files_under, fingerprint_of, pendulum_quick, sh, writable};
 
 #[test]
 fn the_baseline_pin_writes_the_same_bytes_on_a_narrower_machine() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/pipelines/pendulum-quick.yaml"
-    ))
-    .unwrap();
+    let text = pendulum_quick();
     // A narrower machine stands in for a second one: MKL limited to SSE4.2, as on a CPU
     // without AVX (ATen and oneDNN are under the pin already).
     let settings: [&[(&str, &str)]; 3] = [
@@ -108,14 +104,7 @@ fn recompute_finds_a_result_altered_consistently() {
     assert_eq!(clean.stdout.matches("same").count(), 2, "{}", clean.stdout);
 
     // Poison `a` consistently: a new blob, a manifest naming it, the record pointing at it.
-    let a = p.pipe(&["show", "pipelines/two.yaml", "a"]).success();
-    let fp = a
-        .stdout
-        .lines()
-        .find_map(|l| l.strip_prefix("fingerprint "))
-        .unwrap()
-        .trim()
-        .to_string();
+    let fp = fingerprint_of(&p, "two", "a");
     let v1 = p.path().join("cache/v1");
     let put = |bytes: &[u8]| {
         let d = Digest::of(bytes);

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use crate::support::{Ran, TestProject, files_under, finish, sh};
+use crate::support::{Ran, TestProject, files_under, finish, pendulum_quick, sh};
 
 /// Whether a Slurm cluster is there to test against.
 fn slurm() -> bool {
@@ -78,11 +78,7 @@ fn pendulum_quick_on_slurm_writes_the_local_reports_and_a_rerun_submits_nothing(
     if !slurm() {
         return;
     }
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/pipelines/pendulum-quick.yaml"
-    ))
-    .unwrap();
+    let text = pendulum_quick();
     let local = TestProject::new();
     local.pipeline("pendulum-quick", &text);
     let cluster = TestProject::new();

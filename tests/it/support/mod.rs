@@ -187,3 +187,24 @@ pub(crate) fn writable(path: &Path) {
     perms.set_readonly(false);
     std::fs::set_permissions(path, perms).unwrap();
 }
+
+/// `pipelines/pendulum-quick.yaml` as committed.
+pub(crate) fn pendulum_quick() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/pipelines/pendulum-quick.yaml"
+    ))
+    .unwrap()
+}
+
+/// The fingerprint `pipe show` prints for `instance` of `pipelines/<name>.yaml`.
+pub(crate) fn fingerprint_of(p: &TestProject, name: &str, instance: &str) -> String {
+    let file = format!("pipelines/{name}.yaml");
+    let show = p.pipe(&["show", &file, instance]).success();
+    show.stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("fingerprint "))
+        .unwrap_or_else(|| panic!("`{instance}` has no result:\n{}", show.stdout))
+        .trim()
+        .to_string()
+}
