@@ -23,6 +23,7 @@ use serde::Deserialize;
 use crate::cli::error::CliError;
 use crate::engine::remote::Remote;
 use crate::engine::remote::dir::DirRemote;
+use crate::engine::remote::http::{HttpRemote, env_name};
 
 /// The file's name.
 pub(crate) const FILE: &str = "pipe.toml";
@@ -123,15 +124,46 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
             let base = file.parent().unwrap_or(Path::new("."));
             Box::new(DirRemote::new(&name, &base.join(path), !def.read_only))
         }
-        "http" | "s3" => {
-            return Err(CliError::Usage(at(&format!(
-                ": kind `{}` is not supported by this pipe yet (it has `dir`, a folder on a shared filesystem)",
-                def.kind
-            ))));
+        "http" => {
+            let url = def
+                .url
+                .as_deref()
+                .ok_or_else(|| CliError::Usage(at(": an `http` remote needs `url`")))?;
+            let Some(rest) = url
+                .strip_prefix("http://")
+                .or_else(|| url.strip_prefix("https://"))
+            else {
+                return Err(CliError::Usage(at(
+                    ": `url` must start with http:// or https://",
+                )));
+            };
+            let host_port = rest.split('/').next().unwrap_or_default();
+            if host_port.contains('@') {
+                return Err(CliError::Usage(at(
+                    ": credentials do not belong in the file: use PIPE_REMOTE_<NAME>_TOKEN, _USER/_PASSWORD or ~/.netrc",
+                )));
+            }
+            if url.starts_with("https://") {
+                return Err(CliError::Usage(at(
+                    ": this pipe speaks plain http only (put the cache behind a TLS-terminating proxy on the same host, or use a `dir` remote)",
+                )));
+            }
+            let host = host_port.rsplit_once(':').map_or(host_port, |(h, _)| h);
+            Box::new(HttpRemote::new(
+                &name,
+                url,
+                credentials(&name, host),
+                !def.read_only,
+            ))
+        }
+        "s3" => {
+            return Err(CliError::Usage(at(
+                ": kind `s3` is not supported by this pipe yet (it has `dir` and `http`)",
+            )));
         }
         other => {
             return Err(CliError::Usage(at(&format!(
-                ": unknown kind `{other}` (this pipe has `dir`)"
+                ": unknown kind `{other}` (this pipe has `dir` and `http`)"
             ))));
         }
     };
@@ -139,4 +171,98 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
         remote,
         push: config.cache.push,
     }))
+}
+
+/// The `Authorization` value for remote `name` on `host`: `PIPE_REMOTE_<NAME>_TOKEN`
+/// (bearer), else `PIPE_REMOTE_<NAME>_USER` and `_PASSWORD` (basic), else `~/.netrc`'s
+/// `machine <host>` (or `default`) entry; none without any.
+fn credentials(name: &str, host: &str) -> Option<String> {
+    let var = |suffix: &str| std::env::var(format!("PIPE_REMOTE_{}_{suffix}", env_name(name))).ok();
+    if let Some(token) = var("TOKEN") {
+        return Some(format!("Bearer {token}"));
+    }
+    if let (Some(user), Some(password)) = (var("USER"), var("PASSWORD")) {
+        return Some(basic(&user, &password));
+    }
+    let netrc = std::env::var_os("NETRC")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".netrc")))?;
+    let text = std::fs::read_to_string(netrc).ok()?;
+    netrc_login(&text, host).map(|(user, password)| basic(&user, &password))
+}
+
+/// The login and password `.netrc` text gives `host` (its `machine` entry, else `default`).
+fn netrc_login(text: &str, host: &str) -> Option<(String, String)> {
+    let words: Vec<&str> = text.split_whitespace().collect();
+    let mut found: Option<(String, String)> = None;
+    let mut i = 0;
+    while i < words.len() {
+        let (matches, next) = match words[i] {
+            "machine" => (words.get(i + 1) == Some(&host), i + 2),
+            "default" => (found.is_none(), i + 1),
+            _ => {
+                i += 1;
+                continue;
+            }
+        };
+        let (mut login, mut password) = (None, None);
+        let mut j = next;
+        while j + 1 < words.len() && !matches!(words[j], "machine" | "default") {
+            match words[j] {
+                "login" => login = Some(words[j + 1].to_string()),
+                "password" => password = Some(words[j + 1].to_string()),
+                _ => {}
+            }
+            j += 2;
+        }
+        if matches && let (Some(l), Some(p)) = (login, password) {
+            found = Some((l, p));
+            if words[i] == "machine" {
+                return found;
+            }
+        }
+        i = j.max(i + 1);
+    }
+    found
+}
+
+fn basic(user: &str, password: &str) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let bytes = format!("{user}:{password}").into_bytes();
+    let mut out = String::from("Basic ");
+    for c in bytes.chunks(3) {
+        let n = (u32::from(c[0]) << 16)
+            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
+            | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(char::from(T[((n >> (18 - 6 * k)) & 63) as usize]));
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basic_auth_is_base64_of_user_colon_password() {
+        assert_eq!(basic("pipe", "secret"), "Basic cGlwZTpzZWNyZXQ=");
+        assert_eq!(basic("a", "b"), "Basic YTpi");
+    }
+
+    #[test]
+    fn netrc_picks_the_machine_then_default() {
+        let t = "machine other login x password y\nmachine cache.lab login pipe password s3cret\ndefault login d password e\n";
+        assert_eq!(
+            netrc_login(t, "cache.lab"),
+            Some(("pipe".into(), "s3cret".into()))
+        );
+        assert_eq!(netrc_login(t, "nowhere"), Some(("d".into(), "e".into())));
+        assert_eq!(netrc_login("machine a login x password y", "b"), None);
+    }
 }

@@ -2,7 +2,7 @@
 //! team scenario, poisoned remotes, unusable remotes, and killed pushes.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
 
 use serde_json::Value;
@@ -11,38 +11,99 @@ use crate::support::{
     Ran, TestProject, files_under, fingerprint_of, finish, pendulum_quick, sh, writable,
 };
 
-/// A project whose `pipe.toml` names the `dir` remote `team` at `remote`.
-fn member(remote: &Path, extra: &str) -> TestProject {
-    let p = TestProject::new();
+/// A remote for a test: its files on this machine (to poison and inspect), what `pipe.toml`
+/// says of it, and the credentials its members push with.
+struct TestRemote {
+    _keep: Option<tempfile::TempDir>,
+    root: PathBuf,
+    toml: String,
+    env: Vec<(String, String)>,
+}
+
+/// A `dir` remote in a fresh temporary folder.
+fn dir_remote() -> TestRemote {
+    let d = tempfile::tempdir().unwrap();
+    let root = d.path().join("remote");
+    std::fs::create_dir_all(&root).unwrap();
+    TestRemote {
+        toml: format!("kind = \"dir\"\npath = \"{}\"\n", root.display()),
+        root,
+        _keep: Some(d),
+        env: Vec::new(),
+    }
+}
+
+/// An `http` remote under a fresh prefix of the nginx of `scripts/nginx/up.sh`
+/// (`PIPE_HTTP_CACHE`; `scripts/test` starts it and sets `PIPE_TEST_HTTP=1`, which makes
+/// these tests mandatory).
+fn http_remote() -> Option<TestRemote> {
+    let Ok(url) = std::env::var("PIPE_HTTP_CACHE") else {
+        assert!(
+            std::env::var_os("PIPE_TEST_HTTP").is_none(),
+            "PIPE_TEST_HTTP is set but PIPE_HTTP_CACHE is not: `eval \"$(bash scripts/nginx/up.sh)\"`"
+        );
+        use std::io::Write as _;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: no HTTP cache (PIPE_HTTP_CACHE is unset)"
+        );
+        return None;
+    };
+    let prefix = format!(
+        "t{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos()
+    );
+    let data = std::env::var("PIPE_NGINX_DIR").unwrap_or_else(|_| "/tmp/pipe-httpcache".into());
+    Some(TestRemote {
+        _keep: None,
+        root: Path::new(&data).join("data").join(&prefix),
+        toml: format!("kind = \"http\"\nurl = \"{url}/{prefix}\"\n"),
+        env: vec![
+            ("PIPE_REMOTE_TEAM_USER".into(), "pipe".into()),
+            ("PIPE_REMOTE_TEAM_PASSWORD".into(), "secret".into()),
+        ],
+    })
+}
+
+/// A project whose `pipe.toml` names `remote` as `team`, with `extra` lines in its entry.
+fn member(remote: &TestRemote, extra: &str) -> TestProject {
+    let p = TestProject::new().with_env(&remote.env);
     std::fs::write(
         p.path().join("pipe.toml"),
         format!(
-            "[cache]\nremote = \"team\"\n\n[remotes.team]\nkind = \"dir\"\npath = \"{}\"\n{extra}",
-            remote.display()
+            "[cache]\nremote = \"team\"\n\n[remotes.team]\n{}{extra}",
+            remote.toml
         ),
     )
     .unwrap();
     p
 }
 
-fn remote_dir() -> (tempfile::TempDir, PathBuf) {
-    let d = tempfile::tempdir().unwrap();
-    let r = d.path().join("remote");
-    std::fs::create_dir_all(&r).unwrap();
-    (d, r)
+#[test]
+fn a_team_shares_pendulum_quick_through_a_dir_remote() {
+    team_shares_pendulum_quick(&dir_remote());
 }
 
 #[test]
-fn a_team_shares_pendulum_quick_through_a_dir_remote() {
-    let (_keep, remote) = remote_dir();
-    let a = member(&remote, "");
+fn a_team_shares_pendulum_quick_through_nginx() {
+    if let Some(r) = http_remote() {
+        team_shares_pendulum_quick(&r);
+    }
+}
+
+fn team_shares_pendulum_quick(remote: &TestRemote) {
+    let a = member(remote, "");
     a.pipeline("pendulum-quick", &pendulum_quick());
     let first = a
         .run("pendulum-quick", &["--jobs", "2", "--push"])
         .success();
     assert_eq!(first.ran().len(), 37);
     // B: a fresh clone with an empty local cache computes nothing.
-    let b = member(&remote, "");
+    let b = member(remote, "");
     b.pipeline("pendulum-quick", &pendulum_quick());
     let pulled = b.run("pendulum-quick", &["--jobs", "2"]).success();
     assert!(pulled.ran().is_empty(), "B computed {:?}", pulled.ran());
@@ -106,7 +167,18 @@ fn output_of(p: &TestProject, instance: &str) -> String {
 }
 
 #[test]
-fn a_poisoned_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache() {
+fn a_poisoned_dir_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache() {
+    poisoned(dir_remote);
+}
+
+#[test]
+fn a_poisoned_http_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache() {
+    if http_remote().is_some() {
+        poisoned(|| http_remote().unwrap());
+    }
+}
+
+fn poisoned(fresh: fn() -> TestRemote) {
     type Poison = fn(&Path, &Path, &Value);
     let poisons: [(&str, Poison); 4] = [
         ("a blob's bytes altered", |remote, _, rec| {
@@ -135,18 +207,23 @@ fn a_poisoned_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache() {
         }),
     ];
     for (what, poison) in poisons {
-        let (_keep, remote) = remote_dir();
-        let a = member(&remote, "");
+        let r = fresh();
+        let remote = r.root.clone();
+        let a = member(&r, "");
         a.pipeline("two", &two());
         a.run("two", &["--push"]).success();
         let (path, rec) = record_of_a(&a, &remote);
         poison(&remote, &path, &rec);
         // A run recomputes `a` locally, warning about the remote's copy.
-        let b = member(&remote, "");
+        let b = member(&r, "");
         b.pipeline("two", &two());
-        let r = b.run("two", &[]).success();
-        assert!(r.ran().contains(&"a".to_string()), "{what}: {:?}", r.ran());
-        assert!(r.stderr.contains("rejected"), "{what}: {}", r.stderr);
+        let run = b.run("two", &[]).success();
+        assert!(
+            run.ran().contains(&"a".to_string()),
+            "{what}: {:?}",
+            run.ran()
+        );
+        assert!(run.stderr.contains("rejected"), "{what}: {}", run.stderr);
         assert_eq!(b.pipe(&["cache", "verify"]).code, 0, "{what}");
         assert_eq!(
             output_of(&b, "b"),
@@ -154,7 +231,7 @@ fn a_poisoned_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache() {
             "{what}: a wrong result was served"
         );
         // A pull fails, naming the remote and the object; nothing of it is kept.
-        let c = member(&remote, "");
+        let c = member(&r, "");
         c.pipeline("two", &two());
         let pull = c.pipe(&["cache", "pull", "pipelines/two.yaml"]);
         assert_eq!(pull.code, 6, "{what}: {}{}", pull.stdout, pull.stderr);
@@ -172,8 +249,15 @@ fn a_poisoned_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache() {
 
 #[test]
 fn unusable_remotes_say_so_and_offline_touches_none() {
-    let (_keep, remote) = remote_dir();
-    let gone = remote.join("not-there");
+    let base = dir_remote();
+    let remote = base.root.clone();
+    let gone = TestRemote {
+        toml: format!(
+            "kind = \"dir\"\npath = \"{}\"\n",
+            remote.join("not-there").display()
+        ),
+        ..dir_remote()
+    };
     let p = member(&gone, "");
     p.pipeline("two", &two());
     // Unreachable: one warning, computed locally.
@@ -201,7 +285,7 @@ fn unusable_remotes_say_so_and_offline_touches_none() {
     assert_eq!(push.code, 6, "{}", push.stderr);
     assert!(push.stderr.contains("cannot be reached"), "{}", push.stderr);
     // A read-only remote serves pulls and refuses pushes with exit 6.
-    let ro = member(&remote, "read_only = true\n");
+    let ro = member(&base, "read_only = true\n");
     ro.pipeline("two", &two());
     ro.run("two", &[]).success();
     let refused = ro.pipe(&["cache", "push", "pipelines/two.yaml"]);
@@ -252,9 +336,21 @@ fn consistent(remote: &Path) -> Result<usize, String> {
 }
 
 #[test]
-fn killed_pushes_never_leave_a_record_without_its_blobs() {
-    let (_keep, remote) = remote_dir();
-    let p = member(&remote, "");
+fn killed_pushes_to_a_dir_never_leave_a_record_without_its_blobs() {
+    killed_pushes(&dir_remote());
+}
+
+#[test]
+fn killed_pushes_to_nginx_never_leave_a_record_without_its_blobs() {
+    if let Some(r) = http_remote() {
+        killed_pushes(&r);
+    }
+}
+
+fn killed_pushes(r: &TestRemote) {
+    let remote = r.root.clone();
+    let is_dir = r.env.is_empty();
+    let p = member(r, "");
     let big = sh("head -c 3000000 /dev/urandom > {out}/x");
     p.pipeline(
         "wide",
@@ -266,7 +362,9 @@ fn killed_pushes_never_leave_a_record_without_its_blobs() {
     let mut complete = 0;
     for k in 0..24u64 {
         let _ = std::fs::remove_dir_all(&remote);
-        std::fs::create_dir_all(&remote).unwrap();
+        if is_dir {
+            std::fs::create_dir_all(&remote).unwrap();
+        }
         let mut child = p
             .command(&["cache", "push", "pipelines/wide.yaml"])
             .stdin(Stdio::null())
@@ -289,13 +387,72 @@ fn killed_pushes_never_leave_a_record_without_its_blobs() {
     );
     // After the kills, a full push completes the remote.
     let done: Ran = finish(
-        Command::new(crate::support::pipe_bin())
-            .args(["cache", "push", "pipelines/wide.yaml"])
-            .current_dir(p.path())
+        p.command(&["cache", "push", "pipelines/wide.yaml"])
             .output()
             .unwrap(),
     )
     .success();
     assert!(done.stdout.contains("pushed 8 results"), "{}", done.stdout);
     assert_eq!(consistent(&remote).unwrap(), 8);
+}
+
+#[test]
+fn nginx_with_wrong_credentials_or_none_or_no_server_says_which() {
+    let Some(r) = http_remote() else { return };
+    let wrong = TestRemote {
+        env: vec![
+            ("PIPE_REMOTE_TEAM_USER".into(), "pipe".into()),
+            ("PIPE_REMOTE_TEAM_PASSWORD".into(), "wrong".into()),
+        ],
+        ..http_remote().unwrap()
+    };
+    let p = member(&wrong, "");
+    p.pipeline("two", &two());
+    let run = p.run("two", &[]).success();
+    assert_eq!(run.ran().len(), 2);
+    let push = p.pipe(&["cache", "push", "pipelines/two.yaml"]);
+    assert_eq!(push.code, 6, "{}", push.stderr);
+    assert!(
+        push.stderr.contains("refused access") && push.stderr.contains("401"),
+        "{}",
+        push.stderr
+    );
+    assert!(
+        !push.stderr.contains("wrong"),
+        "a password was printed: {}",
+        push.stderr
+    );
+    // No credentials: reads work (anonymous), writes are refused.
+    let anonymous = TestRemote {
+        env: Vec::new(),
+        ..http_remote().unwrap()
+    };
+    let q = member(&anonymous, "");
+    q.pipeline("two", &two());
+    q.run("two", &[]).success();
+    assert_eq!(q.pipe(&["cache", "push", "pipelines/two.yaml"]).code, 6);
+    // The right ones: pushed, and a fresh member pulls instead of computing.
+    let good = member(&r, "");
+    good.pipeline("two", &two());
+    good.run("two", &["--push"]).success();
+    let other = member(&r, "");
+    other.pipeline("two", &two());
+    assert!(other.run("two", &[]).success().ran().is_empty());
+    // No server on the port: one warning, computed locally; push exits 6.
+    let down = TestRemote {
+        toml: "kind = \"http\"\nurl = \"http://127.0.0.1:9/x\"\n".into(),
+        ..http_remote().unwrap()
+    };
+    let d = member(&down, "");
+    d.pipeline("two", &two());
+    let run = d.run("two", &[]).success();
+    assert_eq!(
+        run.stderr.matches("cannot be reached").count(),
+        1,
+        "{}",
+        run.stderr
+    );
+    assert_eq!(d.pipe(&["cache", "push", "pipelines/two.yaml"]).code, 6);
+    let off = d.run("two", &["--offline"]).success();
+    assert!(!off.stderr.contains("reached"), "{}", off.stderr);
 }

@@ -14,9 +14,10 @@
 //!   so a reader (or a killed push) never sees a record whose blobs are missing; blobs are
 //!   content-addressed, so two clients pushing the same result write the same bytes.
 //!
-//! [`dir`] is a folder on a shared filesystem.
+//! [`dir`] is a folder on a shared filesystem; [`http`] an HTTP cache (nginx WebDAV, Bazel's).
 
 pub mod dir;
+pub mod http;
 mod transfer;
 
 use std::io::Write;

@@ -10,6 +10,8 @@ pub(crate) mod toy;
 /// A temporary project: `pipelines/`, `cache/`, `reports/`.
 pub(crate) struct TestProject {
     dir: tempfile::TempDir,
+    /// Variables every `pipe` of the project runs with (credentials of a remote).
+    env: Vec<(String, String)>,
 }
 
 /// What one `pipe` invocation did.
@@ -58,7 +60,10 @@ impl TestProject {
         let dir = tempfile::tempdir().unwrap();
         std::fs::create_dir_all(dir.path().join("pipelines")).unwrap();
         std::fs::create_dir_all(dir.path().join("cache")).unwrap();
-        TestProject { dir }
+        TestProject {
+            dir,
+            env: Vec::new(),
+        }
     }
 
     pub(crate) fn path(&self) -> &Path {
@@ -79,8 +84,15 @@ impl TestProject {
         let mut c = Command::new(pipe_bin());
         c.args(args)
             .current_dir(self.path())
-            .env_remove("PIPE_CACHE");
+            .env_remove("PIPE_CACHE")
+            .envs(self.env.iter().map(|(k, v)| (k, v)));
         c
+    }
+
+    /// The same project, whose commands run with `env` set.
+    pub(crate) fn with_env(mut self, env: &[(String, String)]) -> Self {
+        self.env.extend_from_slice(env);
+        self
     }
 
     pub(crate) fn pipe(&self, args: &[&str]) -> Ran {
