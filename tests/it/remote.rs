@@ -359,12 +359,28 @@ fn killed_pushes(r: &TestRemote) {
         ),
     );
     p.run("wide", &[]).success();
+    // Each push goes to a fresh prefix of the remote: deleting one while the server may still
+    // be finishing a killed client's last request would race with that request, not test
+    // the push.
+    let leaf = remote.file_name().unwrap().to_string_lossy().into_owned();
+    let use_prefix = |sub: &str| {
+        let toml = r
+            .toml
+            .replace(&format!("{leaf}\"\n"), &format!("{leaf}/{sub}\"\n"));
+        std::fs::write(
+            p.path().join("pipe.toml"),
+            format!("[cache]\nremote = \"team\"\n\n[remotes.team]\n{toml}"),
+        )
+        .unwrap();
+        let root = remote.join(sub);
+        if is_dir {
+            std::fs::create_dir_all(&root).unwrap();
+        }
+        root
+    };
     let mut complete = 0;
     for k in 0..24u64 {
-        let _ = std::fs::remove_dir_all(&remote);
-        if is_dir {
-            std::fs::create_dir_all(&remote).unwrap();
-        }
+        let remote = use_prefix(&format!("k{k}"));
         let mut child = p
             .command(&["cache", "push", "pipelines/wide.yaml"])
             .stdin(Stdio::null())
@@ -386,6 +402,7 @@ fn killed_pushes(r: &TestRemote) {
         "no push was ever interrupted: the test proves nothing"
     );
     // After the kills, a full push completes the remote.
+    let remote = use_prefix("k23");
     let done: Ran = finish(
         p.command(&["cache", "push", "pipelines/wide.yaml"])
             .output()
