@@ -15,7 +15,7 @@ use std::path::Path;
 use crate::engine::events::Silent;
 use crate::engine::executor::{Executor as _, InputSource, Job, Local, Outcome};
 use crate::engine::fingerprint::{Digest, Fingerprint};
-use crate::engine::instance_key::instance_key;
+use crate::engine::instance_key::walk_keys;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::store::{Artifact, Check, LocalStore, Store, StoreError, local::unique};
 use crate::engine::worker::WorkerPool;
@@ -42,18 +42,21 @@ pub fn cached_instances(
     pipeline: &Pipeline,
     store: &dyn Store,
 ) -> Result<Vec<(usize, Artifact)>, StoreError> {
-    let mut outputs: Vec<Option<Digest>> = vec![None; pipeline.instances.len()];
     let mut found = Vec::new();
-    for i in 0..pipeline.instances.len() {
-        let Ok(key) = instance_key(pipeline, i, &outputs) else {
-            continue;
-        };
-        if let Check::Hit(a) = store.check(&key.fingerprint())? {
-            outputs[i] = Some(a.record.outputs);
+    let mut failure = None;
+    walk_keys(pipeline, |i, fp| match store.check(fp) {
+        Ok(Check::Hit(a)) => {
+            let outputs = a.record.outputs;
             found.push((i, *a));
+            Some(outputs)
         }
-    }
-    Ok(found)
+        Ok(_) => None,
+        Err(e) => {
+            failure.get_or_insert(e);
+            None
+        }
+    });
+    failure.map_or(Ok(found), Err)
 }
 
 /// Links (or copies) `from` to `to`, creating `to`'s folder.

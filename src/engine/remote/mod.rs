@@ -22,6 +22,11 @@ mod transfer;
 
 use std::io::Write;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::engine::events::{Event, Observer};
+use crate::engine::executor::Outcome;
+use crate::engine::fingerprint::Fingerprint;
 
 pub use transfer::{Pulled, Pushed, pull, push, remote_record};
 
@@ -109,14 +114,9 @@ impl std::fmt::Debug for RemoteSettings {
 pub(crate) struct RemoteUse {
     pub(crate) settings: std::sync::Arc<RemoteSettings>,
     pub(crate) local: crate::engine::store::LocalStore,
-    down: std::sync::atomic::AtomicBool,
-    push_down: std::sync::atomic::AtomicBool,
+    down: AtomicBool,
+    push_down: AtomicBool,
 }
-
-use crate::engine::events::{Event, Observer};
-use crate::engine::executor::Outcome;
-use crate::engine::fingerprint::Fingerprint;
-use std::sync::atomic::Ordering;
 
 impl RemoteUse {
     pub(crate) fn new(
@@ -156,14 +156,11 @@ impl RemoteUse {
             Err(e) if self.settings.require => Some(Outcome::Failed(format!(
                 "{e} (and `--require-remote` was given)"
             ))),
-            Err(e) => {
-                if !self.down.swap(true, Ordering::Relaxed) {
-                    observer.on_event(&Event::Warning {
-                        message: &format!("{e}; computing locally (no more pulls this run)"),
-                    });
-                }
-                None
-            }
+            Err(e) => give_up(
+                &self.down,
+                observer,
+                &format!("{e}; computing locally (no more pulls this run)"),
+            ),
         }
     }
 
@@ -177,14 +174,19 @@ impl RemoteUse {
             Err(e) if self.settings.require => Some(Outcome::Failed(format!(
                 "its result is kept locally, but pushing it failed: {e}"
             ))),
-            Err(e) => {
-                if !self.push_down.swap(true, Ordering::Relaxed) {
-                    observer.on_event(&Event::Warning {
-                        message: &format!("{e}; results stay local (no more pushes this run)"),
-                    });
-                }
-                None
-            }
+            Err(e) => give_up(
+                &self.push_down,
+                observer,
+                &format!("{e}; results stay local (no more pushes this run)"),
+            ),
         }
     }
+}
+
+/// Marks `flag` (a remote that failed) and warns the first time; the caller computes locally.
+fn give_up(flag: &AtomicBool, observer: &dyn Observer, message: &str) -> Option<Outcome> {
+    if !flag.swap(true, Ordering::Relaxed) {
+        observer.on_event(&Event::Warning { message });
+    }
+    None
 }
