@@ -1,6 +1,7 @@
 //! The command line: the only code that prints, reads the environment, owns the terminal
 //! or picks exit codes. Each command is a thin file over one engine call.
 
+mod aws;
 mod cache;
 mod dag;
 mod error;

@@ -10,6 +10,19 @@
 //! kind = "dir"             # a folder on a shared filesystem
 //! path = "/shared/pipe-cache"
 //! read_only = false        # true: pulls only (a team's CI pushes, everybody else pulls)
+//!
+//! [remotes.lab]
+//! kind = "http"            # an HTTP cache (nginx WebDAV, Bazel-style)
+//! url = "http://cache.lab:8088/pipe"
+//!
+//! [remotes.bucket]
+//! kind = "s3"              # an S3 bucket (AWS credentials from the environment/profile)
+//! endpoint = "http://s3.lab:9000"
+//! bucket = "pipe-cache"
+//! prefix = "team-a/"       # optional
+//! region = "us-east-1"     # optional (else AWS_REGION, the profile, us-east-1)
+//! profile = "lab"          # optional (else AWS_PROFILE, default)
+//! part_mb = 64             # optional: multipart uploads above this size, in parts of it
 //! ```
 //!
 //! `PIPE_REMOTE=NAME` picks another remote, `PIPE_REMOTE=none` none. No credentials live in
@@ -20,10 +33,12 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::cli::aws;
 use crate::cli::error::CliError;
 use crate::engine::remote::Remote;
 use crate::engine::remote::dir::DirRemote;
 use crate::engine::remote::http::{HttpRemote, env_name};
+use crate::engine::remote::s3::{DEFAULT_PART_SIZE, S3Location, S3Remote};
 
 /// The file's name.
 pub(crate) const FILE: &str = "pipe.toml";
@@ -51,6 +66,12 @@ struct RemoteDef {
     kind: String,
     path: Option<PathBuf>,
     url: Option<String>,
+    endpoint: Option<String>,
+    bucket: Option<String>,
+    prefix: Option<String>,
+    region: Option<String>,
+    profile: Option<String>,
+    part_mb: Option<u64>,
     #[serde(default)]
     read_only: bool,
 }
@@ -129,41 +150,18 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
                 .url
                 .as_deref()
                 .ok_or_else(|| CliError::Usage(at(": an `http` remote needs `url`")))?;
-            let Some(rest) = url
-                .strip_prefix("http://")
-                .or_else(|| url.strip_prefix("https://"))
-            else {
-                return Err(CliError::Usage(at(
-                    ": `url` must start with http:// or https://",
-                )));
-            };
-            let host_port = rest.split('/').next().unwrap_or_default();
-            if host_port.contains('@') {
-                return Err(CliError::Usage(at(
-                    ": credentials do not belong in the file: use PIPE_REMOTE_<NAME>_TOKEN, _USER/_PASSWORD or ~/.netrc",
-                )));
-            }
-            if url.starts_with("https://") {
-                return Err(CliError::Usage(at(
-                    ": this pipe speaks plain http only (put the cache behind a TLS-terminating proxy on the same host, or use a `dir` remote)",
-                )));
-            }
-            let host = host_port.rsplit_once(':').map_or(host_port, |(h, _)| h);
+            let host = plain_http_host(url, "url").map_err(|e| CliError::Usage(at(&e)))?;
             Box::new(HttpRemote::new(
                 &name,
                 url,
-                credentials(&name, host),
+                credentials(&name, &host),
                 !def.read_only,
             ))
         }
-        "s3" => {
-            return Err(CliError::Usage(at(
-                ": kind `s3` is not supported by this pipe yet (it has `dir` and `http`)",
-            )));
-        }
+        "s3" => Box::new(s3_remote(&name, def).map_err(|e| CliError::Usage(at(&e)))?),
         other => {
             return Err(CliError::Usage(at(&format!(
-                ": unknown kind `{other}` (this pipe has `dir` and `http`)"
+                ": unknown kind `{other}` (this pipe has `dir`, `http` and `s3`)"
             ))));
         }
     };
@@ -171,6 +169,98 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
         remote,
         push: config.cache.push,
     }))
+}
+
+/// The host of a plain `http://host[:port]/…` URL from the file's field `field`.
+fn plain_http_host(url: &str, field: &str) -> Result<String, String> {
+    let Some(rest) = url.strip_prefix("http://") else {
+        return Err(if url.starts_with("https://") {
+            ": this pipe speaks plain http only (put the cache behind a TLS-terminating proxy on the same host, or use a `dir` remote)".into()
+        } else {
+            format!(": `{field}` must start with http://")
+        });
+    };
+    let host_port = rest.split('/').next().unwrap_or_default();
+    if host_port.contains('@') {
+        return Err(": credentials do not belong in the file: use PIPE_REMOTE_<NAME>_TOKEN, _USER/_PASSWORD, ~/.netrc, or AWS's variables/profile for s3".into());
+    }
+    if host_port.is_empty() {
+        return Err(format!(": `{field}` names no host"));
+    }
+    Ok(host_port
+        .rsplit_once(':')
+        .map_or(host_port, |(h, _)| h)
+        .to_string())
+}
+
+/// An `s3` remote from its entry: a bucket at an endpoint, with AWS credentials.
+fn s3_remote(name: &str, def: &RemoteDef) -> Result<S3Remote, String> {
+    if def.path.is_some() || def.url.is_some() {
+        return Err(
+            ": an `s3` remote takes `endpoint`, `bucket` and `prefix`, not `path` or `url`".into(),
+        );
+    }
+    let endpoint = def.endpoint.as_deref().ok_or(
+        ": an `s3` remote needs `endpoint` (this pipe speaks plain http: an S3-compatible server, or a TLS-terminating proxy in front of one)",
+    )?;
+    plain_http_host(endpoint, "endpoint")?;
+    if endpoint
+        .trim_end_matches('/')
+        .split("://")
+        .nth(1)
+        .is_some_and(|r| r.contains('/'))
+    {
+        return Err(
+            ": `endpoint` is the server only (`http://host:port`); the bucket goes in `bucket`"
+                .into(),
+        );
+    }
+    let bucket = def
+        .bucket
+        .as_deref()
+        .ok_or(": an `s3` remote needs `bucket`")?;
+    let bucket_ok = (3..=63).contains(&bucket.len())
+        && bucket
+            .bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'.');
+    if !bucket_ok {
+        return Err(format!(
+            ": `{bucket}` is not a bucket name (3 to 63 of a-z, 0-9, `-` and `.`)"
+        ));
+    }
+    let mut prefix = def.prefix.clone().unwrap_or_default();
+    let prefix_ok = prefix
+        .bytes()
+        .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_' | b'.' | b'/'))
+        && !prefix.split('/').any(|seg| seg == "." || seg == "..")
+        && !prefix.starts_with('/');
+    if !prefix_ok {
+        return Err(format!(
+            ": prefix `{prefix}` may hold only a-z, A-Z, 0-9, `-`, `_`, `.` and `/` (no `..` and no leading `/`)"
+        ));
+    }
+    if !prefix.is_empty() && !prefix.ends_with('/') {
+        prefix.push('/');
+    }
+    let part_mb = def.part_mb.unwrap_or(DEFAULT_PART_SIZE >> 20);
+    if !(5..=5 * 1024).contains(&part_mb) {
+        return Err(format!(
+            ": part_mb = {part_mb} is out of range (5 to 5120: S3 parts are at least 5 MiB)"
+        ));
+    }
+    let profile = def.profile.as_deref();
+    Ok(S3Remote::new(
+        name,
+        S3Location {
+            endpoint: endpoint.trim_end_matches('/').to_string(),
+            bucket: bucket.to_string(),
+            prefix,
+            region: aws::region(def.region.as_deref(), profile),
+        },
+        aws::credentials(profile),
+        !def.read_only,
+        part_mb << 20,
+    ))
 }
 
 /// The `Authorization` value for remote `name` on `host`: `PIPE_REMOTE_<NAME>_TOKEN`

@@ -1,5 +1,6 @@
-//! Shared caches on the `dir` remote (a folder standing in for a shared filesystem): the
-//! team scenario, poisoned remotes, unusable remotes, and killed pushes.
+//! Shared caches on each kind of remote — `dir` (a folder standing in for a shared
+//! filesystem), `http` (a real nginx) and `s3` (a real S3 server that checks signatures): the
+//! team scenario, poisoned remotes, unusable remotes and credentials, and killed pushes.
 
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
@@ -49,14 +50,7 @@ fn http_remote() -> Option<TestRemote> {
         );
         return None;
     };
-    let prefix = format!(
-        "t{}-{}",
-        std::process::id(),
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap()
-            .as_nanos()
-    );
+    let prefix = fresh_prefix();
     let data = std::env::var("PIPE_NGINX_DIR").unwrap_or_else(|_| "/tmp/pipe-httpcache".into());
     Some(TestRemote {
         _keep: None,
@@ -67,6 +61,57 @@ fn http_remote() -> Option<TestRemote> {
             ("PIPE_REMOTE_TEAM_PASSWORD".into(), "secret".into()),
         ],
     })
+}
+
+/// An `s3` remote under a fresh prefix of the bucket of `scripts/s3/up.sh` (`PIPE_S3_CACHE`
+/// = `http://host:port/bucket`; `scripts/test` starts it and sets `PIPE_TEST_S3=1`, which
+/// makes these tests mandatory). Its objects are files under the server's folder.
+fn s3_remote() -> Option<TestRemote> {
+    let Ok(url) = std::env::var("PIPE_S3_CACHE") else {
+        assert!(
+            std::env::var_os("PIPE_TEST_S3").is_none(),
+            "PIPE_TEST_S3 is set but PIPE_S3_CACHE is not: `eval \"$(bash scripts/s3/up.sh)\"`"
+        );
+        use std::io::Write as _;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: no S3 server (PIPE_S3_CACHE is unset)"
+        );
+        return None;
+    };
+    let (endpoint, bucket) = url.rsplit_once('/').unwrap();
+    let key = |v: &str, default: &str| std::env::var(v).unwrap_or_else(|_| default.into());
+    let prefix = fresh_prefix();
+    let data = key("PIPE_S3_DIR", "/tmp/pipe-s3");
+    Some(TestRemote {
+        _keep: None,
+        root: Path::new(&data).join("data").join(bucket).join(&prefix),
+        toml: format!(
+            "kind = \"s3\"\nendpoint = \"{endpoint}\"\nbucket = \"{bucket}\"\npart_mb = 5\nprefix = \"{prefix}\"\n"
+        ),
+        env: vec![
+            (
+                "AWS_ACCESS_KEY_ID".into(),
+                key("PIPE_S3_ACCESS_KEY", "pipeak"),
+            ),
+            (
+                "AWS_SECRET_ACCESS_KEY".into(),
+                key("PIPE_S3_SECRET_KEY", "pipesk"),
+            ),
+        ],
+    })
+}
+
+/// A prefix no other test uses.
+fn fresh_prefix() -> String {
+    format!(
+        "t{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos()
+    )
 }
 
 /// A project whose `pipe.toml` names `remote` as `team`, with `extra` lines in its entry.
@@ -91,6 +136,13 @@ fn a_team_shares_pendulum_quick_through_a_dir_remote() {
 #[test]
 fn a_team_shares_pendulum_quick_through_nginx() {
     if let Some(r) = http_remote() {
+        team_shares_pendulum_quick(&r);
+    }
+}
+
+#[test]
+fn a_team_shares_pendulum_quick_through_s3() {
+    if let Some(r) = s3_remote() {
         team_shares_pendulum_quick(&r);
     }
 }
@@ -175,6 +227,13 @@ fn a_poisoned_dir_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache
 fn a_poisoned_http_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache() {
     if http_remote().is_some() {
         poisoned(|| http_remote().unwrap());
+    }
+}
+
+#[test]
+fn a_poisoned_s3_remote_is_caught_every_time_and_nothing_wrong_enters_the_cache() {
+    if s3_remote().is_some() {
+        poisoned(|| s3_remote().unwrap());
     }
 }
 
@@ -347,6 +406,55 @@ fn killed_pushes_to_nginx_never_leave_a_record_without_its_blobs() {
     }
 }
 
+#[test]
+fn killed_pushes_to_s3_never_leave_a_record_without_its_blobs() {
+    if let Some(r) = s3_remote() {
+        killed_pushes(&r);
+    }
+}
+
+#[test]
+fn results_above_the_part_size_go_to_s3_in_parts_and_come_back_whole() {
+    let Some(r) = s3_remote() else { return };
+    let a = member(&r, "");
+    let big = sh("head -c 12000000 /dev/urandom > {out}/x");
+    let file = format!(
+        "version: 1\nstages:\n  a:\n    kind: command\n    params: {{ argv: {big}, outputs: [x] }}\n"
+    );
+    a.pipeline("big", &file);
+    a.run("big", &["--push"]).success();
+    let push = a.pipe(&["cache", "push", "pipelines/big.yaml"]).success();
+    assert!(push.stdout.contains("pushed 1 result"), "{}", push.stdout);
+    // The 12 MB blob (three parts of 5 MiB or less) is whole on the server.
+    let sizes: Vec<u64> = std::fs::read_dir(r.root.join("cas"))
+        .unwrap()
+        .map(|e| e.unwrap().metadata().unwrap().len())
+        .collect();
+    assert!(sizes.contains(&12_000_000), "{sizes:?}");
+    let b = member(&r, "");
+    b.pipeline("big", &file);
+    assert!(b.run("big", &[]).success().ran().is_empty());
+    let show = |p: &TestProject| {
+        let out = p
+            .pipe(&["show", "pipelines/big.yaml", "a"])
+            .success()
+            .stdout;
+        let line = out
+            .lines()
+            .find(|l| l.starts_with("outputs"))
+            .unwrap()
+            .to_string();
+        let folder = line
+            .split('(')
+            .nth(1)
+            .unwrap()
+            .trim_end_matches(')')
+            .to_string();
+        std::fs::read(Path::new(&folder).join("x")).unwrap()
+    };
+    assert!(show(&a) == show(&b), "the pulled bytes differ");
+}
+
 fn killed_pushes(r: &TestRemote) {
     let remote = r.root.clone();
     let is_dir = r.env.is_empty();
@@ -415,13 +523,49 @@ fn killed_pushes(r: &TestRemote) {
 
 #[test]
 fn nginx_with_wrong_credentials_or_none_or_no_server_says_which() {
-    let Some(r) = http_remote() else { return };
+    if http_remote().is_some() {
+        credentials(
+            || http_remote().unwrap(),
+            &[
+                ("PIPE_REMOTE_TEAM_USER", "pipe"),
+                ("PIPE_REMOTE_TEAM_PASSWORD", "wrong"),
+            ],
+            "401",
+        );
+    }
+}
+
+#[test]
+fn s3_with_wrong_credentials_or_none_or_no_server_says_which() {
+    if s3_remote().is_some() {
+        credentials(
+            || s3_remote().unwrap(),
+            &[
+                ("AWS_ACCESS_KEY_ID", "pipeak"),
+                ("AWS_SECRET_ACCESS_KEY", "wrong"),
+            ],
+            "403",
+        );
+    }
+}
+
+/// `toml` with its server moved to port 9 of 127.0.0.1, where nothing listens.
+fn on_port_9(toml: &str) -> String {
+    let at = toml.find("127.0.0.1:").unwrap() + "127.0.0.1:".len();
+    let digits = toml[at..].bytes().take_while(u8::is_ascii_digit).count();
+    format!("{}9{}", &toml[..at], &toml[at + digits..])
+}
+
+/// `wrong` credentials are refused with `status`; none can read (nginx) or not (S3) but
+/// never write; the right ones push; a server that is down warns once.
+fn credentials(fresh: fn() -> TestRemote, wrong: &[(&str, &str)], status: &str) {
+    let r = fresh();
     let wrong = TestRemote {
-        env: vec![
-            ("PIPE_REMOTE_TEAM_USER".into(), "pipe".into()),
-            ("PIPE_REMOTE_TEAM_PASSWORD".into(), "wrong".into()),
-        ],
-        ..http_remote().unwrap()
+        env: wrong
+            .iter()
+            .map(|(k, v)| ((*k).to_string(), (*v).to_string()))
+            .collect(),
+        ..fresh()
     };
     let p = member(&wrong, "");
     p.pipeline("two", &two());
@@ -430,7 +574,7 @@ fn nginx_with_wrong_credentials_or_none_or_no_server_says_which() {
     let push = p.pipe(&["cache", "push", "pipelines/two.yaml"]);
     assert_eq!(push.code, 6, "{}", push.stderr);
     assert!(
-        push.stderr.contains("refused access") && push.stderr.contains("401"),
+        push.stderr.contains("refused access") && push.stderr.contains(status),
         "{}",
         push.stderr
     );
@@ -442,7 +586,7 @@ fn nginx_with_wrong_credentials_or_none_or_no_server_says_which() {
     // No credentials: reads work (anonymous), writes are refused.
     let anonymous = TestRemote {
         env: Vec::new(),
-        ..http_remote().unwrap()
+        ..fresh()
     };
     let q = member(&anonymous, "");
     q.pipeline("two", &two());
@@ -457,8 +601,8 @@ fn nginx_with_wrong_credentials_or_none_or_no_server_says_which() {
     assert!(other.run("two", &[]).success().ran().is_empty());
     // No server on the port: one warning, computed locally; push exits 6.
     let down = TestRemote {
-        toml: "kind = \"http\"\nurl = \"http://127.0.0.1:9/x\"\n".into(),
-        ..http_remote().unwrap()
+        toml: on_port_9(&r.toml),
+        ..fresh()
     };
     let d = member(&down, "");
     d.pipeline("two", &two());

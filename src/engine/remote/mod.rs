@@ -14,10 +14,13 @@
 //!   so a reader (or a killed push) never sees a record whose blobs are missing; blobs are
 //!   content-addressed, so two clients pushing the same result write the same bytes.
 //!
-//! [`dir`] is a folder on a shared filesystem; [`http`] an HTTP cache (nginx WebDAV, Bazel's).
+//! [`dir`] is a folder on a shared filesystem; [`http`] an HTTP cache (nginx WebDAV, Bazel's);
+//! [`s3`] a bucket on AWS or any S3-compatible server.
 
 pub mod dir;
 pub mod http;
+pub mod s3;
+pub mod sigv4;
 mod transfer;
 
 use std::io::Write;

@@ -13,6 +13,16 @@ use crate::engine::store::{
 
 /// The largest record or manifest taken from a remote.
 const MAX_METADATA_BYTES: u64 = 64 << 20;
+/// The largest log taken from a remote.
+const MAX_LOG_BYTES: u64 = 1 << 30;
+
+/// What a blob's size must be: what its manifest says, or (for the manifest and the log,
+/// whose sizes no record holds) at most a bound.
+#[derive(Clone, Copy)]
+enum Size {
+    Exactly(u64),
+    AtMost(u64),
+}
 
 fn blob_name(d: &Digest) -> String {
     format!("cas/{}", d.to_hex())
@@ -53,12 +63,12 @@ impl Write for Hashing {
     }
 }
 
-/// Downloads blob `digest` to `to`, checking its digest (and `size`, when known) while it
-/// streams. `Ok(Err(why))` when the remote's bytes are wrong or missing.
+/// Downloads blob `digest` to `to`, checking its digest and `size` while it streams.
+/// `Ok(Err(why))` when the remote's bytes are wrong or missing.
 fn fetch_blob(
     remote: &dyn Remote,
     digest: &Digest,
-    size: Option<u64>,
+    size: Size,
     to: &Path,
 ) -> Result<Result<(), String>, RemoteError> {
     let name = blob_name(digest);
@@ -73,22 +83,31 @@ fn fetch_blob(
         hasher: blake3::Hasher::new(),
         len: 0,
     };
-    let limit = size.unwrap_or(u64::MAX / 2);
+    let limit = match size {
+        Size::Exactly(n) | Size::AtMost(n) => n,
+    };
     let found = match remote.get(&name, &mut sink, limit) {
         Ok(found) => found,
         Err(RemoteError::Object { detail, .. }) if detail.contains("larger than") => {
-            return Ok(Err(format!("blob {name} is larger than its record says")));
+            return Ok(Err(format!(
+                "blob {name} is larger than {}",
+                match size {
+                    Size::Exactly(_) => "its record says".to_string(),
+                    Size::AtMost(n) => format!("{n} bytes"),
+                }
+            )));
         }
         Err(e) => return Err(e),
     };
     if !found {
         return Ok(Err(format!("blob {name} is missing")));
     }
-    if size.is_some_and(|s| s != sink.len) {
+    if let Size::Exactly(n) = size
+        && n != sink.len
+    {
         return Ok(Err(format!(
-            "blob {name} has {} bytes, its record says {}",
-            sink.len,
-            size.unwrap_or_default()
+            "blob {name} has {} bytes, its record says {n}",
+            sink.len
         )));
     }
     if Digest::from_hash(sink.hasher.finalize()) != *digest {
@@ -140,7 +159,12 @@ pub fn pull(
     fs::create_dir_all(&staging).map_err(crate::engine::store::io_err("create", &staging))?;
     let mut downloaded = 0u64;
     let manifest_path = staging.join("manifest");
-    if let Err(why) = fetch_blob(remote, &record.outputs, None, &manifest_path)? {
+    if let Err(why) = fetch_blob(
+        remote,
+        &record.outputs,
+        Size::AtMost(MAX_METADATA_BYTES),
+        &manifest_path,
+    )? {
         return reject(why);
     }
     let manifest: Manifest = match fs::read(&manifest_path)
@@ -157,7 +181,7 @@ pub fn pull(
     };
     let mut blobs: Vec<(Digest, PathBuf)> = vec![(record.outputs, manifest_path)];
     let log_path = staging.join("log");
-    if let Err(why) = fetch_blob(remote, &record.log, None, &log_path)? {
+    if let Err(why) = fetch_blob(remote, &record.log, Size::AtMost(MAX_LOG_BYTES), &log_path)? {
         return reject(why);
     }
     blobs.push((record.log, log_path));
@@ -166,7 +190,7 @@ pub fn pull(
             continue;
         }
         let to = staging.join(format!("file-{k}"));
-        if let Err(why) = fetch_blob(remote, &entry.digest, Some(entry.size), &to)? {
+        if let Err(why) = fetch_blob(remote, &entry.digest, Size::Exactly(entry.size), &to)? {
             return reject(why);
         }
         if entry.executable {

@@ -85,6 +85,13 @@ impl TestProject {
         c.args(args)
             .current_dir(self.path())
             .env_remove("PIPE_CACHE")
+            // Hermetic S3 credentials: only what a test passes.
+            .env_remove("AWS_ACCESS_KEY_ID")
+            .env_remove("AWS_SECRET_ACCESS_KEY")
+            .env_remove("AWS_SESSION_TOKEN")
+            .env_remove("AWS_PROFILE")
+            .env("AWS_SHARED_CREDENTIALS_FILE", "/nonexistent")
+            .env("AWS_CONFIG_FILE", "/nonexistent")
             .envs(self.env.iter().map(|(k, v)| (k, v)));
         c
     }

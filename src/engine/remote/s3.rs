@@ -1,0 +1,481 @@
+//! A remote in an S3 bucket (AWS or any S3-compatible server), every request signed with
+//! SigV4 ([`sigv4`](super::sigv4)): objects at `<prefix>cas/<hex>` and `<prefix>ac/<hex>`,
+//! read with GET/HEAD and written with one PUT each — or, above the part size, a multipart
+//! upload, which S3 makes visible only when it completes. Either way a reader sees a whole
+//! object or none, and a killed upload leaves nothing under the object's name. Bodies are
+//! signed with their SHA-256 (the file is read once to hash it, once to send it), so a server
+//! that checks payloads rejects a body changed on the way.
+
+use std::fs::File;
+use std::io::{Read, Seek as _, SeekFrom, Write};
+use std::path::Path;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use sha2::{Digest as _, Sha256};
+use ureq::SendBody;
+use ureq::http::{Request, Response};
+
+use crate::engine::remote::sigv4::{self, Credentials, EMPTY_SHA256};
+use crate::engine::remote::{Remote, RemoteError};
+
+/// Where a bucket is and how it is addressed.
+#[derive(Debug, Clone)]
+pub struct S3Location {
+    /// `http://host[:port]` of the server.
+    pub endpoint: String,
+    /// The bucket.
+    pub bucket: String,
+    /// A prefix for every object (`""` or ending in `/`).
+    pub prefix: String,
+    /// The region the signatures name.
+    pub region: String,
+}
+
+/// An S3 bucket (path-style addressing: `<endpoint>/<bucket>/<prefix><name>`).
+pub struct S3Remote {
+    name: String,
+    at: S3Location,
+    host: String,
+    creds: Option<Credentials>,
+    writable: bool,
+    part_size: u64,
+    agent: ureq::Agent,
+}
+
+/// The default part size of multipart uploads, and the size above which they are used.
+pub const DEFAULT_PART_SIZE: u64 = 64 << 20;
+
+/// A response's status and body (error bodies are short XML documents).
+struct Answer {
+    status: u16,
+    body: String,
+    etag: Option<String>,
+}
+
+impl S3Remote {
+    /// The remote `name` at `at`, signing with `creds` (anonymous requests without), with
+    /// multipart uploads in parts of `part_size` bytes for larger files.
+    pub fn new(
+        name: &str,
+        at: S3Location,
+        creds: Option<Credentials>,
+        writable: bool,
+        part_size: u64,
+    ) -> S3Remote {
+        let agent = ureq::Agent::config_builder()
+            .http_status_as_error(false)
+            .timeout_connect(Some(Duration::from_secs(5)))
+            .timeout_recv_response(Some(Duration::from_secs(60)))
+            .build()
+            .into();
+        let host = at
+            .endpoint
+            .split_once("://")
+            .map_or(at.endpoint.as_str(), |(_, rest)| rest)
+            .trim_end_matches('/')
+            .to_string();
+        S3Remote {
+            name: name.to_string(),
+            at,
+            host,
+            creds,
+            writable,
+            part_size: part_size.max(1),
+            agent,
+        }
+    }
+
+    fn path(&self, name: &str) -> String {
+        format!("/{}/{}{name}", self.at.bucket, self.at.prefix)
+    }
+
+    /// A signed request for object `name`.
+    fn request(
+        &self,
+        method: &str,
+        name: &str,
+        query: &[(&str, String)],
+        payload_sha256: &str,
+    ) -> ureq::http::request::Builder {
+        let path = self.path(name);
+        let q = sigv4::canonical_query(query);
+        let url = format!(
+            "{}{}{}{q}",
+            self.at.endpoint.trim_end_matches('/'),
+            sigv4::uri_encode(&path, true),
+            if q.is_empty() { "" } else { "?" }
+        );
+        let mut b = Request::builder()
+            .method(method)
+            .uri(url)
+            .header("host", &self.host);
+        if let Some(creds) = &self.creds {
+            let secs = SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs());
+            let req = sigv4::Request {
+                method,
+                host: &self.host,
+                path: &path,
+                query,
+                headers: &[],
+                payload_sha256,
+            };
+            for (k, v) in sigv4::sign(creds, &self.at.region, &req, &sigv4::amz_date(secs)) {
+                b = b.header(k, v);
+            }
+        }
+        b
+    }
+
+    fn run(
+        &self,
+        action: &'static str,
+        name: &str,
+        req: Result<Request<SendBody<'_>>, ureq::http::Error>,
+    ) -> Result<Response<ureq::Body>, RemoteError> {
+        let req = req.map_err(|e| self.object_error(action, name, &e.to_string()))?;
+        self.agent
+            .run(req)
+            .map_err(|e| self.transport_error(action, name, &e))
+    }
+
+    /// Runs `req` and reads its (short) answer.
+    fn answer(
+        &self,
+        action: &'static str,
+        name: &str,
+        req: Result<Request<SendBody<'_>>, ureq::http::Error>,
+    ) -> Result<Answer, RemoteError> {
+        let mut resp = self.run(action, name, req)?;
+        let etag = resp
+            .headers()
+            .get("etag")
+            .and_then(|v| v.to_str().ok())
+            .map(str::to_string);
+        let status = resp.status().as_u16();
+        let body = resp
+            .body_mut()
+            .with_config()
+            .limit(1 << 20)
+            .read_to_string()
+            .unwrap_or_default();
+        Ok(Answer { status, body, etag })
+    }
+
+    fn object_error(&self, action: &'static str, name: &str, detail: &str) -> RemoteError {
+        RemoteError::Object {
+            remote: self.describe(),
+            action,
+            name: name.to_string(),
+            detail: detail.to_string(),
+        }
+    }
+
+    /// The error for an unexpected answer, with S3's error code when it sent one.
+    fn status_error(&self, action: &'static str, name: &str, a: &Answer) -> RemoteError {
+        let code = xml_field(&a.body, "Code");
+        let what = code.map_or_else(
+            || format!("HTTP {}", a.status),
+            |c| format!("HTTP {} {c}", a.status),
+        );
+        let denied = a.status == 401
+            || a.status == 403
+            || matches!(
+                code,
+                Some("SignatureDoesNotMatch" | "InvalidAccessKeyId" | "AccessDenied")
+            );
+        if denied {
+            return RemoteError::Denied {
+                remote: self.describe(),
+                detail: format!(
+                    "{action} `{name}`: {what} (check the credentials: AWS_ACCESS_KEY_ID/AWS_SECRET_ACCESS_KEY, or the profile in ~/.aws/credentials)"
+                ),
+            };
+        }
+        if code == Some("NoSuchBucket") {
+            return RemoteError::Unreachable {
+                remote: self.describe(),
+                detail: format!("bucket `{}` does not exist", self.at.bucket),
+            };
+        }
+        self.object_error(action, name, &what)
+    }
+
+    fn transport_error(&self, action: &'static str, name: &str, e: &ureq::Error) -> RemoteError {
+        let unreachable = match e {
+            ureq::Error::Io(io) => matches!(
+                io.kind(),
+                std::io::ErrorKind::ConnectionRefused
+                    | std::io::ErrorKind::ConnectionReset
+                    | std::io::ErrorKind::TimedOut
+                    | std::io::ErrorKind::NotConnected
+            ),
+            ureq::Error::HostNotFound | ureq::Error::Timeout(_) | ureq::Error::ConnectionFailed => {
+                true
+            }
+            _ => false,
+        };
+        if unreachable {
+            RemoteError::Unreachable {
+                remote: self.describe(),
+                detail: e.to_string(),
+            }
+        } else {
+            self.object_error(action, name, &e.to_string())
+        }
+    }
+
+    fn open(&self, from: &Path) -> Result<(File, u64), RemoteError> {
+        let file = File::open(from)
+            .map_err(|e| self.object_error("read", &from.display().to_string(), &e.to_string()))?;
+        let len = file
+            .metadata()
+            .map_err(|e| self.object_error("read", &from.display().to_string(), &e.to_string()))?
+            .len();
+        Ok((file, len))
+    }
+
+    /// The hex SHA-256 of `len` bytes of `file` from `offset`, leaving it at `offset`.
+    fn hash_range(
+        &self,
+        file: &mut File,
+        offset: u64,
+        len: u64,
+        from: &Path,
+    ) -> Result<String, RemoteError> {
+        let io = |e: std::io::Error| {
+            self.object_error("read", &from.display().to_string(), &e.to_string())
+        };
+        file.seek(SeekFrom::Start(offset)).map_err(io)?;
+        let mut h = HashWriter(Sha256::new());
+        std::io::copy(&mut (&mut *file).take(len), &mut h).map_err(io)?;
+        file.seek(SeekFrom::Start(offset)).map_err(io)?;
+        Ok(sigv4::hex(&h.0.finalize()))
+    }
+
+    /// PUTs `len` bytes of `file` from `offset` as object `name` (with `query`: one part).
+    fn put_range(
+        &self,
+        name: &str,
+        query: &[(&str, String)],
+        file: &mut File,
+        offset: u64,
+        len: u64,
+        from: &Path,
+    ) -> Result<Answer, RemoteError> {
+        let sha = self.hash_range(file, offset, len, from)?;
+        let mut body = (&mut *file).take(len);
+        let req = self
+            .request("PUT", name, query, &sha)
+            .header("content-length", len)
+            .body(SendBody::from_reader(&mut body));
+        self.answer("write", name, req)
+    }
+
+    fn put_multipart(
+        &self,
+        name: &str,
+        from: &Path,
+        mut file: File,
+        len: u64,
+    ) -> Result<(), RemoteError> {
+        let created = self.answer(
+            "start the upload of",
+            name,
+            self.request("POST", name, &[("uploads", String::new())], EMPTY_SHA256)
+                .header("content-length", 0)
+                .body(SendBody::none()),
+        )?;
+        if created.status != 200 {
+            return Err(self.status_error("start the upload of", name, &created));
+        }
+        let upload_id = xml_field(&created.body, "UploadId")
+            .ok_or_else(|| {
+                self.object_error("start the upload of", name, "no UploadId in the answer")
+            })?
+            .to_string();
+        let result = self.upload_parts(name, from, &mut file, len, &upload_id);
+        if result.is_err() {
+            // Best effort: an upload left open is invisible, and bucket lifecycle rules
+            // (AbortIncompleteMultipartUpload) clear what a killed client leaves.
+            let _ = self.answer(
+                "abort the upload of",
+                name,
+                self.request(
+                    "DELETE",
+                    name,
+                    &[("uploadId", upload_id.clone())],
+                    EMPTY_SHA256,
+                )
+                .header("content-length", 0)
+                .body(SendBody::none()),
+            );
+        }
+        result
+    }
+
+    fn upload_parts(
+        &self,
+        name: &str,
+        from: &Path,
+        file: &mut File,
+        len: u64,
+        upload_id: &str,
+    ) -> Result<(), RemoteError> {
+        let mut parts = String::new();
+        let mut offset = 0;
+        let mut number = 1u32;
+        while offset < len {
+            let n = self.part_size.min(len - offset);
+            let q = [
+                ("partNumber", number.to_string()),
+                ("uploadId", upload_id.to_string()),
+            ];
+            let a = self.put_range(name, &q, file, offset, n, from)?;
+            if a.status != 200 {
+                return Err(self.status_error("write", name, &a));
+            }
+            let etag = a
+                .etag
+                .ok_or_else(|| self.object_error("write", name, "a part's answer has no ETag"))?;
+            parts.push_str(&format!(
+                "<Part><PartNumber>{number}</PartNumber><ETag>{}</ETag></Part>",
+                xml_escape(&etag)
+            ));
+            offset += n;
+            number += 1;
+        }
+        let body = format!("<CompleteMultipartUpload>{parts}</CompleteMultipartUpload>");
+        let sha = sigv4::sha256_hex(body.as_bytes());
+        let done = self.answer(
+            "complete the upload of",
+            name,
+            self.request("POST", name, &[("uploadId", upload_id.to_string())], &sha)
+                .header("content-length", body.len())
+                .body(SendBody::from_reader(&mut body.as_bytes())),
+        )?;
+        // S3 may answer 200 and still report an error in the body.
+        if done.status != 200 || done.body.contains("<Error>") {
+            return Err(self.status_error("complete the upload of", name, &done));
+        }
+        Ok(())
+    }
+}
+
+/// The text of the first `<tag>…</tag>` in an XML answer.
+fn xml_field<'a>(xml: &'a str, tag: &str) -> Option<&'a str> {
+    let open = format!("<{tag}>");
+    let start = xml.find(&open)? + open.len();
+    let end = xml[start..].find(&format!("</{tag}>"))? + start;
+    Some(&xml[start..end])
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('"', "&quot;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+struct HashWriter(Sha256);
+
+impl Write for HashWriter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0.update(buf);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Remote for S3Remote {
+    fn describe(&self) -> String {
+        format!(
+            "`{}` (s3 {}/{}/{})",
+            self.name,
+            self.at.endpoint.trim_end_matches('/'),
+            self.at.bucket,
+            self.at.prefix
+        )
+    }
+
+    fn writable(&self) -> bool {
+        self.writable
+    }
+
+    fn get(&self, name: &str, sink: &mut dyn Write, limit: u64) -> Result<bool, RemoteError> {
+        let req = self
+            .request("GET", name, &[], EMPTY_SHA256)
+            .body(SendBody::none());
+        let mut resp = self.run("read", name, req)?;
+        let status = resp.status().as_u16();
+        if status != 200 {
+            let body = resp
+                .body_mut()
+                .with_config()
+                .limit(1 << 20)
+                .read_to_string()
+                .unwrap_or_default();
+            let a = Answer {
+                status,
+                body,
+                etag: None,
+            };
+            return match (status, xml_field(&a.body, "Code")) {
+                (404, None | Some("NoSuchKey")) => Ok(false),
+                _ => Err(self.status_error("read", name, &a)),
+            };
+        }
+        let reader = resp.body_mut().with_config().limit(u64::MAX / 2).reader();
+        let copied = std::io::copy(&mut reader.take(limit.saturating_add(1)), sink)
+            .map_err(|e| self.object_error("read", name, &e.to_string()))?;
+        if copied > limit {
+            return Err(self.object_error("read", name, &format!("larger than {limit} bytes")));
+        }
+        Ok(true)
+    }
+
+    fn exists(&self, name: &str) -> Result<bool, RemoteError> {
+        let req = self
+            .request("HEAD", name, &[], EMPTY_SHA256)
+            .body(SendBody::none());
+        let a = self.answer("look up", name, req)?;
+        match a.status {
+            200 => Ok(true),
+            404 => Ok(false),
+            _ => Err(self.status_error("look up", name, &a)),
+        }
+    }
+
+    fn put(&self, name: &str, from: &Path) -> Result<(), RemoteError> {
+        if !self.writable {
+            return Err(RemoteError::ReadOnly {
+                remote: self.describe(),
+            });
+        }
+        let (mut file, len) = self.open(from)?;
+        if len > self.part_size {
+            return self.put_multipart(name, from, file, len);
+        }
+        let a = self.put_range(name, &[], &mut file, 0, len, from)?;
+        match a.status {
+            200 | 201 | 204 => Ok(()),
+            _ => Err(self.status_error("write", name, &a)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_fields_of_s3_answers() {
+        let xml = "<?xml version=\"1.0\"?><Error><Code>SignatureDoesNotMatch</Code><Message>x</Message></Error>";
+        assert_eq!(xml_field(xml, "Code"), Some("SignatureDoesNotMatch"));
+        assert_eq!(xml_field(xml, "UploadId"), None);
+        assert_eq!(xml_escape("\"e&t\""), "&quot;e&amp;t&quot;");
+    }
+}
