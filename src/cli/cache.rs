@@ -56,11 +56,20 @@ pub(crate) enum CacheCommand {
         #[arg(long)]
         remote: Option<String>,
     },
-    /// Remove what the latest run of each pipeline does not use.
+    /// Remove what the latest run of each pipeline does not use; with `--remote`, the blobs
+    /// no record of the remote names (what killed pushes leave) and its broken records.
     Gc {
         /// Only report what would be removed.
         #[arg(long)]
         dry_run: bool,
+        /// Collect the remote's garbage instead of the local cache's (`--remote` alone: the
+        /// remote of `pipe.toml` or $PIPE_REMOTE).
+        #[arg(long, value_name = "NAME", num_args = 0..=1, default_missing_value = "")]
+        remote: Option<String>,
+        /// With `--remote`: keep unreferenced blobs younger than this (`30m`, `24h`, `7d`),
+        /// which a push in flight may have just written.
+        #[arg(long, value_name = "AGE", default_value = "24h", requires = "remote")]
+        min_age: String,
     },
 }
 
@@ -75,6 +84,14 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
         }
         CacheCommand::Status { pipeline, remote } => {
             return status_cmd(pipeline, cache, remote.as_deref());
+        }
+        CacheCommand::Gc {
+            dry_run,
+            remote: Some(remote),
+            min_age,
+        } => {
+            let name = Some(remote.as_str()).filter(|n| !n.is_empty());
+            return crate::cli::remote_cmds::gc_cmd(name, min_age, *dry_run);
         }
         _ => {}
     }
@@ -141,7 +158,7 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
         CacheCommand::Push { .. } | CacheCommand::Pull { .. } | CacheCommand::Status { .. } => {
             unreachable!("handled above")
         }
-        CacheCommand::Gc { dry_run } => {
+        CacheCommand::Gc { dry_run, .. } => {
             let r = store.gc(*dry_run)?;
             if !r.unreadable_journals.is_empty() {
                 crate::cli::err_line(&format!(

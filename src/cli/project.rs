@@ -59,6 +59,8 @@ pub(crate) fn open(
     cache: Option<&Path>,
     sets: &[String],
 ) -> Result<Project, CliError> {
+    // The pin joins the keys of libtorch kinds: every command computes them alike.
+    crate::engine::worker::numerics::requested().map_err(CliError::Usage)?;
     let overrides = sets
         .iter()
         .map(|s| Override::parse(s).map_err(CliError::Usage))

@@ -235,3 +235,58 @@ pub(crate) fn status_cmd(
     ));
     Ok(())
 }
+
+/// `pipe cache gc --remote [NAME] [--min-age AGE] [--dry-run]`.
+pub(crate) fn gc_cmd(remote: Option<&str>, min_age: &str, dry_run: bool) -> Result<(), CliError> {
+    let min_age_s = parse_age(min_age).ok_or_else(|| {
+        CliError::Usage(format!(
+            "--min-age `{min_age}` is not an age: a number with s, m, h or d (`30m`, `24h`, `7d`)"
+        ))
+    })?;
+    let chosen = remote_for(Path::new("."), remote)?;
+    let r = crate::engine::remote::gc(chosen.remote.as_ref(), min_age_s, dry_run)
+        .map_err(|e| CliError::Remote(e.to_string()))?;
+    let verb = if dry_run { "would remove" } else { "removed" };
+    let mut text = String::new();
+    for (name, why) in &r.broken {
+        let _ = writeln!(text, "{verb} record {name}: {why}");
+    }
+    let _ = writeln!(
+        text,
+        "{}: {} results ({} blobs) kept; {verb} {} broken records, {} unreferenced blobs ({} bytes) and {} temporary uploads; {} unreferenced blobs younger than {min_age} kept",
+        chosen.remote.describe(),
+        r.records,
+        r.referenced,
+        r.broken.len(),
+        r.removed,
+        r.removed_bytes,
+        r.temporary,
+        r.recent
+    );
+    out(&text);
+    if r.other_format > 0 {
+        err_line(&format!(
+            "warning: {} records are of another cache format (another pipe's), so gc cannot tell which blobs they use: no blob was removed",
+            r.other_format
+        ));
+    }
+    Ok(())
+}
+
+/// `30s`, `30m`, `24h`, `7d` (or plain seconds) in seconds.
+fn parse_age(s: &str) -> Option<u64> {
+    let s = s.trim();
+    let (n, unit) = match s.char_indices().last()? {
+        (i, c) if c.is_ascii_alphabetic() => (&s[..i], c),
+        _ => (s, 's'),
+    };
+    let n: u64 = n.parse().ok()?;
+    let factor = match unit {
+        's' => 1,
+        'm' => 60,
+        'h' => 3_600,
+        'd' => 86_400,
+        _ => return None,
+    };
+    n.checked_mul(factor)
+}

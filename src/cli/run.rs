@@ -113,7 +113,6 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
             "`--detach` and `--sbatch` need `--executor slurm`".to_string(),
         ));
     }
-    crate::engine::worker::numerics::requested().map_err(CliError::Usage)?;
     let project = open(&args.pipeline, cache, &args.sets)?;
     stop_on_signals()?;
     let executor = match args.executor {

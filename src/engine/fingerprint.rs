@@ -12,6 +12,7 @@
 //! | each input's **output digest** (the digest of the upstream's output manifest), by input name; gathered inputs as a list of (matrix values, digest) | ✓ | an upstream rerun that writes identical bytes changes nothing downstream (early cutoff) |
 //! | the stage id (YAML key) and instance name | ✗ | renaming a stage reruns nothing |
 //! | the instance name / the pipeline folder, for a stage whose `key_context` names them (a `command` with `{instance}` / `{pipeline_dir}` in its arguments) | ✓ | they change what such a stage runs |
+//! | `numerics`, the CPU pin (`PIPE_ISA`: portable, baseline, native) of a kind that runs in a libtorch worker | ✓ | libtorch's kernels decide its bytes; results of different pins never stand for each other |
 //! | upstream fingerprints | ✗ | only what upstream *wrote* matters |
 //! | `--jobs`, `resources`, wall clock, host, cache path, `pipe`'s own version | ✗ | they must not change results; `VERSION` is the deliberate lever |
 //! | the pipeline file's path and other stages | ✗ | an instance depends only on its own definition and inputs |

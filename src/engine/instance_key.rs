@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::fingerprint::{Digest, GatheredKey, InputKey, KeyComponents};
 use crate::engine::pipeline::Pipeline;
-use crate::engine::stage::ContextValue;
+use crate::engine::stage::{ContextValue, RunsIn};
+use crate::engine::worker::numerics;
 
 /// An instance's key before its inputs have results.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -66,7 +67,7 @@ impl KeyTemplate {
                 (name.clone(), input)
             })
             .collect();
-        let context = inst
+        let mut context: BTreeMap<String, String> = inst
             .stage_impl
             .key_context()
             .into_iter()
@@ -78,6 +79,10 @@ impl KeyTemplate {
                 ),
             })
             .collect();
+        // libtorch's kernels decide a worker's bytes: the pin they run under joins the key.
+        if inst.stage_impl.runs_in() == RunsIn::Worker {
+            context.insert("numerics".into(), numerics::key_value().into());
+        }
         KeyTemplate {
             kind: inst.kind.clone(),
             version: inst.version,

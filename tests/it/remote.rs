@@ -617,3 +617,90 @@ fn credentials(fresh: fn() -> TestRemote, wrong: &[(&str, &str)], status: &str) 
     let off = d.run("two", &["--offline"]).success();
     assert!(!off.stderr.contains("reached"), "{}", off.stderr);
 }
+
+#[test]
+fn gc_on_a_dir_remote_removes_only_what_no_record_names() {
+    remote_gc(&dir_remote());
+}
+
+#[test]
+fn gc_on_nginx_removes_only_what_no_record_names() {
+    if let Some(r) = http_remote() {
+        remote_gc(&r);
+    }
+}
+
+#[test]
+fn gc_on_s3_removes_only_what_no_record_names() {
+    if let Some(r) = s3_remote() {
+        remote_gc(&r);
+    }
+}
+
+/// A remote where `a`'s record was lost (its blobs unreferenced, as a killed push leaves
+/// them) and a garbage record sits: gc keeps young blobs, then removes exactly those blobs
+/// and that record, and what is left is consistent and still serves `b`.
+fn remote_gc(r: &TestRemote) {
+    let remote = r.root.clone();
+    let a = member(r, "");
+    a.pipeline("two", &two());
+    a.run("two", &["--push"]).success();
+    let (record, rec) = record_of_a(&a, &remote);
+    // `a` and `b` write the same file, so they share their manifest: `a`'s log is its own.
+    let log = remote.join("cas").join(rec["log"].as_str().unwrap());
+    writable(&record);
+    std::fs::remove_file(&record).unwrap();
+    let garbage = remote.join("ac").join("cd".repeat(32));
+    std::fs::write(&garbage, b"not a record").unwrap();
+    let gc = |extra: &[&str]| {
+        let mut args = vec!["cache", "gc", "--remote"];
+        args.extend_from_slice(extra);
+        a.pipe(&args)
+    };
+    // A dry run removes nothing.
+    let dry = gc(&["--min-age", "0s", "--dry-run"]).success();
+    assert!(
+        dry.stdout.contains("would remove record") && dry.stdout.contains("not JSON"),
+        "{}",
+        dry.stdout
+    );
+    assert!(
+        log.is_file() && garbage.is_file(),
+        "a dry run removed something"
+    );
+    // The broken record goes at once; young blobs stay (a push in flight may have just
+    // written them), old ones go.
+    let young = gc(&[]).success();
+    assert!(!garbage.exists(), "{}", young.stdout);
+    assert!(
+        log.is_file()
+            && young
+                .stdout
+                .contains("unreferenced blobs younger than 24h kept"),
+        "{}",
+        young.stdout
+    );
+    let done = gc(&["--min-age", "0s"]).success();
+    assert!(!log.exists(), "{}", done.stdout);
+    assert_eq!(consistent(&remote).unwrap(), 1);
+    // `b` is still served: a fresh member recomputes only `a`, whose record is gone.
+    let b = member(r, "");
+    b.pipeline("two", &two());
+    assert_eq!(b.run("two", &[]).success().ran(), vec!["a".to_string()]);
+    // A second gc finds nothing more; a read-only remote refuses one (exit 6).
+    let again = gc(&["--min-age", "0s"]).success();
+    assert!(
+        again
+            .stdout
+            .contains("removed 0 broken records, 0 unreferenced blobs"),
+        "{}",
+        again.stdout
+    );
+    let ro = member(r, "read_only = true\n");
+    assert_eq!(ro.pipe(&["cache", "gc", "--remote"]).code, 6);
+    assert_eq!(
+        ro.pipe(&["cache", "gc", "--remote", "--min-age", "soon"])
+            .code,
+        2
+    );
+}

@@ -1,19 +1,18 @@
 //! Results that do not depend on whose machine computed them, and the check that catches a
-//! cache holding bytes its keys do not produce: `PIPE_ISA=baseline` (libtorch's CPU dispatch
-//! pinned to the x86-64 baseline) against a narrower machine, and
-//! `pipe cache verify --recompute`.
+//! cache holding bytes its keys do not produce: the default pin of libtorch's CPU dispatch
+//! against a narrower machine, and `pipe cache verify --recompute`.
 
 use pipe::engine::Digest;
 
 use crate::support::{TestProject, files_under, fingerprint_of, pendulum_quick, sh, writable};
 
 #[test]
-fn the_baseline_pin_writes_the_same_bytes_on_a_narrower_machine() {
+fn the_default_pin_writes_the_same_bytes_on_a_narrower_machine() {
     let text = pendulum_quick();
-    // A narrower machine stands in for a second one: MKL limited to SSE4.2, as on a CPU
-    // without AVX (ATen and oneDNN are under the pin already).
+    // A narrower machine stands in for a second one: oneDNN capped at SSE4.1 and MKL limited
+    // to SSE4.2, as on a CPU without AVX (ATen runs its scalar kernels under both pins).
     let settings: [&[(&str, &str)]; 3] = [
-        &[("PIPE_ISA", "baseline")],
+        &[],
         &[
             ("PIPE_ISA", "baseline"),
             ("MKL_ENABLE_INSTRUCTIONS", "SSE4_2"),
@@ -41,10 +40,6 @@ fn the_baseline_pin_writes_the_same_bytes_on_a_narrower_machine() {
         .map(|p| files_under(&p.path().join("reports/pendulum-quick")))
         .collect();
     assert!(reports[0].len() >= 4);
-    assert_eq!(
-        reports[0], reports[1],
-        "the pinned bytes depend on the machine's MKL dispatch"
-    );
     let table = |r: &Vec<(String, Vec<u8>)>| {
         r.iter()
             .find(|f| f.0.ends_with("table1.csv"))
@@ -52,6 +47,31 @@ fn the_baseline_pin_writes_the_same_bytes_on_a_narrower_machine() {
             .1
             .clone()
     };
+    // The pin joins the keys, so the reports (which list fingerprints) differ; every result
+    // below the report, and the table, must have the same bytes.
+    let outputs = |p: &TestProject| {
+        let mut v: Vec<String> = p
+            .cache_entries("ac")
+            .iter()
+            .map(|f| {
+                serde_json::from_slice::<serde_json::Value>(&std::fs::read(f).unwrap()).unwrap()
+            })
+            .filter(|r| !r["key"]["kind"].as_str().unwrap().ends_with("report"))
+            .map(|r| format!("{} {}", r["key"]["kind"], r["outputs"]))
+            .collect();
+        v.sort();
+        v
+    };
+    let (pinned, narrower) = (outputs(&projects[0]), outputs(&projects[1]));
+    assert!(pinned.len() >= 30, "{pinned:?}");
+    assert!(
+        pinned == narrower,
+        "the pinned bytes depend on the machine's MKL and oneDNN dispatch"
+    );
+    assert!(
+        table(&reports[0]) == table(&reports[1]),
+        "the pinned table1.csv depends on the machine"
+    );
     assert_ne!(
         table(&reports[0]),
         table(&reports[2]),
@@ -65,16 +85,27 @@ fn the_baseline_pin_writes_the_same_bytes_on_a_narrower_machine() {
             "loss_baseline[seed=1]",
         ])
         .success();
-    assert!(show.stdout.contains("isa=baseline"), "{}", show.stdout);
+    assert!(show.stdout.contains("isa=portable"), "{}", show.stdout);
     assert!(show.stdout.contains("libtorch=2."), "{}", show.stdout);
-    let native = projects[2]
-        .pipe(&[
+    assert!(show.stdout.contains("cpu="), "{}", show.stdout);
+    // The pin is part of the key: the native result is found under the native pin only.
+    let show_native = |isa: &str| {
+        let mut c = projects[2].command(&[
             "show",
             "pipelines/pendulum-quick.yaml",
             "loss_baseline[seed=1]",
-        ])
-        .success();
+        ]);
+        c.env("PIPE_ISA", isa);
+        crate::support::finish(c.output().unwrap())
+    };
+    let native = show_native("native").success();
     assert!(native.stdout.contains("isa=native"), "{}", native.stdout);
+    let other = show_native("portable");
+    assert!(
+        other.stdout.contains("its `numerics` changed"),
+        "{}",
+        other.stdout
+    );
 }
 
 #[test]

@@ -61,7 +61,23 @@ fn a_worker_gives_the_bytes_of_an_in_process_run() {
         planned.get("demo.fit").unwrap().runs_in,
         pipe::engine::RunsIn::Worker
     );
-    let by_worker = run_demo(a.path(), &planned, worker(), 2);
+    // Workers start pinned (`PIPE_ISA`, default `portable`); this process is not, and its
+    // environment cannot change once libtorch is loaded: the worker runs unpinned here too.
+    let unpinned = a.path().join("unpinned-worker");
+    std::fs::write(
+        &unpinned,
+        format!(
+            "#!/bin/sh\nunset ATEN_CPU_CAPABILITY MKL_CBWR ONEDNN_MAX_CPU_ISA\nexec '{}' \"$@\"\n",
+            worker().display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(
+        &unpinned,
+        std::os::unix::fs::PermissionsExt::from_mode(0o755),
+    )
+    .unwrap();
+    let by_worker = run_demo(a.path(), &planned, unpinned, 2);
     assert!(by_worker.ok, "{by_worker:?}");
     assert!(by_worker.instances.iter().all(|i| i.status == Status::Ran));
     // The worker's own registry runs the same kinds in this process, one at a time:

@@ -5,7 +5,7 @@ use std::fs::{self, File};
 use std::io::{ErrorKind, Read as _, Write};
 use std::path::{Path, PathBuf};
 
-use crate::engine::remote::{Remote, RemoteError};
+use crate::engine::remote::{Listed, Remote, RemoteError};
 use crate::engine::store::local::unique;
 
 /// A folder holding `cas/`, `ac/` and `tmp/`.
@@ -125,5 +125,45 @@ impl Remote for DirRemote {
             return Err(self.object_error("write", name, &e));
         }
         Ok(())
+    }
+
+    fn list(&self, folder: &str) -> Result<Vec<Listed>, RemoteError> {
+        self.reachable()?;
+        let entries = match fs::read_dir(self.root.join(folder)) {
+            Ok(rd) => rd,
+            Err(e) if e.kind() == ErrorKind::NotFound => return Ok(Vec::new()),
+            Err(e) => return Err(self.object_error("list", folder, &e)),
+        };
+        let mut out = Vec::new();
+        for e in entries {
+            let e = e.map_err(|e| self.object_error("list", folder, &e))?;
+            let Ok(meta) = e.metadata() else { continue };
+            if !meta.is_file() {
+                continue;
+            }
+            out.push(Listed {
+                name: format!("{folder}{}", e.file_name().to_string_lossy()),
+                size: meta.len(),
+                modified: meta
+                    .modified()
+                    .ok()
+                    .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+                    .map(|d| d.as_secs()),
+            });
+        }
+        Ok(out)
+    }
+
+    fn delete(&self, name: &str) -> Result<(), RemoteError> {
+        if !self.writable {
+            return Err(RemoteError::ReadOnly {
+                remote: self.describe(),
+            });
+        }
+        match fs::remove_file(self.root.join(name)) {
+            Ok(()) => Ok(()),
+            Err(e) if e.kind() == ErrorKind::NotFound => Ok(()),
+            Err(e) => Err(self.object_error("delete", name, &e)),
+        }
     }
 }

@@ -9,7 +9,7 @@ use std::io::{Read as _, Write};
 use std::path::Path;
 use std::time::Duration;
 
-use crate::engine::remote::{Remote, RemoteError};
+use crate::engine::remote::{Listed, Remote, RemoteError, dates, xml};
 
 /// An HTTP cache at a base URL.
 pub struct HttpRemote {
@@ -28,6 +28,7 @@ impl HttpRemote {
             .http_status_as_error(false)
             .timeout_connect(Some(Duration::from_secs(5)))
             .timeout_recv_response(Some(Duration::from_secs(60)))
+            .allow_non_standard_methods(true) // WebDAV's PROPFIND, for `gc --remote`
             .build()
             .into();
         HttpRemote {
@@ -184,6 +185,80 @@ impl Remote for HttpRemote {
         match resp.status().as_u16() {
             200 | 201 | 204 => Ok(()),
             s => Err(self.status_error("write", name, s)),
+        }
+    }
+
+    /// WebDAV `PROPFIND` with `Depth: 1` on the folder (nginx's dav-ext module answers it;
+    /// a plain Bazel cache cannot be listed, so `gc` does not apply to one).
+    fn list(&self, folder: &str) -> Result<Vec<Listed>, RemoteError> {
+        let mut b = ureq::http::Request::builder()
+            .method("PROPFIND")
+            .uri(self.url(folder))
+            .header("Depth", "1");
+        if let Some(a) = &self.authorization {
+            b = b.header("Authorization", a);
+        }
+        let req = b.body(()).map_err(|e| RemoteError::Object {
+            remote: self.describe(),
+            action: "list",
+            name: folder.to_string(),
+            detail: e.to_string(),
+        })?;
+        let mut resp = self
+            .agent
+            .run(req)
+            .map_err(|e| self.transport_error("list", folder, &e))?;
+        match resp.status().as_u16() {
+            207 => {}
+            404 => return Ok(Vec::new()),
+            s => return Err(self.status_error("list", folder, s)),
+        }
+        let body = resp
+            .body_mut()
+            .with_config()
+            .limit(1 << 30)
+            .read_to_string()
+            .map_err(|e| self.transport_error("list", folder, &e))?;
+        let mut out = Vec::new();
+        for r in xml::elements(&body, "response") {
+            let Some(href) = xml::field(r, "href").map(xml::unescape) else {
+                continue;
+            };
+            let leaf = href
+                .trim_end_matches('/')
+                .rsplit('/')
+                .next()
+                .unwrap_or_default();
+            if href.ends_with('/') || leaf.is_empty() || r.contains("collection") {
+                continue;
+            }
+            out.push(Listed {
+                name: format!("{folder}{leaf}"),
+                size: xml::field(r, "getcontentlength")
+                    .and_then(|s| s.trim().parse().ok())
+                    .unwrap_or(0),
+                modified: xml::field(r, "getlastmodified").and_then(dates::http_date),
+            });
+        }
+        Ok(out)
+    }
+
+    fn delete(&self, name: &str) -> Result<(), RemoteError> {
+        if !self.writable {
+            return Err(RemoteError::ReadOnly {
+                remote: self.describe(),
+            });
+        }
+        let mut req = self.agent.delete(&self.url(name));
+        if let Some(a) = &self.authorization {
+            req = req.header("Authorization", a);
+        }
+        let resp = req
+            .call()
+            .map_err(|e| self.transport_error("delete", name, &e))?;
+        match resp.status().as_u16() {
+            200 | 204 | 404 => Ok(()),
+            s => Err(self.status_error("delete", name, s)),
         }
     }
 }

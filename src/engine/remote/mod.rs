@@ -17,11 +17,14 @@
 //! [`dir`] is a folder on a shared filesystem; [`http`] an HTTP cache (nginx WebDAV, Bazel's);
 //! [`s3`] a bucket on AWS or any S3-compatible server.
 
+mod dates;
 pub mod dir;
+mod gc;
 pub mod http;
 pub mod s3;
 pub mod sigv4;
 mod transfer;
+mod xml;
 
 use std::io::Write;
 use std::path::Path;
@@ -31,6 +34,7 @@ use crate::engine::events::{Event, Observer};
 use crate::engine::executor::Outcome;
 use crate::engine::fingerprint::Fingerprint;
 
+pub use gc::{RemoteGc, gc};
 pub use transfer::{Pulled, Pushed, pull, push, remote_record};
 
 /// A shared cache, as [`pull`] and [`push`] use it. Implementations write each object
@@ -46,6 +50,21 @@ pub trait Remote: Send + Sync {
     fn exists(&self, name: &str) -> Result<bool, RemoteError>;
     /// Writes object `name` from the file at `from`.
     fn put(&self, name: &str, from: &Path) -> Result<(), RemoteError>;
+    /// The objects whose names start with `folder` (`cas/`, `ac/`, `tmp/`; none if absent).
+    fn list(&self, folder: &str) -> Result<Vec<Listed>, RemoteError>;
+    /// Removes object `name` (absent already is fine).
+    fn delete(&self, name: &str) -> Result<(), RemoteError>;
+}
+
+/// One object of a [`Remote::list`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Listed {
+    /// Its full name (`cas/<hex>`).
+    pub name: String,
+    /// Its size in bytes.
+    pub size: u64,
+    /// When it was last written, in seconds since the Unix epoch, if the remote says.
+    pub modified: Option<u64>,
 }
 
 /// A remote that could not be used.

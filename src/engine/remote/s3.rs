@@ -16,7 +16,7 @@ use ureq::SendBody;
 use ureq::http::{Request, Response};
 
 use crate::engine::remote::sigv4::{self, Credentials, EMPTY_SHA256};
-use crate::engine::remote::{Remote, RemoteError};
+use crate::engine::remote::{Listed, Remote, RemoteError, dates, xml};
 
 /// Where a bucket is and how it is addressed.
 #[derive(Debug, Clone)]
@@ -97,12 +97,22 @@ impl S3Remote {
         query: &[(&str, String)],
         payload_sha256: &str,
     ) -> ureq::http::request::Builder {
-        let path = self.path(name);
+        self.request_at(method, &self.path(name), query, payload_sha256)
+    }
+
+    /// A signed request for `path` (`/bucket` or `/bucket/key`).
+    fn request_at(
+        &self,
+        method: &str,
+        path: &str,
+        query: &[(&str, String)],
+        payload_sha256: &str,
+    ) -> ureq::http::request::Builder {
         let q = sigv4::canonical_query(query);
         let url = format!(
             "{}{}{}{q}",
             self.at.endpoint.trim_end_matches('/'),
-            sigv4::uri_encode(&path, true),
+            sigv4::uri_encode(path, true),
             if q.is_empty() { "" } else { "?" }
         );
         let mut b = Request::builder()
@@ -116,7 +126,7 @@ impl S3Remote {
             let req = sigv4::Request {
                 method,
                 host: &self.host,
-                path: &path,
+                path,
                 query,
                 headers: &[],
                 payload_sha256,
@@ -174,7 +184,7 @@ impl S3Remote {
 
     /// The error for an unexpected answer, with S3's error code when it sent one.
     fn status_error(&self, action: &'static str, name: &str, a: &Answer) -> RemoteError {
-        let code = xml_field(&a.body, "Code");
+        let code = xml::field(&a.body, "Code");
         let what = code.map_or_else(
             || format!("HTTP {}", a.status),
             |c| format!("HTTP {} {c}", a.status),
@@ -290,7 +300,7 @@ impl S3Remote {
         if created.status != 200 {
             return Err(self.status_error("start the upload of", name, &created));
         }
-        let upload_id = xml_field(&created.body, "UploadId")
+        let upload_id = xml::field(&created.body, "UploadId")
             .ok_or_else(|| {
                 self.object_error("start the upload of", name, "no UploadId in the answer")
             })?
@@ -341,7 +351,7 @@ impl S3Remote {
                 .ok_or_else(|| self.object_error("write", name, "a part's answer has no ETag"))?;
             parts.push_str(&format!(
                 "<Part><PartNumber>{number}</PartNumber><ETag>{}</ETag></Part>",
-                xml_escape(&etag)
+                xml::escape(&etag)
             ));
             offset += n;
             number += 1;
@@ -361,21 +371,6 @@ impl S3Remote {
         }
         Ok(())
     }
-}
-
-/// The text of the first `<tag>…</tag>` in an XML answer.
-fn xml_field<'a>(xml: &'a str, tag: &str) -> Option<&'a str> {
-    let open = format!("<{tag}>");
-    let start = xml.find(&open)? + open.len();
-    let end = xml[start..].find(&format!("</{tag}>"))? + start;
-    Some(&xml[start..end])
-}
-
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('"', "&quot;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
 }
 
 struct HashWriter(Sha256);
@@ -423,7 +418,7 @@ impl Remote for S3Remote {
                 body,
                 etag: None,
             };
-            return match (status, xml_field(&a.body, "Code")) {
+            return match (status, xml::field(&a.body, "Code")) {
                 (404, None | Some("NoSuchKey")) => Ok(false),
                 _ => Err(self.status_error("read", name, &a)),
             };
@@ -465,6 +460,64 @@ impl Remote for S3Remote {
             _ => Err(self.status_error("write", name, &a)),
         }
     }
+
+    fn list(&self, folder: &str) -> Result<Vec<Listed>, RemoteError> {
+        let prefix = format!("{}{folder}", self.at.prefix);
+        let mut out = Vec::new();
+        let mut token: Option<String> = None;
+        loop {
+            let mut query = vec![("list-type", "2".to_string()), ("prefix", prefix.clone())];
+            if let Some(t) = &token {
+                query.push(("continuation-token", t.clone()));
+            }
+            let path = format!("/{}", self.at.bucket);
+            let req = self
+                .request_at("GET", &path, &query, EMPTY_SHA256)
+                .body(SendBody::none());
+            let a = self.answer("list", folder, req)?;
+            if a.status != 200 {
+                return Err(self.status_error("list", folder, &a));
+            }
+            for c in xml::elements(&a.body, "Contents") {
+                let Some(key) = xml::field(c, "Key").map(xml::unescape) else {
+                    continue;
+                };
+                let Some(name) = key.strip_prefix(&self.at.prefix) else {
+                    continue;
+                };
+                out.push(Listed {
+                    name: name.to_string(),
+                    size: xml::field(c, "Size")
+                        .and_then(|s| s.parse().ok())
+                        .unwrap_or(0),
+                    modified: xml::field(c, "LastModified").and_then(dates::iso8601),
+                });
+            }
+            token = (xml::field(&a.body, "IsTruncated") == Some("true"))
+                .then(|| xml::field(&a.body, "NextContinuationToken").map(xml::unescape))
+                .flatten();
+            if token.is_none() {
+                return Ok(out);
+            }
+        }
+    }
+
+    fn delete(&self, name: &str) -> Result<(), RemoteError> {
+        if !self.writable {
+            return Err(RemoteError::ReadOnly {
+                remote: self.describe(),
+            });
+        }
+        let req = self
+            .request("DELETE", name, &[], EMPTY_SHA256)
+            .header("content-length", 0)
+            .body(SendBody::none());
+        let a = self.answer("delete", name, req)?;
+        match a.status {
+            200 | 204 | 404 => Ok(()),
+            _ => Err(self.status_error("delete", name, &a)),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -474,8 +527,8 @@ mod tests {
     #[test]
     fn reads_fields_of_s3_answers() {
         let xml = "<?xml version=\"1.0\"?><Error><Code>SignatureDoesNotMatch</Code><Message>x</Message></Error>";
-        assert_eq!(xml_field(xml, "Code"), Some("SignatureDoesNotMatch"));
-        assert_eq!(xml_field(xml, "UploadId"), None);
-        assert_eq!(xml_escape("\"e&t\""), "&quot;e&amp;t&quot;");
+        assert_eq!(xml::field(xml, "Code"), Some("SignatureDoesNotMatch"));
+        assert_eq!(xml::field(xml, "UploadId"), None);
+        assert_eq!(xml::escape("\"e&t\""), "&quot;e&amp;t&quot;");
     }
 }

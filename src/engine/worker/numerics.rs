@@ -3,17 +3,31 @@
 //! (`MKL_CBWR`, its conditional numerical reproducibility) and oneDNN's primitives
 //! (`ONEDNN_MAX_CPU_ISA`) — and kernels of different widths sum in different orders, so a
 //! training on an AVX-512 machine writes other bytes than the same training on an AVX2 one.
-//! `PIPE_ISA=baseline` starts workers with all three pinned to the x86-64 baseline
-//! ([`BASELINE_PIN`]), which every such machine has: what a worker computes then does not
-//! depend on whose machine it ran on. `PIPE_ISA=native` (the default for now) leaves
-//! libtorch's own dispatch. Each result of a worker records what decided its bytes
-//! ([`observed`]: the libtorch version and the pin in effect), which `pipe show` prints.
+//! Workers start with these pinned ([`Isa`], chosen by `PIPE_ISA`):
+//!
+//! - `portable` (the default): ATen's scalar kernels, MKL's compatible code path and oneDNN
+//!   capped at AVX2 — the same kernels on every x86-64 machine with AVX2 (every server CPU
+//!   since 2015); it costs ≈ 1.14× in training here, against 2.9× for capping oneDNN lower;
+//! - `baseline`: the same with oneDNN capped at SSE4.1, for machines without AVX2;
+//! - `native`: libtorch's own dispatch (fastest; bytes depend on the machine).
+//!
+//! The pin joins the key of every kind that runs in a worker ([`key_value`]), so results of
+//! different pins never stand for each other in a shared cache. Each result of a worker
+//! records what decided its bytes ([`observed`]: the libtorch version, the pin in effect, the
+//! CPU), which `pipe show` prints.
 use std::collections::BTreeMap;
 use std::process::Command;
 use std::sync::OnceLock;
 
-/// Selects the pin: `native` (the default) or `baseline`.
+/// Selects the pin: `portable` (the default), `baseline` or `native`.
 pub const ISA_ENV: &str = "PIPE_ISA";
+
+/// The variables a worker is started with under `PIPE_ISA=portable`.
+pub const PORTABLE_PIN: [(&str, &str); 3] = [
+    ("ATEN_CPU_CAPABILITY", "default"),
+    ("MKL_CBWR", "COMPATIBLE"),
+    ("ONEDNN_MAX_CPU_ISA", "AVX2"),
+];
 
 /// The variables a worker is started with under `PIPE_ISA=baseline`.
 pub const BASELINE_PIN: [(&str, &str); 3] = [
@@ -25,29 +39,55 @@ pub const BASELINE_PIN: [(&str, &str); 3] = [
 /// Which kernels a worker may use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
-    /// The x86-64 baseline: the same bytes on every machine.
+    /// Pinned to what every x86-64 machine with AVX2 runs alike (the default).
+    Portable,
+    /// Pinned to the x86-64 baseline (SSE4.1).
     Baseline,
     /// Whatever libtorch picks for this machine.
     Native,
 }
 
+impl Isa {
+    /// Its `PIPE_ISA` spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Portable => "portable",
+            Isa::Baseline => "baseline",
+            Isa::Native => "native",
+        }
+    }
+
+    fn pin(self) -> &'static [(&'static str, &'static str)] {
+        match self {
+            Isa::Portable => &PORTABLE_PIN,
+            Isa::Baseline => &BASELINE_PIN,
+            Isa::Native => &[],
+        }
+    }
+}
+
 /// The pin `PIPE_ISA` asks for.
 pub fn requested() -> Result<Isa, String> {
     match std::env::var(ISA_ENV).as_deref() {
+        Err(_) | Ok("" | "portable") => Ok(Isa::Portable),
         Ok("baseline") => Ok(Isa::Baseline),
-        Err(_) | Ok("" | "native") => Ok(Isa::Native),
+        Ok("native") => Ok(Isa::Native),
         Ok(other) => Err(format!(
-            "{ISA_ENV}=`{other}`: use `baseline` (the same bytes on every x86-64 machine) or `native` (the default: libtorch's own dispatch)"
+            "{ISA_ENV}=`{other}`: use `portable` (the default: the same bytes on every x86-64 machine with AVX2), `baseline` (the same on every x86-64 machine) or `native` (libtorch's own dispatch)"
         )),
     }
 }
 
+/// What joins the key of a kind that runs in a worker: the pin's name (commands check
+/// `PIPE_ISA` before they compute keys; a bad value counts as the default here).
+pub(crate) fn key_value() -> &'static str {
+    requested().unwrap_or(Isa::Portable).name()
+}
+
 /// Sets the pin on a worker's command line (under `native`, the caller's environment stays).
 pub(crate) fn pin(cmd: &mut Command, isa: Isa) {
-    if isa == Isa::Baseline {
-        for (k, v) in BASELINE_PIN {
-            cmd.env(k, v);
-        }
+    for (k, v) in isa.pin() {
+        cmd.env(k, v);
     }
 }
 
@@ -65,22 +105,35 @@ pub(crate) fn facts() -> BTreeMap<String, String> {
 }
 
 /// The facts of a process started with the environment it has: `libtorch` (given), `isa`
-/// (`baseline` when every variable of the pin has its pinned value, else `native`) and the
-/// value of each variable of the pin.
+/// (the pin whose every variable has its pinned value, else `native`), the value of each
+/// variable of the pins, and the CPU (`cpu`: its model name, which a result computed under
+/// `native` depends on).
 pub fn observed(libtorch: &str) -> BTreeMap<String, String> {
     let mut facts = BTreeMap::from([("libtorch".to_string(), libtorch.to_string())]);
-    let mut pinned = true;
-    for (k, v) in BASELINE_PIN {
-        let got = std::env::var(k).unwrap_or_default();
-        pinned &= got == v;
+    let value = |k: &str| std::env::var(k).unwrap_or_default();
+    for (k, _) in BASELINE_PIN {
+        let got = value(k);
         facts.insert(
             k.to_ascii_lowercase(),
             if got.is_empty() { "unset".into() } else { got },
         );
     }
-    facts.insert(
-        "isa".into(),
-        if pinned { "baseline" } else { "native" }.into(),
-    );
+    let isa = [Isa::Portable, Isa::Baseline]
+        .into_iter()
+        .find(|isa| isa.pin().iter().all(|(k, v)| value(k) == *v))
+        .unwrap_or(Isa::Native);
+    facts.insert("isa".into(), isa.name().into());
+    if let Some(cpu) = cpu_model() {
+        facts.insert("cpu".into(), cpu);
+    }
     facts
+}
+
+/// The CPU's model name, from `/proc/cpuinfo`.
+fn cpu_model() -> Option<String> {
+    let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
+    info.lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split_once(':'))
+        .map(|(_, v)| v.trim().to_string())
 }

@@ -1,0 +1,170 @@
+//! `pipe cache gc --remote`: removes from a remote the blobs no record names — what killed
+//! pushes leave — and the records that cannot be served (garbage, another key's, or without
+//! their manifest), which pulls reject anyway.
+//!
+//! A push uploads a result's blobs before its record, so a blob without a record may be one
+//! a push in flight has just written: only blobs older than `min_age` are removed. A remote
+//! holding records of another cache format (another `pipe`) has blobs this one cannot account
+//! for: then no blob is removed.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::str::FromStr as _;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use crate::engine::fingerprint::Digest;
+use crate::engine::remote::{Listed, Remote, RemoteError};
+use crate::engine::store::{Manifest, RECORD_SCHEMA, Record};
+
+/// The largest record or manifest gc reads.
+const MAX_METADATA_BYTES: u64 = 64 << 20;
+
+/// What a remote gc found and did.
+#[derive(Debug, Default)]
+pub struct RemoteGc {
+    /// Records that can be served.
+    pub records: usize,
+    /// Records removed (or, in a dry run, to remove), each with why.
+    pub broken: Vec<(String, String)>,
+    /// Records of another cache format, kept (their blobs too: no blob was removed).
+    pub other_format: usize,
+    /// Blobs some record names.
+    pub referenced: usize,
+    /// Unreferenced blobs removed (or to remove), and their bytes.
+    pub removed: usize,
+    /// Their bytes.
+    pub removed_bytes: u64,
+    /// Unreferenced blobs kept because they are younger than `min_age` (or of unknown age).
+    pub recent: usize,
+    /// Leftover temporary uploads removed (a `dir` remote's `tmp/`).
+    pub temporary: usize,
+}
+
+/// Collects garbage on `remote`: `min_age_s` protects pushes in flight; `dry_run` removes
+/// nothing.
+pub fn gc(remote: &dyn Remote, min_age_s: u64, dry_run: bool) -> Result<RemoteGc, RemoteError> {
+    if !remote.writable() && !dry_run {
+        return Err(RemoteError::ReadOnly {
+            remote: remote.describe(),
+        });
+    }
+    let now = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let old = |modified: Option<u64>| modified.is_some_and(|m| now.saturating_sub(m) >= min_age_s);
+    let mut report = RemoteGc::default();
+    let mut referenced: BTreeSet<Digest> = BTreeSet::new();
+    // Blobs are listed before records: a record listed later may name blobs uploaded after
+    // this listing, so only records older than `min_age` are judged by it.
+    let blobs: BTreeMap<Digest, Listed> = remote
+        .list("cas/")?
+        .into_iter()
+        .filter_map(|l| {
+            let d = Digest::from_str(l.name.strip_prefix("cas/")?).ok()?;
+            Some((d, l))
+        })
+        .collect();
+    for listed in remote.list("ac/")? {
+        let Some(hex) = listed.name.strip_prefix("ac/") else {
+            continue;
+        };
+        let Ok(fp) = Digest::from_str(hex) else {
+            continue; // not a name pipe writes: not pipe's to remove
+        };
+        let mut refs = record_refs(remote, &fp)?;
+        if let Refs::Served(digests) = &refs
+            && old(listed.modified)
+            && let Some(gone) = digests.iter().find(|d| !blobs.contains_key(d))
+        {
+            refs = Refs::Broken(format!("its blob cas/{} is missing", gone.to_hex()));
+        }
+        match refs {
+            Refs::Served(digests) => {
+                report.records += 1;
+                referenced.extend(digests);
+            }
+            Refs::OtherFormat => report.other_format += 1,
+            Refs::Broken(why) => {
+                // A record is written whole, after its blobs: a broken one stays broken.
+                if !dry_run {
+                    remote.delete(&listed.name)?;
+                }
+                report.broken.push((listed.name, why));
+            }
+        }
+    }
+    report.referenced = referenced.len();
+    if report.other_format == 0 {
+        for (d, listed) in blobs {
+            if referenced.contains(&d) {
+                continue;
+            }
+            if !old(listed.modified) {
+                report.recent += 1;
+                continue;
+            }
+            if !dry_run {
+                remote.delete(&listed.name)?;
+            }
+            report.removed += 1;
+            report.removed_bytes += listed.size;
+        }
+    }
+    for listed in remote.list("tmp/")? {
+        if old(listed.modified) {
+            if !dry_run {
+                remote.delete(&listed.name)?;
+            }
+            report.temporary += 1;
+        }
+    }
+    Ok(report)
+}
+
+enum Refs {
+    Served(Vec<Digest>),
+    OtherFormat,
+    Broken(String),
+}
+
+/// The blobs record `fp` names, read from the remote (its manifest's files, the manifest,
+/// the log).
+fn record_refs(remote: &dyn Remote, fp: &Digest) -> Result<Refs, RemoteError> {
+    let mut bytes = Vec::new();
+    if !remote.get(
+        &format!("ac/{}", fp.to_hex()),
+        &mut bytes,
+        MAX_METADATA_BYTES,
+    )? {
+        return Ok(Refs::Broken("it vanished while gc read it".into()));
+    }
+    let value: serde_json::Value = match serde_json::from_slice(&bytes) {
+        Ok(v) => v,
+        Err(e) => return Ok(Refs::Broken(format!("not JSON: {e}"))),
+    };
+    if value.get("schema").and_then(serde_json::Value::as_u64) != Some(u64::from(RECORD_SCHEMA)) {
+        return Ok(Refs::OtherFormat);
+    }
+    let record: Record = match serde_json::from_value(value) {
+        Ok(r) => r,
+        Err(e) => return Ok(Refs::Broken(format!("does not parse: {e}"))),
+    };
+    if record.fingerprint != *fp || record.key.fingerprint() != *fp {
+        return Ok(Refs::Broken("it does not belong to its key".into()));
+    }
+    let mut manifest_bytes = Vec::new();
+    let name = format!("cas/{}", record.outputs.to_hex());
+    if !remote.get(&name, &mut manifest_bytes, MAX_METADATA_BYTES)? {
+        return Ok(Refs::Broken(format!("its manifest {name} is missing")));
+    }
+    if Digest::of(&manifest_bytes) != record.outputs {
+        return Ok(Refs::Broken(format!(
+            "its manifest {name} does not match its digest"
+        )));
+    }
+    let Ok(manifest) = serde_json::from_slice::<Manifest>(&manifest_bytes) else {
+        return Ok(Refs::Broken(format!("its manifest {name} does not parse")));
+    };
+    let mut digests: Vec<Digest> = manifest.files.values().map(|f| f.digest).collect();
+    digests.extend([record.outputs, record.log]);
+    Ok(Refs::Served(digests))
+}
