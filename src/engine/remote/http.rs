@@ -63,32 +63,7 @@ impl HttpRemote {
     }
 
     fn transport_error(&self, action: &'static str, name: &str, e: &ureq::Error) -> RemoteError {
-        let unreachable = match e {
-            ureq::Error::Io(io) => matches!(
-                io.kind(),
-                std::io::ErrorKind::ConnectionRefused
-                    | std::io::ErrorKind::ConnectionReset
-                    | std::io::ErrorKind::TimedOut
-                    | std::io::ErrorKind::NotConnected
-            ),
-            ureq::Error::HostNotFound | ureq::Error::Timeout(_) | ureq::Error::ConnectionFailed => {
-                true
-            }
-            _ => false,
-        };
-        if unreachable {
-            RemoteError::Unreachable {
-                remote: self.describe(),
-                detail: e.to_string(),
-            }
-        } else {
-            RemoteError::Object {
-                remote: self.describe(),
-                action,
-                name: name.to_string(),
-                detail: e.to_string(),
-            }
-        }
+        super::transport_error(self.describe(), action, name, e)
     }
 }
 

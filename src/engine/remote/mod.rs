@@ -109,6 +109,40 @@ pub enum RemoteError {
     Local(#[from] crate::engine::store::StoreError),
 }
 
+/// The error for a request to an HTTP server (`http`, `s3`) that got no answer: the server
+/// cannot be reached, or the one object failed.
+fn transport_error(
+    remote: String,
+    action: &'static str,
+    name: &str,
+    e: &ureq::Error,
+) -> RemoteError {
+    let unreachable = match e {
+        ureq::Error::Io(io) => matches!(
+            io.kind(),
+            std::io::ErrorKind::ConnectionRefused
+                | std::io::ErrorKind::ConnectionReset
+                | std::io::ErrorKind::TimedOut
+                | std::io::ErrorKind::NotConnected
+        ),
+        ureq::Error::HostNotFound | ureq::Error::Timeout(_) | ureq::Error::ConnectionFailed => true,
+        _ => false,
+    };
+    if unreachable {
+        RemoteError::Unreachable {
+            remote,
+            detail: e.to_string(),
+        }
+    } else {
+        RemoteError::Object {
+            remote,
+            action,
+            name: name.to_string(),
+            detail: e.to_string(),
+        }
+    }
+}
+
 /// How a run uses a remote: read-through always, write-through when `push`.
 pub struct RemoteSettings {
     /// The remote.

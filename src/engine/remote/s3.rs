@@ -213,27 +213,7 @@ impl S3Remote {
     }
 
     fn transport_error(&self, action: &'static str, name: &str, e: &ureq::Error) -> RemoteError {
-        let unreachable = match e {
-            ureq::Error::Io(io) => matches!(
-                io.kind(),
-                std::io::ErrorKind::ConnectionRefused
-                    | std::io::ErrorKind::ConnectionReset
-                    | std::io::ErrorKind::TimedOut
-                    | std::io::ErrorKind::NotConnected
-            ),
-            ureq::Error::HostNotFound | ureq::Error::Timeout(_) | ureq::Error::ConnectionFailed => {
-                true
-            }
-            _ => false,
-        };
-        if unreachable {
-            RemoteError::Unreachable {
-                remote: self.describe(),
-                detail: e.to_string(),
-            }
-        } else {
-            self.object_error(action, name, &e.to_string())
-        }
+        super::transport_error(self.describe(), action, name, e)
     }
 
     fn open(&self, from: &Path) -> Result<(File, u64), RemoteError> {
