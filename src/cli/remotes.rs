@@ -1,5 +1,6 @@
 //! The project's shared caches, from `pipe.toml` (the nearest one in the pipeline's folder or
-//! above it, or `$PIPE_CONFIG`):
+//! above it, or `$PIPE_CONFIG`), with the user's own `~/.config/pipe/pipe.toml` on top (its
+//! `cache` keys win; its remotes add to the project's):
 //!
 //! ```toml
 //! [cache]
@@ -56,8 +57,7 @@ struct Config {
 #[serde(deny_unknown_fields)]
 struct CacheSection {
     remote: Option<String>,
-    #[serde(default)]
-    push: bool,
+    push: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -93,8 +93,60 @@ fn find(start: &Path) -> Option<PathBuf> {
         .find(|f| f.is_file())
 }
 
+/// The user's own file, which adds remotes and overrides the project's choices:
+/// `$PIPE_USER_CONFIG`, else `$XDG_CONFIG_HOME/pipe/pipe.toml`, else `~/.config/pipe/pipe.toml`.
+fn user_file() -> Option<PathBuf> {
+    let file = std::env::var_os("PIPE_USER_CONFIG")
+        .map(PathBuf::from)
+        .or_else(|| {
+            std::env::var_os("XDG_CONFIG_HOME").map(|d| Path::new(&d).join("pipe").join(FILE))
+        })
+        .or_else(|| {
+            std::env::var_os("HOME").map(|h| Path::new(&h).join(".config/pipe").join(FILE))
+        })?;
+    file.is_file().then_some(file)
+}
+
+fn read(file: &Path) -> Result<Config, CliError> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| CliError::Usage(format!("failed to read `{}`: {e}", file.display())))?;
+    toml::from_str(&text)
+        .map_err(|e| CliError::Usage(format!("`{}` is not valid: {e}", file.display())))
+}
+
+/// The project's file and the user's, merged: the user's `cache` keys win, and its remotes
+/// add to (or replace, by name) the project's. Each remote keeps the file it came from.
+struct Merged {
+    files: Vec<PathBuf>,
+    remote: Option<String>,
+    push: bool,
+    remotes: BTreeMap<String, (RemoteDef, PathBuf)>,
+}
+
+fn merged(start: &Path) -> Result<Option<Merged>, CliError> {
+    let files: Vec<PathBuf> = find(start).into_iter().chain(user_file()).collect();
+    if files.is_empty() {
+        return Ok(None);
+    }
+    let mut m = Merged {
+        files: files.clone(),
+        remote: None,
+        push: false,
+        remotes: BTreeMap::new(),
+    };
+    for file in files {
+        let c = read(&file)?;
+        m.remote = c.cache.remote.or(m.remote);
+        m.push = c.cache.push.unwrap_or(m.push);
+        for (name, def) in c.remotes {
+            m.remotes.insert(name, (def, file.clone()));
+        }
+    }
+    Ok(Some(m))
+}
+
 /// The remote for a command started at `start` (the pipeline's folder): `name` (from
-/// `--remote`), else `$PIPE_REMOTE`, else the file's `cache.remote`; `None` when there is
+/// `--remote`), else `$PIPE_REMOTE`, else `cache.remote` of the files; `None` when there is
 /// none.
 pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>, CliError> {
     let env = std::env::var("PIPE_REMOTE").ok();
@@ -102,27 +154,28 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
     if wanted.as_deref() == Some("none") {
         return Ok(None);
     }
-    let Some(file) = find(start) else {
+    let Some(config) = merged(start)? else {
         return match wanted {
             Some(n) => Err(CliError::Usage(format!(
-                "remote `{n}` is asked for, but there is no {FILE} in `{}` or above it (nor $PIPE_CONFIG)",
+                "remote `{n}` is asked for, but there is no {FILE} in `{}` or above it (nor $PIPE_CONFIG, nor the user's ~/.config/pipe/{FILE})",
                 start.display()
             ))),
             None => Ok(None),
         };
     };
-    let text = std::fs::read_to_string(&file)
-        .map_err(|e| CliError::Usage(format!("failed to read `{}`: {e}", file.display())))?;
-    let config: Config = toml::from_str(&text)
-        .map_err(|e| CliError::Usage(format!("`{}` is not valid: {e}", file.display())))?;
-    let Some(name) = wanted.or(config.cache.remote.clone()) else {
+    let Some(name) = wanted.or(config.remote.clone()) else {
         return Ok(None);
     };
-    let def = config.remotes.get(&name).ok_or_else(|| {
+    let (def, file) = config.remotes.get(&name).ok_or_else(|| {
         let known: Vec<&str> = config.remotes.keys().map(String::as_str).collect();
+        let files: Vec<String> = config
+            .files
+            .iter()
+            .map(|f| format!("`{}`", f.display()))
+            .collect();
         CliError::Usage(format!(
-            "`{}` defines no remote `{name}` (it defines: {})",
-            file.display(),
+            "{} define no remote `{name}` (defined: {})",
+            files.join(" and "),
             if known.is_empty() {
                 "none".to_string()
             } else {
@@ -167,7 +220,7 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
     };
     Ok(Some(Chosen {
         remote,
-        push: config.cache.push,
+        push: config.push,
     }))
 }
 

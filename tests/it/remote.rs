@@ -3,7 +3,7 @@
 //! team scenario, poisoned remotes, unusable remotes and credentials, and killed pushes.
 
 use std::path::{Path, PathBuf};
-use std::process::Stdio;
+use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use serde_json::Value;
@@ -395,6 +395,84 @@ fn consistent(remote: &Path) -> Result<usize, String> {
 }
 
 #[test]
+fn concurrent_pushes_and_pulls_on_a_dir_never_see_a_record_without_its_blobs() {
+    concurrent(&dir_remote());
+}
+
+#[test]
+fn concurrent_pushes_and_pulls_on_nginx_never_see_a_record_without_its_blobs() {
+    if let Some(r) = http_remote() {
+        concurrent(&r);
+    }
+}
+
+#[test]
+fn concurrent_pushes_and_pulls_on_s3_never_see_a_record_without_its_blobs() {
+    if let Some(r) = s3_remote() {
+        concurrent(&r);
+    }
+}
+
+/// Two clients push the same eight results at once while a third pulls again and again:
+/// every pull takes whole results or none, never a rejected one, and the remote ends whole.
+fn concurrent(r: &TestRemote) {
+    let big = sh("head -c 1500000 /dev/urandom > {out}/x");
+    let file = format!(
+        "version: 1\nstages:\n  a:\n    kind: command\n    matrix: {{ vars.i: [1, 2, 3, 4, 5, 6, 7, 8] }}\n    params: {{ argv: {big}, outputs: [x] }}\n"
+    );
+    let a = member(r, "");
+    a.pipeline("wide", &file);
+    a.run("wide", &[]).success();
+    // B holds the same results (copied cache), as if it had computed them too.
+    let b = member(r, "");
+    b.pipeline("wide", &file);
+    let copy = Command::new("cp")
+        .arg("-a")
+        .arg(a.path().join("cache"))
+        .arg(b.path())
+        .status()
+        .unwrap();
+    assert!(copy.success());
+    b.run("wide", &[]).success();
+    let c = member(r, "");
+    c.pipeline("wide", &file);
+    let pushers: Vec<_> = [&a, &b]
+        .iter()
+        .map(|p| {
+            p.command(&["cache", "push", "pipelines/wide.yaml"])
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let mut pulls = 0;
+    loop {
+        let pull = c.pipe(&["cache", "pull", "pipelines/wide.yaml"]);
+        assert!(
+            !pull.stderr.contains("rejected"),
+            "a pull saw a partial result: {}",
+            pull.stderr
+        );
+        pulls += 1;
+        if pull.code == 0 && c.cache_entries("ac").len() == 8 || pulls > 200 {
+            break;
+        }
+    }
+    for child in pushers {
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    assert_eq!(consistent(&r.root).unwrap(), 8);
+    assert_eq!(c.cache_entries("ac").len(), 8, "after {pulls} pulls");
+    assert_eq!(c.pipe(&["cache", "verify"]).code, 0);
+}
+
+#[test]
 fn killed_pushes_to_a_dir_never_leave_a_record_without_its_blobs() {
     killed_pushes(&dir_remote());
 }
@@ -702,5 +780,39 @@ fn remote_gc(r: &TestRemote) {
         ro.pipe(&["cache", "gc", "--remote", "--min-age", "soon"])
             .code,
         2
+    );
+}
+
+#[test]
+fn a_users_own_file_adds_a_remote_and_overrides_the_projects_choice() {
+    let team = dir_remote();
+    let mine = dir_remote();
+    let user = tempfile::tempdir().unwrap();
+    let file = user.path().join("pipe.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "[cache]\nremote = \"mine\"\npush = true\n\n[remotes.mine]\n{}",
+            mine.toml
+        ),
+    )
+    .unwrap();
+    let p =
+        member(&team, "").with_env(&[("PIPE_USER_CONFIG".to_string(), file.display().to_string())]);
+    p.pipeline("two", &two());
+    // The user's file picks its own remote and pushes by default.
+    p.run("two", &[]).success();
+    assert_eq!(consistent(&mine.root).unwrap(), 2);
+    assert_eq!(consistent(&team.root).unwrap(), 0);
+    // The project's remotes are still there by name; PIPE_REMOTE wins over both files.
+    let push = p.pipe(&["cache", "push", "pipelines/two.yaml", "--remote", "team"]);
+    assert_eq!(push.code, 0, "{}", push.stderr);
+    assert_eq!(consistent(&team.root).unwrap(), 2);
+    let unknown = p.pipe(&["cache", "status", "pipelines/two.yaml", "--remote", "nope"]);
+    assert_eq!(unknown.code, 2);
+    assert!(
+        unknown.stderr.contains("defined: mine, team"),
+        "{}",
+        unknown.stderr
     );
 }

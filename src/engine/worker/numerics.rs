@@ -106,8 +106,8 @@ pub(crate) fn facts() -> BTreeMap<String, String> {
 
 /// The facts of a process started with the environment it has: `libtorch` (given), `isa`
 /// (the pin whose every variable has its pinned value, else `native`), the value of each
-/// variable of the pins, and the CPU (`cpu`: its model name, which a result computed under
-/// `native` depends on).
+/// variable of the pins, the CPU (`cpu`: its model name, which a result computed under
+/// `native` depends on) and the platform (`x86_64-linux`).
 pub fn observed(libtorch: &str) -> BTreeMap<String, String> {
     let mut facts = BTreeMap::from([("libtorch".to_string(), libtorch.to_string())]);
     let value = |k: &str| std::env::var(k).unwrap_or_default();
@@ -126,6 +126,10 @@ pub fn observed(libtorch: &str) -> BTreeMap<String, String> {
     if let Some(cpu) = cpu_model() {
         facts.insert("cpu".into(), cpu);
     }
+    facts.insert(
+        "platform".into(),
+        format!("{}-{}", std::env::consts::ARCH, std::env::consts::OS),
+    );
     facts
 }
 

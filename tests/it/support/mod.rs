@@ -92,6 +92,7 @@ impl TestProject {
             .env_remove("AWS_PROFILE")
             .env("AWS_SHARED_CREDENTIALS_FILE", "/nonexistent")
             .env("AWS_CONFIG_FILE", "/nonexistent")
+            .env("PIPE_USER_CONFIG", "/nonexistent")
             .envs(self.env.iter().map(|(k, v)| (k, v)));
         c
     }
