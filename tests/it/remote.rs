@@ -249,7 +249,9 @@ fn poisoned(fresh: fn() -> TestRemote) {
                 .join("cas")
                 .join(manifest["files"]["x"]["digest"].as_str().unwrap());
             writable(&blob);
-            std::fs::write(&blob, "evil!!\n").unwrap();
+            // Of another size, so that an honest push replaces it (one of the same size is
+            // caught by every pull, but a push takes it as there).
+            std::fs::write(&blob, "evil, and longer\n").unwrap();
         }),
         ("a blob deleted", |remote, _, rec| {
             std::fs::remove_file(remote.join("cas").join(rec["log"].as_str().unwrap())).unwrap();
@@ -302,6 +304,18 @@ fn poisoned(fresh: fn() -> TestRemote) {
         assert!(
             c.cache_entries("ac").is_empty(),
             "{what}: a record entered the cache"
+        );
+        // An honest member's push repairs the remote (a blob of the wrong size or missing is
+        // uploaded again, the record rewritten): a fresh member then computes nothing.
+        a.pipe(&["cache", "push", "pipelines/two.yaml"]).success();
+        let d = member(&r, "");
+        d.pipeline("two", &two());
+        let healed = d.run("two", &[]).success();
+        assert!(healed.ran().is_empty(), "{what}: {:?}", healed.ran());
+        assert!(
+            !healed.stderr.contains("rejected"),
+            "{what}: {}",
+            healed.stderr
         );
     }
 }

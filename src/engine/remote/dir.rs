@@ -96,9 +96,12 @@ impl Remote for DirRemote {
         Ok(true)
     }
 
-    fn exists(&self, name: &str) -> Result<bool, RemoteError> {
+    fn size(&self, name: &str) -> Result<Option<u64>, RemoteError> {
         self.reachable()?;
-        Ok(fs::symlink_metadata(self.root.join(name)).is_ok_and(|m| m.is_file()))
+        Ok(fs::symlink_metadata(self.root.join(name))
+            .ok()
+            .filter(std::fs::Metadata::is_file)
+            .map(|m| m.len()))
     }
 
     fn put(&self, name: &str, from: &Path) -> Result<(), RemoteError> {

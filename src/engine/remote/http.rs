@@ -123,7 +123,7 @@ impl Remote for HttpRemote {
         Ok(true)
     }
 
-    fn exists(&self, name: &str) -> Result<bool, RemoteError> {
+    fn size(&self, name: &str) -> Result<Option<u64>, RemoteError> {
         let mut req = self.agent.head(&self.url(name));
         if let Some(a) = &self.authorization {
             req = req.header("Authorization", a);
@@ -132,8 +132,8 @@ impl Remote for HttpRemote {
             .call()
             .map_err(|e| self.transport_error("look up", name, &e))?;
         match resp.status().as_u16() {
-            200 => Ok(true),
-            404 => Ok(false),
+            200 => Ok(Some(super::content_length(resp.headers()))),
+            404 => Ok(None),
             s => Err(self.status_error("look up", name, s)),
         }
     }

@@ -1,9 +1,9 @@
 //! Shared caches: a team pulls each other's results instead of recomputing them.
 //!
 //! A remote holds the local cache's two kinds of object under the same names — `cas/<hex>`
-//! blobs and `ac/<hex>` records — and is reached through [`Remote`]: get, exists, put. Only
-//! this module forms the names, from typed digests, so nothing read from or written to a
-//! remote can name another path. What a remote serves is never trusted:
+//! blobs and `ac/<hex>` records — and is reached through [`Remote`]: get, size, put, list,
+//! delete. Only this module forms the names, from typed digests, so nothing read from or
+//! written to a remote can name another path. What a remote serves is never trusted:
 //!
 //! - a record is taken only if it parses, has the current schema, and belongs to its key
 //!   (its fingerprint and the hash of its key components are the one asked for);
@@ -46,8 +46,8 @@ pub trait Remote: Send + Sync {
     fn writable(&self) -> bool;
     /// Streams object `name` into `sink`, at most `limit` bytes; `Ok(false)` if absent.
     fn get(&self, name: &str, sink: &mut dyn Write, limit: u64) -> Result<bool, RemoteError>;
-    /// Whether object `name` exists.
-    fn exists(&self, name: &str) -> Result<bool, RemoteError>;
+    /// The size of object `name`, `None` if it is absent.
+    fn size(&self, name: &str) -> Result<Option<u64>, RemoteError>;
     /// Writes object `name` from the file at `from`.
     fn put(&self, name: &str, from: &Path) -> Result<(), RemoteError>;
     /// The objects whose names start with `folder` (`cas/`, `ac/`, `tmp/`; none if absent).
@@ -141,6 +141,15 @@ fn transport_error(
             detail: e.to_string(),
         }
     }
+}
+
+/// A response's `Content-Length` (0 without one).
+fn content_length(headers: &ureq::http::HeaderMap) -> u64 {
+    headers
+        .get("content-length")
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
 }
 
 /// How a run uses a remote: read-through always, write-through when `push`.

@@ -50,6 +50,7 @@ struct Answer {
     status: u16,
     body: String,
     etag: Option<String>,
+    length: u64,
 }
 
 impl S3Remote {
@@ -164,13 +165,19 @@ impl S3Remote {
             .and_then(|v| v.to_str().ok())
             .map(str::to_string);
         let status = resp.status().as_u16();
+        let length = super::content_length(resp.headers());
         let body = resp
             .body_mut()
             .with_config()
             .limit(1 << 20)
             .read_to_string()
             .unwrap_or_default();
-        Ok(Answer { status, body, etag })
+        Ok(Answer {
+            status,
+            body,
+            etag,
+            length,
+        })
     }
 
     fn object_error(&self, action: &'static str, name: &str, detail: &str) -> RemoteError {
@@ -397,6 +404,7 @@ impl Remote for S3Remote {
                 status,
                 body,
                 etag: None,
+                length: 0,
             };
             return match (status, xml::field(&a.body, "Code")) {
                 (404, None | Some("NoSuchKey")) => Ok(false),
@@ -412,14 +420,14 @@ impl Remote for S3Remote {
         Ok(true)
     }
 
-    fn exists(&self, name: &str) -> Result<bool, RemoteError> {
+    fn size(&self, name: &str) -> Result<Option<u64>, RemoteError> {
         let req = self
             .request("HEAD", name, &[], EMPTY_SHA256)
             .body(SendBody::none());
         let a = self.answer("look up", name, req)?;
         match a.status {
-            200 => Ok(true),
-            404 => Ok(false),
+            200 => Ok(Some(a.length)),
+            404 => Ok(None),
             _ => Err(self.status_error("look up", name, &a)),
         }
     }

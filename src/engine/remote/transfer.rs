@@ -244,13 +244,18 @@ pub fn push(
         .chain([r.outputs, r.log]);
     for d in digests {
         let name = blob_name(&d);
-        if remote.exists(&name)? {
+        let path = store.blob_path(&d);
+        let len = fs::metadata(&path)
+            .map_err(crate::engine::store::io_err("read", &path))?
+            .len();
+        // A blob of its size is taken as there (blobs are content-addressed); one of another
+        // size (truncated, replaced) is uploaded again.
+        if remote.size(&name)? == Some(len) {
             continue;
         }
-        let path = store.blob_path(&d);
         remote.put(&name, &path)?;
         pushed.blobs += 1;
-        pushed.bytes += fs::metadata(&path).map_or(0, |m| m.len());
+        pushed.bytes += len;
     }
     remote.put(&record_name(fp), &store.record_path(fp))?;
     Ok(pushed)
