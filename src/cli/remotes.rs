@@ -18,7 +18,7 @@
 //!
 //! [remotes.bucket]
 //! kind = "s3"              # an S3 bucket (AWS credentials from the environment/profile)
-//! endpoint = "http://s3.lab:9000"
+//! endpoint = "https://s3.eu-west-1.amazonaws.com"   # or any S3-compatible server
 //! bucket = "pipe-cache"
 //! prefix = "team-a/"       # optional
 //! region = "us-east-1"     # optional (else AWS_REGION, the profile, us-east-1)
@@ -203,7 +203,7 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
                 .url
                 .as_deref()
                 .ok_or_else(|| CliError::Usage(at(": an `http` remote needs `url`")))?;
-            let host = plain_http_host(url, "url").map_err(|e| CliError::Usage(at(&e)))?;
+            let host = url_host(url, "url").map_err(|e| CliError::Usage(at(&e)))?;
             Box::new(HttpRemote::new(
                 &name,
                 url,
@@ -224,14 +224,13 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
     }))
 }
 
-/// The host of a plain `http://host[:port]/…` URL from the file's field `field`.
-fn plain_http_host(url: &str, field: &str) -> Result<String, String> {
-    let Some(rest) = url.strip_prefix("http://") else {
-        return Err(if url.starts_with("https://") {
-            ": this pipe speaks plain http only (put the cache behind a TLS-terminating proxy on the same host, or use a `dir` remote)".into()
-        } else {
-            format!(": `{field}` must start with http://")
-        });
+/// The host of an `http://` or `https://` URL from the file's field `field`.
+fn url_host(url: &str, field: &str) -> Result<String, String> {
+    let Some(rest) = url
+        .strip_prefix("http://")
+        .or_else(|| url.strip_prefix("https://"))
+    else {
+        return Err(format!(": `{field}` must start with http:// or https://"));
     };
     let host_port = rest.split('/').next().unwrap_or_default();
     if host_port.contains('@') {
@@ -253,10 +252,11 @@ fn s3_remote(name: &str, def: &RemoteDef) -> Result<S3Remote, String> {
             ": an `s3` remote takes `endpoint`, `bucket` and `prefix`, not `path` or `url`".into(),
         );
     }
-    let endpoint = def.endpoint.as_deref().ok_or(
-        ": an `s3` remote needs `endpoint` (this pipe speaks plain http: an S3-compatible server, or a TLS-terminating proxy in front of one)",
-    )?;
-    plain_http_host(endpoint, "endpoint")?;
+    let endpoint = def
+        .endpoint
+        .as_deref()
+        .ok_or(": an `s3` remote needs `endpoint` (AWS: `https://s3.<region>.amazonaws.com`)")?;
+    url_host(endpoint, "endpoint")?;
     if endpoint
         .trim_end_matches('/')
         .split("://")

@@ -63,6 +63,20 @@ fn http_remote() -> Option<TestRemote> {
     })
 }
 
+/// The `http` remote of [`http_remote`] over TLS (`PIPE_HTTPS_CACHE`, its CA in
+/// `PIPE_HTTPS_CA`), trusting that CA through `PIPE_CA_BUNDLE`.
+fn https_remote() -> Option<TestRemote> {
+    let mut r = http_remote()?;
+    let url =
+        std::env::var("PIPE_HTTPS_CACHE").expect("scripts/nginx/up.sh exports PIPE_HTTPS_CACHE");
+    let ca = std::env::var("PIPE_HTTPS_CA").expect("scripts/nginx/up.sh exports PIPE_HTTPS_CA");
+    r.toml = r
+        .toml
+        .replace(&std::env::var("PIPE_HTTP_CACHE").unwrap(), &url);
+    r.env.push(("PIPE_CA_BUNDLE".into(), ca));
+    Some(r)
+}
+
 /// An `s3` remote under a fresh prefix of the bucket of `scripts/s3/up.sh` (`PIPE_S3_CACHE`
 /// = `http://host:port/bucket`; `scripts/test` starts it and sets `PIPE_TEST_S3=1`, which
 /// makes these tests mandatory). Its objects are files under the server's folder.
@@ -829,4 +843,36 @@ fn a_users_own_file_adds_a_remote_and_overrides_the_projects_choice() {
         "{}",
         unknown.stderr
     );
+}
+
+#[test]
+fn https_with_the_servers_ca_shares_results_and_without_it_says_why() {
+    let Some(r) = https_remote() else { return };
+    assert!(r.toml.contains("https://"), "{}", r.toml);
+    let a = member(&r, "");
+    a.pipeline("two", &two());
+    a.run("two", &["--push"]).success();
+    assert_eq!(consistent(&r.root).unwrap(), 2);
+    let b = member(&r, "");
+    b.pipeline("two", &two());
+    assert!(b.run("two", &[]).success().ran().is_empty());
+    // Without the CA (the system's bundle does not have it): one warning naming TLS and the
+    // certificate, the run computes locally, a push exits 6.
+    let untrusting = TestRemote {
+        env: r
+            .env
+            .iter()
+            .filter(|(k, _)| k != "PIPE_CA_BUNDLE")
+            .cloned()
+            .collect(),
+        ..https_remote().unwrap()
+    };
+    let c = member(&untrusting, "");
+    c.pipeline("two", &two());
+    let run = c.run("two", &[]).success();
+    assert_eq!(run.ran().len(), 2);
+    assert_eq!(run.stderr.matches("TLS").count(), 1, "{}", run.stderr);
+    assert!(run.stderr.contains("certificate"), "{}", run.stderr);
+    let push = c.pipe(&["cache", "push", "pipelines/two.yaml"]);
+    assert_eq!(push.code, 6, "{}", push.stderr);
 }

@@ -7,7 +7,6 @@
 use std::fs::File;
 use std::io::{Read as _, Write};
 use std::path::Path;
-use std::time::Duration;
 
 use crate::engine::remote::{Listed, Remote, RemoteError, dates, xml};
 
@@ -24,13 +23,7 @@ impl HttpRemote {
     /// The remote `name` at `url` (`http://host:port/prefix`), sending `authorization` with
     /// every request when given.
     pub fn new(name: &str, url: &str, authorization: Option<String>, writable: bool) -> HttpRemote {
-        let agent = ureq::Agent::config_builder()
-            .http_status_as_error(false)
-            .timeout_connect(Some(Duration::from_secs(5)))
-            .timeout_recv_response(Some(Duration::from_secs(60)))
-            .allow_non_standard_methods(true) // WebDAV's PROPFIND, for `gc --remote`
-            .build()
-            .into();
+        let agent = super::agent(true);
         HttpRemote {
             name: name.to_string(),
             base: url.trim_end_matches('/').to_string(),

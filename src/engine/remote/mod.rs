@@ -128,6 +128,21 @@ fn transport_error(
         ureq::Error::HostNotFound | ureq::Error::Timeout(_) | ureq::Error::ConnectionFailed => true,
         _ => false,
     };
+    let tls = match e {
+        ureq::Error::Tls(_) | ureq::Error::Rustls(_) => true,
+        ureq::Error::Io(io) => io
+            .get_ref()
+            .is_some_and(|inner| inner.is::<rustls::Error>()),
+        _ => false,
+    };
+    if tls {
+        return RemoteError::Unreachable {
+            remote,
+            detail: format!(
+                "TLS: {e} (is the server's certificate signed by a CA in $PIPE_CA_BUNDLE, $SSL_CERT_FILE or the system's bundle?)"
+            ),
+        };
+    }
     if unreachable {
         RemoteError::Unreachable {
             remote,
@@ -141,6 +156,54 @@ fn transport_error(
             detail: e.to_string(),
         }
     }
+}
+
+/// The client of the `http` and `s3` remotes: statuses are answers, not errors; bounded waits;
+/// for `https` URLs rustls (ring) trusting the PEM bundle of `$PIPE_CA_BUNDLE`, else
+/// `$SSL_CERT_FILE`, else the system's (`/etc/ssl/certs/ca-certificates.crt`).
+fn agent(allow_webdav: bool) -> ureq::Agent {
+    use std::sync::Arc;
+    use ureq::tls::{RootCerts, TlsConfig, TlsProvider};
+    let roots: Vec<ureq::tls::Certificate<'static>> = ca_bundle()
+        .and_then(|p| std::fs::read(p).ok())
+        .map(|pem| {
+            ureq::tls::parse_pem(&pem)
+                .filter_map(|item| match item {
+                    Ok(ureq::tls::PemItem::Certificate(c)) => Some(c),
+                    _ => None,
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    // ring, not aws-lc-rs (ureq's default), whose C build would add minutes to a cold build;
+    // rustls deprecates it only for lacking post-quantum key exchange.
+    #[allow(deprecated)]
+    let crypto = rustls::crypto::ring::default_provider();
+    let tls = TlsConfig::builder()
+        .provider(TlsProvider::Rustls)
+        .unversioned_rustls_crypto_provider(Arc::new(crypto))
+        .root_certs(RootCerts::Specific(Arc::new(roots)))
+        .build();
+    ureq::Agent::config_builder()
+        .http_status_as_error(false)
+        .timeout_connect(Some(std::time::Duration::from_secs(5)))
+        .timeout_recv_response(Some(std::time::Duration::from_secs(60)))
+        .allow_non_standard_methods(allow_webdav) // WebDAV's PROPFIND, for `gc --remote`
+        .tls_config(tls)
+        .build()
+        .into()
+}
+
+/// The CA bundle `https` remotes trust.
+fn ca_bundle() -> Option<std::path::PathBuf> {
+    ["PIPE_CA_BUNDLE", "SSL_CERT_FILE"]
+        .iter()
+        .find_map(|v| std::env::var_os(v).filter(|p| !p.is_empty()))
+        .map(std::path::PathBuf::from)
+        .or_else(|| {
+            let system = Path::new("/etc/ssl/certs/ca-certificates.crt");
+            system.is_file().then(|| system.to_path_buf())
+        })
 }
 
 /// A response's `Content-Length` (0 without one).

@@ -9,7 +9,7 @@
 use std::fs::File;
 use std::io::{Read, Seek as _, SeekFrom, Write};
 use std::path::Path;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use sha2::{Digest as _, Sha256};
 use ureq::SendBody;
@@ -63,12 +63,7 @@ impl S3Remote {
         writable: bool,
         part_size: u64,
     ) -> S3Remote {
-        let agent = ureq::Agent::config_builder()
-            .http_status_as_error(false)
-            .timeout_connect(Some(Duration::from_secs(5)))
-            .timeout_recv_response(Some(Duration::from_secs(60)))
-            .build()
-            .into();
+        let agent = super::agent(false);
         let host = at
             .endpoint
             .split_once("://")

@@ -93,6 +93,8 @@ impl TestProject {
             .env("AWS_SHARED_CREDENTIALS_FILE", "/nonexistent")
             .env("AWS_CONFIG_FILE", "/nonexistent")
             .env("PIPE_USER_CONFIG", "/nonexistent")
+            .env_remove("PIPE_CA_BUNDLE")
+            .env_remove("SSL_CERT_FILE")
             .envs(self.env.iter().map(|(k, v)| (k, v)));
         c
     }
