@@ -238,9 +238,12 @@ pub(crate) fn status_cmd(
 
 /// `pipe cache gc --remote [NAME] [--min-age AGE] [--dry-run]`.
 pub(crate) fn gc_cmd(remote: Option<&str>, min_age: &str, dry_run: bool) -> Result<(), CliError> {
-    let min_age_s = parse_age(min_age).ok_or_else(|| {
+    // Slurm's duration forms (`30m`, `24h`, `7d`, `1-12:00:00`), or plain seconds.
+    let min_age_s = crate::engine::pipeline::cluster::duration_secs(min_age)
+        .or_else(|| min_age.trim().parse().ok())
+        .ok_or_else(|| {
         CliError::Usage(format!(
-            "--min-age `{min_age}` is not an age: a number with s, m, h or d (`30m`, `24h`, `7d`)"
+            "--min-age `{min_age}` is not an age: seconds, or a number with s, m, h or d (`30m`, `24h`, `7d`), or `[D-]HH:MM:SS`"
         ))
     })?;
     let chosen = remote_for(Path::new("."), remote)?;
@@ -271,22 +274,4 @@ pub(crate) fn gc_cmd(remote: Option<&str>, min_age: &str, dry_run: bool) -> Resu
         ));
     }
     Ok(())
-}
-
-/// `30s`, `30m`, `24h`, `7d` (or plain seconds) in seconds.
-fn parse_age(s: &str) -> Option<u64> {
-    let s = s.trim();
-    let (n, unit) = match s.char_indices().last()? {
-        (i, c) if c.is_ascii_alphabetic() => (&s[..i], c),
-        _ => (s, 's'),
-    };
-    let n: u64 = n.parse().ok()?;
-    let factor = match unit {
-        's' => 1,
-        'm' => 60,
-        'h' => 3_600,
-        'd' => 86_400,
-        _ => return None,
-    };
-    n.checked_mul(factor)
 }

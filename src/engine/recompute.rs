@@ -77,14 +77,7 @@ fn import(
     fp: &Fingerprint,
     a: &Artifact,
 ) -> std::io::Result<()> {
-    let r = &a.record;
-    let blobs = a
-        .manifest
-        .files
-        .values()
-        .map(|f| f.digest)
-        .chain([r.outputs, r.log]);
-    for d in blobs {
+    for d in a.blobs() {
         link(&store.blob_path(&d), &scratch.blob_path(&d))?;
     }
     fs::copy(store.record_path(fp), scratch.record_path(fp)).map(|_| ())

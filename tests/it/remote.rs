@@ -220,16 +220,23 @@ fn record_of_a(p: &TestProject, remote: &Path) -> (PathBuf, Value) {
     (path, v)
 }
 
-/// The file `x` of `instance`'s cached result, through `pipe show`'s outputs folder.
+/// The file `x` of `instance`'s cached result in `two`.
 fn output_of(p: &TestProject, instance: &str) -> String {
-    let show = p.pipe(&["show", "pipelines/two.yaml", instance]).success();
+    String::from_utf8(x_of(p, "two", instance)).unwrap()
+}
+
+/// The bytes of file `x` of `instance`'s cached result in pipeline `name`, through
+/// `pipe show`'s outputs folder.
+fn x_of(p: &TestProject, name: &str, instance: &str) -> Vec<u8> {
+    let file = format!("pipelines/{name}.yaml");
+    let show = p.pipe(&["show", &file, instance]).success();
     let line = show
         .stdout
         .lines()
         .find(|l| l.starts_with("outputs"))
         .unwrap();
     let folder = line.split('(').nth(1).unwrap().trim_end_matches(')');
-    std::fs::read_to_string(Path::new(folder).join("x")).unwrap()
+    std::fs::read(Path::new(folder).join("x")).unwrap()
 }
 
 #[test]
@@ -540,25 +547,10 @@ fn results_above_the_part_size_go_to_s3_in_parts_and_come_back_whole() {
     let b = member(&r, "");
     b.pipeline("big", &file);
     assert!(b.run("big", &[]).success().ran().is_empty());
-    let show = |p: &TestProject| {
-        let out = p
-            .pipe(&["show", "pipelines/big.yaml", "a"])
-            .success()
-            .stdout;
-        let line = out
-            .lines()
-            .find(|l| l.starts_with("outputs"))
-            .unwrap()
-            .to_string();
-        let folder = line
-            .split('(')
-            .nth(1)
-            .unwrap()
-            .trim_end_matches(')')
-            .to_string();
-        std::fs::read(Path::new(&folder).join("x")).unwrap()
-    };
-    assert!(show(&a) == show(&b), "the pulled bytes differ");
+    assert!(
+        x_of(&a, "big", "a") == x_of(&b, "big", "a"),
+        "the pulled bytes differ"
+    );
 }
 
 fn killed_pushes(r: &TestRemote) {

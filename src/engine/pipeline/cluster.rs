@@ -173,6 +173,28 @@ pub(super) fn parse_memory(node: &Node) -> Result<u64, String> {
     }
 }
 
+/// A duration in seconds: `90s`, `30m`, `2h`, `1d`, or `[D-]HH:MM:SS` (Slurm's forms).
+pub(crate) fn duration_secs(text: &str) -> Option<u64> {
+    let t = text.trim();
+    if let Some((n, scale)) = [('s', 1), ('m', 60), ('h', 3600), ('d', 86_400)]
+        .iter()
+        .find_map(|&(u, k)| t.strip_suffix(u).map(|n| (n, k)))
+    {
+        return n.parse::<u64>().ok().and_then(|n| n.checked_mul(scale));
+    }
+    let (days, clock) = match t.split_once('-') {
+        Some((d, c)) => (d.parse::<u64>().ok()?, c),
+        None => (0, t),
+    };
+    let parts: Vec<Option<u64>> = clock.split(':').map(|p| p.parse().ok()).collect();
+    match parts.as_slice() {
+        [Some(h), Some(m), Some(s)] if *m < 60 && *s < 60 => {
+            Some(days * 86_400 + h * 3600 + m * 60 + s)
+        }
+        _ => None,
+    }
+}
+
 /// `time:` in seconds: a number of minutes (as Slurm reads it), `90s`, `30m`, `2h`, `1d`, or
 /// `[D-]HH:MM:SS`.
 pub(super) fn parse_time(node: &Node) -> Result<u64, String> {
@@ -184,27 +206,7 @@ pub(super) fn parse_time(node: &Node) -> Result<u64, String> {
     };
     let secs = match &node.value {
         Value::Int(n) if *n > 0 => u64::try_from(*n).map_err(|_| bad())?.checked_mul(60),
-        Value::Str(s) => {
-            let t = s.trim();
-            if let Some((n, scale)) = [('s', 1), ('m', 60), ('h', 3600), ('d', 86_400)]
-                .iter()
-                .find_map(|&(u, k)| t.strip_suffix(u).map(|n| (n, k)))
-            {
-                n.parse::<u64>().ok().and_then(|n| n.checked_mul(scale))
-            } else {
-                let (days, clock) = match t.split_once('-') {
-                    Some((d, c)) => (d.parse::<u64>().ok(), c),
-                    None => (Some(0), t),
-                };
-                let parts: Vec<Option<u64>> = clock.split(':').map(|p| p.parse().ok()).collect();
-                match (days, parts.as_slice()) {
-                    (Some(d), [Some(h), Some(m), Some(s)]) if *m < 60 && *s < 60 => {
-                        Some(d * 86_400 + h * 3600 + m * 60 + s)
-                    }
-                    _ => None,
-                }
-            }
-        }
+        Value::Str(s) => duration_secs(s),
         _ => None,
     };
     secs.filter(|&s| s > 0).ok_or_else(bad)

@@ -4,7 +4,7 @@
 //! matrices: every problem reported at once); after it nothing re-checks. Sweeps are
 //! expanded here, so the graph, the scheduler and the store only ever see plain instances.
 
-mod cluster;
+pub(crate) mod cluster;
 mod expand;
 mod fields;
 mod graph;

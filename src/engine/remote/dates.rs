@@ -1,6 +1,6 @@
-//! The dates remotes report, as seconds since the Unix epoch: HTTP's (`Thu, 17 Dec 2026
+//! The dates remotes speak, as seconds since the Unix epoch: HTTP's (`Thu, 17 Dec 2026
 //! 01:02:03 GMT`, WebDAV's `getlastmodified`) and ISO 8601's (`2026-12-17T01:02:03.000Z`,
-//! S3's `LastModified`).
+//! S3's `LastModified`) read, SigV4's (`20261217T010203Z`) written.
 
 /// Days since 1970-01-01 of a civil date (Howard Hinnant's algorithm).
 fn days_from_civil(year: i64, month: i64, day: i64) -> i64 {
@@ -64,6 +64,28 @@ pub(crate) fn iso8601(s: &str) -> Option<u64> {
     )
 }
 
+/// SigV4's `YYYYMMDDTHHMMSSZ` of a time in seconds since the Unix epoch (UTC).
+pub(crate) fn amz_date(unix_secs: u64) -> String {
+    let days = i64::try_from(unix_secs / 86_400).unwrap_or(i64::MAX);
+    let secs = unix_secs % 86_400;
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1_460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}T{:02}{:02}{:02}Z",
+        secs / 3_600,
+        secs / 60 % 60,
+        secs % 60
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -79,5 +101,13 @@ mod tests {
         assert_eq!(iso8601("1970-01-01T00:00:00Z"), Some(0));
         assert_eq!(http_date("yesterday"), None);
         assert_eq!(iso8601("2013-13-24T00:00:00Z"), None);
+    }
+
+    #[test]
+    fn formats_utc_dates() {
+        assert_eq!(amz_date(0), "19700101T000000Z");
+        assert_eq!(amz_date(1_369_353_600), "20130524T000000Z");
+        assert_eq!(amz_date(951_782_400 + 3_661), "20000229T010101Z");
+        assert_eq!(amz_date(1_798_761_599), "20261231T235959Z");
     }
 }

@@ -2,7 +2,7 @@
 //! private name in its `tmp/` and renamed into place.
 
 use std::fs::{self, File};
-use std::io::{ErrorKind, Read as _, Write};
+use std::io::{ErrorKind, Write};
 use std::path::{Path, PathBuf};
 
 use crate::engine::remote::{Listed, Remote, RemoteError};
@@ -84,16 +84,7 @@ impl Remote for DirRemote {
                 &std::io::Error::new(ErrorKind::InvalidData, "not a regular file"),
             ));
         }
-        let copied = std::io::copy(&mut file.take(limit.saturating_add(1)), sink)
-            .map_err(|e| self.object_error("read", name, &e))?;
-        if copied > limit {
-            return Err(self.object_error(
-                "read",
-                name,
-                &std::io::Error::new(ErrorKind::InvalidData, format!("larger than {limit} bytes")),
-            ));
-        }
-        Ok(true)
+        super::copy_bounded(self, name, file, sink, limit)
     }
 
     fn size(&self, name: &str) -> Result<Option<u64>, RemoteError> {

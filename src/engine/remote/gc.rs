@@ -12,11 +12,11 @@ use std::str::FromStr as _;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use crate::engine::fingerprint::Digest;
+use crate::engine::remote::transfer::{
+    BLOBS, MAX_METADATA_BYTES, RECORDS, RemoteRecord, blob_name, read_record,
+};
 use crate::engine::remote::{Listed, Remote, RemoteError};
-use crate::engine::store::{Manifest, RECORD_SCHEMA, Record};
-
-/// The largest record or manifest gc reads.
-const MAX_METADATA_BYTES: u64 = 64 << 20;
+use crate::engine::store::{Manifest, blobs_of};
 
 /// What a remote gc found and did.
 #[derive(Debug, Default)]
@@ -56,15 +56,15 @@ pub fn gc(remote: &dyn Remote, min_age_s: u64, dry_run: bool) -> Result<RemoteGc
     // Blobs are listed before records: a record listed later may name blobs uploaded after
     // this listing, so only records older than `min_age` are judged by it.
     let blobs: BTreeMap<Digest, Listed> = remote
-        .list("cas/")?
+        .list(BLOBS)?
         .into_iter()
         .filter_map(|l| {
-            let d = Digest::from_str(l.name.strip_prefix("cas/")?).ok()?;
+            let d = Digest::from_str(l.name.strip_prefix(BLOBS)?).ok()?;
             Some((d, l))
         })
         .collect();
-    for listed in remote.list("ac/")? {
-        let Some(hex) = listed.name.strip_prefix("ac/") else {
+    for listed in remote.list(RECORDS)? {
+        let Some(hex) = listed.name.strip_prefix(RECORDS) else {
             continue;
         };
         let Ok(fp) = Digest::from_str(hex) else {
@@ -75,7 +75,7 @@ pub fn gc(remote: &dyn Remote, min_age_s: u64, dry_run: bool) -> Result<RemoteGc
             && old(listed.modified)
             && let Some(gone) = digests.iter().find(|d| !blobs.contains_key(d))
         {
-            refs = Refs::Broken(format!("its blob cas/{} is missing", gone.to_hex()));
+            refs = Refs::Broken(format!("its blob {} is missing", blob_name(gone)));
         }
         match refs {
             Refs::Served(digests) => {
@@ -129,30 +129,14 @@ enum Refs {
 /// The blobs record `fp` names, read from the remote (its manifest's files, the manifest,
 /// the log).
 fn record_refs(remote: &dyn Remote, fp: &Digest) -> Result<Refs, RemoteError> {
-    let mut bytes = Vec::new();
-    if !remote.get(
-        &format!("ac/{}", fp.to_hex()),
-        &mut bytes,
-        MAX_METADATA_BYTES,
-    )? {
-        return Ok(Refs::Broken("it vanished while gc read it".into()));
-    }
-    let value: serde_json::Value = match serde_json::from_slice(&bytes) {
-        Ok(v) => v,
-        Err(e) => return Ok(Refs::Broken(format!("not JSON: {e}"))),
+    let record = match read_record(remote, fp)? {
+        RemoteRecord::Valid(r) => r,
+        RemoteRecord::Absent => return Ok(Refs::Broken("it vanished while gc read it".into())),
+        RemoteRecord::OtherFormat(_) => return Ok(Refs::OtherFormat),
+        RemoteRecord::Broken(why) => return Ok(Refs::Broken(why)),
     };
-    if value.get("schema").and_then(serde_json::Value::as_u64) != Some(u64::from(RECORD_SCHEMA)) {
-        return Ok(Refs::OtherFormat);
-    }
-    let record: Record = match serde_json::from_value(value) {
-        Ok(r) => r,
-        Err(e) => return Ok(Refs::Broken(format!("does not parse: {e}"))),
-    };
-    if record.fingerprint != *fp || record.key.fingerprint() != *fp {
-        return Ok(Refs::Broken("it does not belong to its key".into()));
-    }
     let mut manifest_bytes = Vec::new();
-    let name = format!("cas/{}", record.outputs.to_hex());
+    let name = blob_name(&record.outputs);
     if !remote.get(&name, &mut manifest_bytes, MAX_METADATA_BYTES)? {
         return Ok(Refs::Broken(format!("its manifest {name} is missing")));
     }
@@ -164,7 +148,5 @@ fn record_refs(remote: &dyn Remote, fp: &Digest) -> Result<Refs, RemoteError> {
     let Ok(manifest) = serde_json::from_slice::<Manifest>(&manifest_bytes) else {
         return Ok(Refs::Broken(format!("its manifest {name} does not parse")));
     };
-    let mut digests: Vec<Digest> = manifest.files.values().map(|f| f.digest).collect();
-    digests.extend([record.outputs, record.log]);
-    Ok(Refs::Served(digests))
+    Ok(Refs::Served(blobs_of(&record, &manifest).collect()))
 }

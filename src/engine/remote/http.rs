@@ -5,7 +5,7 @@
 //! shown.
 
 use std::fs::File;
-use std::io::{Read as _, Write};
+use std::io::Write;
 use std::path::Path;
 
 use crate::engine::remote::{Listed, Remote, RemoteError, dates, xml};
@@ -23,7 +23,7 @@ impl HttpRemote {
     /// The remote `name` at `url` (`http://host:port/prefix`), sending `authorization` with
     /// every request when given.
     pub fn new(name: &str, url: &str, authorization: Option<String>, writable: bool) -> HttpRemote {
-        let agent = super::agent(true);
+        let agent = super::agent(url.starts_with("https://"), true);
         HttpRemote {
             name: name.to_string(),
             base: url.trim_end_matches('/').to_string(),
@@ -58,6 +58,36 @@ impl HttpRemote {
     fn transport_error(&self, action: &'static str, name: &str, e: &ureq::Error) -> RemoteError {
         super::transport_error(self.describe(), action, name, e)
     }
+
+    /// Sends `method` on object `name` with `headers` and `body`, authorized.
+    fn call(
+        &self,
+        action: &'static str,
+        method: &str,
+        name: &str,
+        headers: &[(&str, &str)],
+        body: impl ureq::AsSendBody,
+    ) -> Result<ureq::http::Response<ureq::Body>, RemoteError> {
+        let mut b = ureq::http::Request::builder()
+            .method(method)
+            .uri(self.url(name));
+        for (k, v) in headers
+            .iter()
+            .copied()
+            .chain(self.authorization.as_deref().map(|a| ("Authorization", a)))
+        {
+            b = b.header(k, v);
+        }
+        let req = b.body(body).map_err(|e| RemoteError::Object {
+            remote: self.describe(),
+            action,
+            name: name.to_string(),
+            detail: e.to_string(),
+        })?;
+        self.agent
+            .run(req)
+            .map_err(|e| self.transport_error(action, name, &e))
+    }
 }
 
 /// The remote's name as environment variables spell it: `team-a` → `TEAM_A`.
@@ -83,47 +113,18 @@ impl Remote for HttpRemote {
     }
 
     fn get(&self, name: &str, sink: &mut dyn Write, limit: u64) -> Result<bool, RemoteError> {
-        let mut req = self.agent.get(&self.url(name));
-        if let Some(a) = &self.authorization {
-            req = req.header("Authorization", a);
-        }
-        let mut resp = req
-            .call()
-            .map_err(|e| self.transport_error("read", name, &e))?;
+        let mut resp = self.call("read", "GET", name, &[], ())?;
         match resp.status().as_u16() {
             200 => {}
             404 => return Ok(false),
             s => return Err(self.status_error("read", name, s)),
         }
         let reader = resp.body_mut().with_config().limit(u64::MAX / 2).reader();
-        let copied =
-            std::io::copy(&mut reader.take(limit.saturating_add(1)), sink).map_err(|e| {
-                RemoteError::Object {
-                    remote: self.describe(),
-                    action: "read",
-                    name: name.to_string(),
-                    detail: e.to_string(),
-                }
-            })?;
-        if copied > limit {
-            return Err(RemoteError::Object {
-                remote: self.describe(),
-                action: "read",
-                name: name.to_string(),
-                detail: format!("larger than {limit} bytes"),
-            });
-        }
-        Ok(true)
+        super::copy_bounded(self, name, reader, sink, limit)
     }
 
     fn size(&self, name: &str) -> Result<Option<u64>, RemoteError> {
-        let mut req = self.agent.head(&self.url(name));
-        if let Some(a) = &self.authorization {
-            req = req.header("Authorization", a);
-        }
-        let resp = req
-            .call()
-            .map_err(|e| self.transport_error("look up", name, &e))?;
+        let resp = self.call("look up", "HEAD", name, &[], ())?;
         match resp.status().as_u16() {
             200 => Ok(Some(super::content_length(resp.headers()))),
             404 => Ok(None),
@@ -143,13 +144,7 @@ impl Remote for HttpRemote {
             name: from.display().to_string(),
             detail: e.to_string(),
         })?;
-        let mut req = self.agent.put(&self.url(name));
-        if let Some(a) = &self.authorization {
-            req = req.header("Authorization", a);
-        }
-        let resp = req
-            .send(&file)
-            .map_err(|e| self.transport_error("write", name, &e))?;
+        let resp = self.call("write", "PUT", name, &[], &file)?;
         match resp.status().as_u16() {
             200 | 201 | 204 => Ok(()),
             s => Err(self.status_error("write", name, s)),
@@ -159,23 +154,7 @@ impl Remote for HttpRemote {
     /// WebDAV `PROPFIND` with `Depth: 1` on the folder (nginx's dav-ext module answers it;
     /// a plain Bazel cache cannot be listed, so `gc` does not apply to one).
     fn list(&self, folder: &str) -> Result<Vec<Listed>, RemoteError> {
-        let mut b = ureq::http::Request::builder()
-            .method("PROPFIND")
-            .uri(self.url(folder))
-            .header("Depth", "1");
-        if let Some(a) = &self.authorization {
-            b = b.header("Authorization", a);
-        }
-        let req = b.body(()).map_err(|e| RemoteError::Object {
-            remote: self.describe(),
-            action: "list",
-            name: folder.to_string(),
-            detail: e.to_string(),
-        })?;
-        let mut resp = self
-            .agent
-            .run(req)
-            .map_err(|e| self.transport_error("list", folder, &e))?;
+        let mut resp = self.call("list", "PROPFIND", folder, &[("Depth", "1")], ())?;
         match resp.status().as_u16() {
             207 => {}
             404 => return Ok(Vec::new()),
@@ -217,13 +196,7 @@ impl Remote for HttpRemote {
                 remote: self.describe(),
             });
         }
-        let mut req = self.agent.delete(&self.url(name));
-        if let Some(a) = &self.authorization {
-            req = req.header("Authorization", a);
-        }
-        let resp = req
-            .call()
-            .map_err(|e| self.transport_error("delete", name, &e))?;
+        let resp = self.call("delete", "DELETE", name, &[], ())?;
         match resp.status().as_u16() {
             200 | 204 | 404 => Ok(()),
             s => Err(self.status_error("delete", name, s)),

@@ -104,9 +104,46 @@ pub enum RemoteError {
         /// Why.
         detail: String,
     },
+    /// An object is larger than its reader's bound.
+    #[error("remote {remote}: `{name}` is larger than {limit} bytes")]
+    TooLarge {
+        /// Which remote.
+        remote: String,
+        /// The object.
+        name: String,
+        /// The bound.
+        limit: u64,
+    },
     /// The local cache failed while pulling or pushing.
     #[error(transparent)]
     Local(#[from] crate::engine::store::StoreError),
+}
+
+/// Streams the body of object `name` of `remote` into `sink`: at most `limit` bytes, or
+/// [`RemoteError::TooLarge`]. Every kind's `get` ends here.
+fn copy_bounded(
+    remote: &dyn Remote,
+    name: &str,
+    body: impl std::io::Read,
+    sink: &mut dyn Write,
+    limit: u64,
+) -> Result<bool, RemoteError> {
+    let copied = std::io::copy(&mut body.take(limit.saturating_add(1)), sink).map_err(|e| {
+        RemoteError::Object {
+            remote: remote.describe(),
+            action: "read",
+            name: name.to_string(),
+            detail: e.to_string(),
+        }
+    })?;
+    if copied > limit {
+        return Err(RemoteError::TooLarge {
+            remote: remote.describe(),
+            name: name.to_string(),
+            limit,
+        });
+    }
+    Ok(true)
 }
 
 /// The error for a request to an HTTP server (`http`, `s3`) that got no answer: the server
@@ -159,9 +196,22 @@ fn transport_error(
 }
 
 /// The client of the `http` and `s3` remotes: statuses are answers, not errors; bounded waits;
-/// for `https` URLs rustls (ring) trusting the PEM bundle of `$PIPE_CA_BUNDLE`, else
-/// `$SSL_CERT_FILE`, else the system's (`/etc/ssl/certs/ca-certificates.crt`).
-fn agent(allow_webdav: bool) -> ureq::Agent {
+/// with `https`, rustls (ring) trusting the PEM bundle of `$PIPE_CA_BUNDLE`, else
+/// `$SSL_CERT_FILE`, else the system's (`/etc/ssl/certs/ca-certificates.crt`) — read only
+/// then: a plain-http remote does not pay for parsing it.
+fn agent(https: bool, allow_webdav: bool) -> ureq::Agent {
+    let mut config = ureq::Agent::config_builder()
+        .http_status_as_error(false)
+        .timeout_connect(Some(std::time::Duration::from_secs(5)))
+        .timeout_recv_response(Some(std::time::Duration::from_secs(60)))
+        .allow_non_standard_methods(allow_webdav); // WebDAV's PROPFIND, for `gc --remote`
+    if https {
+        config = config.tls_config(tls_config());
+    }
+    config.build().into()
+}
+
+fn tls_config() -> ureq::tls::TlsConfig {
     use std::sync::Arc;
     use ureq::tls::{RootCerts, TlsConfig, TlsProvider};
     let roots: Vec<ureq::tls::Certificate<'static>> = ca_bundle()
@@ -179,19 +229,11 @@ fn agent(allow_webdav: bool) -> ureq::Agent {
     // rustls deprecates it only for lacking post-quantum key exchange.
     #[allow(deprecated)]
     let crypto = rustls::crypto::ring::default_provider();
-    let tls = TlsConfig::builder()
+    TlsConfig::builder()
         .provider(TlsProvider::Rustls)
         .unversioned_rustls_crypto_provider(Arc::new(crypto))
         .root_certs(RootCerts::Specific(Arc::new(roots)))
-        .build();
-    ureq::Agent::config_builder()
-        .http_status_as_error(false)
-        .timeout_connect(Some(std::time::Duration::from_secs(5)))
-        .timeout_recv_response(Some(std::time::Duration::from_secs(60)))
-        .allow_non_standard_methods(allow_webdav) // WebDAV's PROPFIND, for `gc --remote`
-        .tls_config(tls)
         .build()
-        .into()
 }
 
 /// The CA bundle `https` remotes trust.

@@ -63,7 +63,7 @@ impl S3Remote {
         writable: bool,
         part_size: u64,
     ) -> S3Remote {
-        let agent = super::agent(false);
+        let agent = super::agent(at.endpoint.starts_with("https://"), false);
         let host = at
             .endpoint
             .split_once("://")
@@ -127,7 +127,7 @@ impl S3Remote {
                 headers: &[],
                 payload_sha256,
             };
-            for (k, v) in sigv4::sign(creds, &self.at.region, &req, &sigv4::amz_date(secs)) {
+            for (k, v) in sigv4::sign(creds, &self.at.region, &req, &dates::amz_date(secs)) {
                 b = b.header(k, v);
             }
         }
@@ -407,12 +407,7 @@ impl Remote for S3Remote {
             };
         }
         let reader = resp.body_mut().with_config().limit(u64::MAX / 2).reader();
-        let copied = std::io::copy(&mut reader.take(limit.saturating_add(1)), sink)
-            .map_err(|e| self.object_error("read", name, &e.to_string()))?;
-        if copied > limit {
-            return Err(self.object_error("read", name, &format!("larger than {limit} bytes")));
-        }
-        Ok(true)
+        super::copy_bounded(self, name, reader, sink, limit)
     }
 
     fn size(&self, name: &str) -> Result<Option<u64>, RemoteError> {

@@ -169,28 +169,6 @@ pub fn sign(
     out
 }
 
-/// `YYYYMMDDTHHMMSSZ` of a time in seconds since the Unix epoch (UTC).
-pub fn amz_date(unix_secs: u64) -> String {
-    let days = i64::try_from(unix_secs / 86_400).unwrap_or(i64::MAX);
-    let secs = unix_secs % 86_400;
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1_460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}{month:02}{day:02}T{:02}{:02}{:02}Z",
-        secs / 3_600,
-        secs / 60 % 60,
-        secs % 60
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -245,13 +223,5 @@ mod tests {
         assert_eq!(canonical_query(&q), "partNumber=2&uploadId=a%20b%2Fc");
         assert_eq!(canonical_query(&[("uploads", String::new())]), "uploads=");
         assert_eq!(uri_encode("/b/cas/ab~_-.", true), "/b/cas/ab~_-.");
-    }
-
-    #[test]
-    fn formats_utc_dates() {
-        assert_eq!(amz_date(0), "19700101T000000Z");
-        assert_eq!(amz_date(1_369_353_600), "20130524T000000Z");
-        assert_eq!(amz_date(951_782_400 + 3_661), "20000229T010101Z");
-        assert_eq!(amz_date(1_798_761_599), "20261231T235959Z");
     }
 }

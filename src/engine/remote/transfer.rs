@@ -12,7 +12,7 @@ use crate::engine::store::{
 };
 
 /// The largest record or manifest taken from a remote.
-const MAX_METADATA_BYTES: u64 = 64 << 20;
+pub(super) const MAX_METADATA_BYTES: u64 = 64 << 20;
 /// The largest log taken from a remote.
 const MAX_LOG_BYTES: u64 = 1 << 30;
 
@@ -24,12 +24,72 @@ enum Size {
     AtMost(u64),
 }
 
-fn blob_name(d: &Digest) -> String {
-    format!("cas/{}", d.to_hex())
+/// The folder of blobs on a remote, and of records.
+pub(super) const BLOBS: &str = "cas/";
+pub(super) const RECORDS: &str = "ac/";
+
+pub(super) fn blob_name(d: &Digest) -> String {
+    format!("{BLOBS}{}", d.to_hex())
 }
 
-fn record_name(fp: &Fingerprint) -> String {
-    format!("ac/{}", fp.to_hex())
+pub(super) fn record_name(fp: &Fingerprint) -> String {
+    format!("{RECORDS}{}", fp.to_hex())
+}
+
+/// A remote's record for a key, as read and checked.
+pub(super) enum RemoteRecord {
+    /// The remote has none.
+    Absent,
+    /// It parses, has this cache format and belongs to its key.
+    Valid(Box<Record>),
+    /// It is of another cache format (another `pipe`'s): why, for messages.
+    OtherFormat(String),
+    /// It cannot be served: why.
+    Broken(String),
+}
+
+/// Reads and checks the record `remote` holds for `fp`.
+pub(super) fn read_record(
+    remote: &dyn Remote,
+    fp: &Fingerprint,
+) -> Result<RemoteRecord, RemoteError> {
+    let name = record_name(fp);
+    let mut bytes = Vec::new();
+    match remote.get(&name, &mut bytes, MAX_METADATA_BYTES) {
+        Ok(true) => {}
+        Ok(false) => return Ok(RemoteRecord::Absent),
+        Err(e @ RemoteError::TooLarge { .. }) => return Ok(RemoteRecord::Broken(e.to_string())),
+        Err(e) => return Err(e),
+    }
+    let value: serde_json::Value = match serde_json::from_slice(&bytes) {
+        Ok(v) => v,
+        Err(e) => {
+            return Ok(RemoteRecord::Broken(format!(
+                "record {name} is not JSON: {e}"
+            )));
+        }
+    };
+    let schema = value.get("schema").and_then(serde_json::Value::as_u64);
+    if schema != Some(u64::from(RECORD_SCHEMA)) {
+        return Ok(RemoteRecord::OtherFormat(format!(
+            "record {name} is of another cache format (schema {}; this pipe reads {RECORD_SCHEMA})",
+            schema.map_or_else(|| "none".to_string(), |s| s.to_string())
+        )));
+    }
+    let record: Record = match serde_json::from_value(value) {
+        Ok(r) => r,
+        Err(e) => {
+            return Ok(RemoteRecord::Broken(format!(
+                "record {name} does not parse: {e}"
+            )));
+        }
+    };
+    if record.fingerprint != *fp || record.key.fingerprint() != *fp {
+        return Ok(RemoteRecord::Broken(format!(
+            "record {name} does not belong to its key"
+        )));
+    }
+    Ok(RemoteRecord::Valid(Box::new(record)))
 }
 
 /// What a pull of one key found.
@@ -88,7 +148,7 @@ fn fetch_blob(
     };
     let found = match remote.get(&name, &mut sink, limit) {
         Ok(found) => found,
-        Err(RemoteError::Object { detail, .. }) if detail.contains("larger than") => {
+        Err(RemoteError::TooLarge { .. }) => {
             return Ok(Err(format!(
                 "blob {name} is larger than {}",
                 match size {
@@ -127,34 +187,11 @@ pub fn pull(
         Lookup::Miss(r) => r,
     };
     let reject = |why: String| Ok(Pulled::Rejected(format!("{}: {why}", remote.describe())));
-    let mut bytes = Vec::new();
-    if !remote.get(&record_name(fp), &mut bytes, MAX_METADATA_BYTES)? {
-        return Ok(Pulled::Absent);
-    }
-    let record: Record = match serde_json::from_slice::<serde_json::Value>(&bytes) {
-        Ok(v)
-            if v.get("schema").and_then(serde_json::Value::as_u64)
-                != Some(u64::from(RECORD_SCHEMA)) =>
-        {
-            return reject(format!(
-                "record {} is of another cache format (schema {}; this pipe reads {RECORD_SCHEMA})",
-                record_name(fp),
-                v.get("schema")
-                    .map_or_else(|| "none".to_string(), ToString::to_string)
-            ));
-        }
-        Ok(v) => match serde_json::from_value(v) {
-            Ok(r) => r,
-            Err(e) => return reject(format!("record {} does not parse: {e}", record_name(fp))),
-        },
-        Err(e) => return reject(format!("record {} is not JSON: {e}", record_name(fp))),
+    let record = match read_record(remote, fp)? {
+        RemoteRecord::Absent => return Ok(Pulled::Absent),
+        RemoteRecord::Valid(r) => *r,
+        RemoteRecord::OtherFormat(why) | RemoteRecord::Broken(why) => return reject(why),
     };
-    if record.fingerprint != *fp || record.key.fingerprint() != *fp {
-        return reject(format!(
-            "record {} does not belong to its key",
-            record_name(fp)
-        ));
-    }
     let staging = reservation.out_dir().with_file_name("pulled");
     fs::create_dir_all(&staging).map_err(crate::engine::store::io_err("create", &staging))?;
     let mut downloaded = 0u64;
@@ -234,15 +271,8 @@ pub fn push(
             });
         }
     };
-    let r = &artifact.record;
     let mut pushed = Pushed::default();
-    let digests = artifact
-        .manifest
-        .files
-        .values()
-        .map(|f| f.digest)
-        .chain([r.outputs, r.log]);
-    for d in digests {
+    for d in artifact.blobs() {
         let name = blob_name(&d);
         let path = store.blob_path(&d);
         let len = fs::metadata(&path)
@@ -263,11 +293,8 @@ pub fn push(
 
 /// The record `remote` holds for `fp`, if it has one that parses and belongs to its key.
 pub fn remote_record(remote: &dyn Remote, fp: &Fingerprint) -> Result<Option<Record>, RemoteError> {
-    let mut bytes = Vec::new();
-    if !remote.get(&record_name(fp), &mut bytes, MAX_METADATA_BYTES)? {
-        return Ok(None);
-    }
-    Ok(serde_json::from_slice::<Record>(&bytes).ok().filter(|r| {
-        r.schema == RECORD_SCHEMA && r.fingerprint == *fp && r.key.fingerprint() == *fp
-    }))
+    Ok(match read_record(remote, fp)? {
+        RemoteRecord::Valid(r) => Some(*r),
+        _ => None,
+    })
 }

@@ -93,6 +93,25 @@ pub struct Artifact {
     pub manifest: Manifest,
 }
 
+impl Artifact {
+    /// Every blob it holds: its files, its manifest, its log.
+    pub fn blobs(&self) -> impl Iterator<Item = Digest> + '_ {
+        blobs_of(&self.record, &self.manifest)
+    }
+}
+
+/// Every blob of the result `record` with files `manifest`: its files, the manifest, the log.
+pub fn blobs_of<'a>(
+    record: &'a Record,
+    manifest: &'a Manifest,
+) -> impl Iterator<Item = Digest> + 'a {
+    manifest
+        .files
+        .values()
+        .map(|f| f.digest)
+        .chain([record.outputs, record.log])
+}
+
 /// What a non-blocking look at a key found.
 #[derive(Debug)]
 pub enum Check {
