@@ -1,4 +1,6 @@
-//! `pipe plan <pipeline>`: each instance as cached / will run / waiting, with reasons.
+//! `pipe plan <pipeline>`: a table of the stages (instances cached / will run / waiting,
+//! estimated time), the total and the wall time at `--jobs`; `-v` lists every instance
+//! with its reasons.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -8,7 +10,9 @@ use clap::Args;
 use crate::cli::error::CliError;
 use crate::cli::out;
 use crate::cli::project::open;
-use crate::engine::PlanStatus;
+use serde::Serialize;
+
+use crate::engine::{Pipeline, Plan, PlanStatus, RunOptions, wall_estimate};
 
 #[derive(Debug, Args)]
 pub(crate) struct PlanArgs {
@@ -17,18 +21,191 @@ pub(crate) struct PlanArgs {
     /// Override a param: `--set stage.param=value` (repeatable).
     #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
     sets: Vec<String>,
-    /// Print the plan as JSON.
+    /// Print the plan as JSON (every instance, the stage table and the totals).
     #[arg(long)]
     json: bool,
+    /// List every instance with why it would run, instead of the table of stages.
+    #[arg(long, short)]
+    verbose: bool,
+    /// The thread slots of the run to estimate the wall time for (default: the cores).
+    #[arg(long, short)]
+    jobs: Option<usize>,
+}
+
+/// One row of the stage table.
+#[derive(Debug, Default, Serialize)]
+struct StageRow {
+    stage: String,
+    kind: String,
+    instances: usize,
+    cached: usize,
+    will_run: usize,
+    waiting: usize,
+    /// Estimated stage time of what would run; `None` when none of it has an estimate.
+    estimate_s: Option<f64>,
+    /// Instances that would run without an estimate.
+    unestimated: usize,
+}
+
+/// The totals of a plan.
+#[derive(Debug, Serialize)]
+struct Totals {
+    instances: usize,
+    cached: usize,
+    will_run: usize,
+    waiting: usize,
+    stage_s: f64,
+    unestimated: usize,
+    jobs: usize,
+    wall_s: f64,
 }
 
 pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError> {
     let project = open(&args.pipeline, cache, &args.sets)?;
     let p = project.plan()?;
+    let jobs = args.jobs.unwrap_or(RunOptions::default().jobs).max(1);
+    let rows = stage_rows(&project.pipeline, &p);
+    let (stage_s, unestimated) = p.cost();
+    let totals = Totals {
+        instances: p.entries.len(),
+        cached: p.count(PlanStatus::Cached),
+        will_run: p.count(PlanStatus::WillRun),
+        waiting: p.count(PlanStatus::Waiting),
+        stage_s,
+        unestimated,
+        jobs,
+        wall_s: wall_estimate(&project.pipeline, &p, jobs),
+    };
     if args.json {
-        out(&(serde_json::to_string_pretty(&p).expect("plans serialize") + "\n"));
+        let json = serde_json::json!({ "entries": p.entries, "stages": rows, "totals": totals });
+        out(&(serde_json::to_string_pretty(&json).expect("plans serialize") + "\n"));
         return Ok(());
     }
+    let mut text = if args.verbose {
+        instance_lines(&p)
+    } else {
+        stage_table(&rows)
+    };
+    let _ = writeln!(
+        text,
+        "\n{} instances: {} cached, {} will run, {} waiting on upstream",
+        totals.instances, totals.cached, totals.will_run, totals.waiting
+    );
+    let to_run = totals.will_run + totals.waiting;
+    if to_run > 0 {
+        let _ = match unestimated {
+            0 => writeln!(
+                text,
+                "estimated: {} of stage time, about {} of wall time at --jobs {jobs} (from the durations of earlier runs)",
+                duration(stage_s),
+                duration(totals.wall_s)
+            ),
+            n if n == to_run => writeln!(
+                text,
+                "estimated: no earlier run of these stages to estimate them by"
+            ),
+            n => writeln!(
+                text,
+                "estimated: {} of stage time for {} of them, about {} of wall time at --jobs {jobs} ({n} without history, counted as none)",
+                duration(stage_s),
+                to_run - n,
+                duration(totals.wall_s)
+            ),
+        };
+    }
+    out(&text);
+    Ok(())
+}
+
+/// Per stage: its kind and how many of its instances are cached, would run, would wait.
+fn stage_rows(pipeline: &Pipeline, p: &Plan) -> Vec<StageRow> {
+    let mut rows: Vec<StageRow> = pipeline
+        .stages
+        .iter()
+        .map(|s| StageRow {
+            stage: s.id.clone(),
+            kind: s.kind.clone(),
+            ..StageRow::default()
+        })
+        .collect();
+    for (e, inst) in p.entries.iter().zip(&pipeline.instances) {
+        let row = &mut rows[inst.stage];
+        row.instances += 1;
+        match e.status {
+            PlanStatus::Cached => row.cached += 1,
+            PlanStatus::WillRun => row.will_run += 1,
+            PlanStatus::Waiting => row.waiting += 1,
+        }
+        if e.status != PlanStatus::Cached {
+            match e.estimate_s {
+                Some(s) => *row.estimate_s.get_or_insert(0.0) += s,
+                None => row.unestimated += 1,
+            }
+        }
+    }
+    rows
+}
+
+fn stage_table(rows: &[StageRow]) -> String {
+    let header = [
+        "stage",
+        "kind",
+        "instances",
+        "cached",
+        "will run",
+        "waiting",
+        "estimate",
+    ];
+    let cells: Vec<[String; 7]> = rows
+        .iter()
+        .map(|r| {
+            let estimate = match (r.estimate_s, r.unestimated) {
+                (_, _) if r.will_run + r.waiting == 0 => "-".to_string(),
+                (Some(s), 0) => format!("~{}", duration(s)),
+                (Some(s), n) => format!("~{} (+{n} unknown)", duration(s)),
+                (None, _) => "unknown".to_string(),
+            };
+            [
+                r.stage.clone(),
+                r.kind.clone(),
+                r.instances.to_string(),
+                r.cached.to_string(),
+                r.will_run.to_string(),
+                r.waiting.to_string(),
+                estimate,
+            ]
+        })
+        .collect();
+    let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for row in &cells {
+        for (w, c) in width.iter_mut().zip(row) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let mut text = String::new();
+    let line = |cols: Vec<&str>| {
+        let mut l = String::new();
+        for (k, (c, w)) in cols.iter().zip(&width).enumerate() {
+            // Names left, counts and estimates right.
+            let cell = if k < 2 {
+                format!("{c:<w$}")
+            } else {
+                format!("{c:>w$}")
+            };
+            l.push_str(&cell);
+            l.push_str("  ");
+        }
+        l.trim_end().to_string()
+    };
+    let _ = writeln!(text, "{}", line(header.to_vec()));
+    for row in &cells {
+        let _ = writeln!(text, "{}", line(row.iter().map(String::as_str).collect()));
+    }
+    text
+}
+
+/// Every instance with its status, estimate and reasons (`-v`).
+fn instance_lines(p: &Plan) -> String {
     let mut text = String::new();
     for e in &p.entries {
         let status = match e.status {
@@ -48,37 +225,7 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
             let _ = writeln!(text, "          - {r}");
         }
     }
-    let _ = writeln!(
-        text,
-        "\n{} instances: {} cached, {} will run, {} waiting on upstream",
-        p.entries.len(),
-        p.count(PlanStatus::Cached),
-        p.count(PlanStatus::WillRun),
-        p.count(PlanStatus::Waiting)
-    );
-    let to_run = p.entries.len() - p.count(PlanStatus::Cached);
-    if to_run > 0 {
-        let (secs, unknown) = p.cost();
-        let _ = match unknown {
-            0 => writeln!(
-                text,
-                "estimated: {} of stage time, from the durations of earlier runs",
-                duration(secs)
-            ),
-            n if n == to_run => writeln!(
-                text,
-                "estimated: no earlier run of these stages to estimate them by"
-            ),
-            n => writeln!(
-                text,
-                "estimated: {} of stage time for {} of them, from earlier runs ({n} without history)",
-                duration(secs),
-                to_run - n
-            ),
-        };
-    }
-    out(&text);
-    Ok(())
+    text
 }
 
 /// `42 s`, `3 min 5 s`, `2 h 10 min`.

@@ -3,9 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::cli::err_line;
 use crate::cli::error::CliError;
+use crate::engine::deps::DepStamps;
 use crate::engine::{
-    DEFAULT_MAX_INSTANCES, LocalStore, Override, Pipeline, Plan, ReadOnly, load_with, plan,
+    DEFAULT_MAX_INSTANCES, LoadOptions, LocalStore, Override, Pipeline, Plan, ReadOnly, load_with,
+    plan,
 };
 use crate::stages::registry;
 
@@ -59,6 +62,17 @@ pub(crate) fn open(
     cache: Option<&Path>,
     sets: &[String],
 ) -> Result<Project, CliError> {
+    open_with(file, cache, sets, false)
+}
+
+/// [`open`], with undeclared reads as errors when `strict_deps`. The file's warnings are
+/// printed once, here.
+pub(crate) fn open_with(
+    file: &Path,
+    cache: Option<&Path>,
+    sets: &[String],
+    strict_deps: bool,
+) -> Result<Project, CliError> {
     // The pin joins the keys of libtorch kinds: every command computes them alike.
     crate::engine::worker::numerics::requested().map_err(CliError::Usage)?;
     let overrides = sets
@@ -73,12 +87,32 @@ pub(crate) fn open(
         })?,
         Err(_) => DEFAULT_MAX_INSTANCES,
     };
-    let pipeline = load_with(file, &registry(), &overrides, max_instances)?;
     let start = file
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     let dir = cache_dir(cache, start);
+    // The pipeline is checked before the cache is opened: a bad file is exit 3 whatever
+    // the state of the cache.
+    let stamps = DepStamps::of_cache(&dir.join("v1"));
+    let options = LoadOptions {
+        max_instances,
+        stamps: Some(&stamps),
+        strict_deps,
+    };
+    let pipeline = load_with(file, &registry(), &overrides, &options)?;
+    for w in &pipeline.warnings {
+        let at = if w.loc.line > 0 {
+            format!("{}:{}", file.display(), w.loc)
+        } else {
+            file.display().to_string()
+        };
+        let hint = w
+            .hint
+            .as_ref()
+            .map_or_else(String::new, |h| format!("\n  hint: {h}"));
+        err_line(&format!("{at}: warning: {}{hint}", w.message));
+    }
     let store = LocalStore::open(&dir)?;
     let root = std::fs::canonicalize(&dir)
         .ok()

@@ -8,7 +8,7 @@ use clap::Args;
 
 use crate::cli::error::CliError;
 use crate::cli::progress::{Bars, Lines};
-use crate::cli::project::{Project, open};
+use crate::cli::project::{Project, open_with};
 use crate::cli::{err_line, out};
 use crate::engine::remote::RemoteSettings;
 use crate::engine::slurm::SlurmOptions;
@@ -32,6 +32,10 @@ pub(crate) struct RunArgs {
     /// Print the run summary as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Refuse to run when a command names a file of the pipeline's folder that no `deps:`
+    /// declares (by default a warning: editing such a file does not rerun the stage).
+    #[arg(long)]
+    strict_deps: bool,
     /// Also write the JSON run summary to this file.
     #[arg(long, value_name = "FILE")]
     summary: Option<PathBuf>,
@@ -113,7 +117,7 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
             "`--detach` and `--sbatch` need `--executor slurm`".to_string(),
         ));
     }
-    let project = open(&args.pipeline, cache, &args.sets)?;
+    let project = open_with(&args.pipeline, cache, &args.sets, args.strict_deps)?;
     stop_on_signals()?;
     let executor = match args.executor {
         Executor::Local => ExecutorChoice::Local,

@@ -12,6 +12,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
+use crate::engine::deps::DepRun;
 use crate::engine::events::{Event, Observer};
 use crate::engine::fingerprint::{Fingerprint, KeyComponents};
 use crate::engine::registry::DynStage;
@@ -49,6 +50,8 @@ pub(crate) struct Job<'a> {
     pub(crate) inputs: BTreeMap<String, Vec<InputSource>>,
     pub(crate) threads: usize,
     pub(crate) pipeline_dir: &'a Path,
+    /// Its deps: the paths `{deps.NAME}` stands for, the files to check.
+    pub(crate) deps: DepRun,
 }
 
 fn chain(e: &anyhow::Error) -> String {
@@ -170,6 +173,11 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
         Ok(Lookup::Miss(r)) => r,
         Err(e) => return Outcome::Failed(format!("failed to reserve a cache entry: {e}")),
     };
+    let dep_stamps = match job.deps.check_before() {
+        Ok(s) => s,
+        // The reservation is given back when it drops.
+        Err(e) => return Outcome::Failed(e),
+    };
     let inputs = match lay_out_inputs(store, &mut reservation, job.inputs) {
         Ok(inputs) => inputs,
         Err(e) => return Outcome::Failed(e),
@@ -198,6 +206,7 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
         inputs: &inputs,
         out_dir: &out_dir,
         pipeline_dir: job.pipeline_dir,
+        deps: &job.deps.shown,
         threads: job.threads,
         log: &mut log,
         progress: &progress,
@@ -215,6 +224,9 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
                 .unwrap_or_else(|| "unknown panic".to_string());
             return stage_failed(store, &reservation, format!("the stage panicked: {msg}"));
         }
+    }
+    if let Err(e) = job.deps.check_after(&dep_stamps) {
+        return stage_failed(store, &reservation, e);
     }
     if let Err(e) = reservation.check_inputs() {
         return stage_failed(

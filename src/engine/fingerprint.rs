@@ -11,7 +11,8 @@
 //! | the resolved params (the kind's params struct, defaults filled in, serialized) | ✓ | what the stage computes from; `--set` and matrix values land here |
 //! | each input's **output digest** (the digest of the upstream's output manifest), by input name; gathered inputs as a list of (matrix values, digest) | ✓ | an upstream rerun that writes identical bytes changes nothing downstream (early cutoff) |
 //! | the stage id (YAML key) and instance name | ✗ | renaming a stage reruns nothing |
-//! | the instance name / the pipeline folder, for a stage whose `key_context` names them (a `command` with `{instance}` / `{pipeline_dir}` in its arguments) | ✓ | they change what such a stage runs |
+//! | each `deps:` entry, by name: a file's **content digest**, or each file's name (relative to the dep's folder or glob prefix) and digest | ✓ | editing a script or data file reruns what reads it; its path and mtime never join, so clones at other paths share |
+//! | the instance name / the pipeline folder **relative to the project folder**, for a stage whose `key_context` names them (a `command` with `{instance}` / `{pipeline_dir}` in its arguments) | ✓ | they change what such a stage runs; nothing absolute joins a key |
 //! | `numerics`, the CPU pin (`PIPE_ISA`: portable, baseline, native) of a kind that runs in a libtorch worker | ✓ | libtorch's kernels decide its bytes; results of different pins never stand for each other |
 //! | upstream fingerprints | ✗ | only what upstream *wrote* matters |
 //! | `--jobs`, `resources`, wall clock, host, cache path, `pipe`'s own version | ✗ | they must not change results; `VERSION` is the deliberate lever |
@@ -108,6 +109,17 @@ pub struct GatheredKey {
     pub outputs: Digest,
 }
 
+/// What a `deps:` entry contributes to a key.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum DepKey {
+    /// A single file: its content digest.
+    File(Digest),
+    /// A folder or glob: each file's name (relative to the folder or the glob's prefix)
+    /// and content digest.
+    Tree(BTreeMap<String, Digest>),
+}
+
 /// Everything hashed into a fingerprint (see the module table).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct KeyComponents {
@@ -119,6 +131,10 @@ pub struct KeyComponents {
     pub params: serde_json::Value,
     /// Input name → what it contributes.
     pub inputs: BTreeMap<String, InputKey>,
+    /// Dep name → its content (`deps:`); absent for stages without deps, so their keys
+    /// are unchanged.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub deps: BTreeMap<String, DepKey>,
     /// Context values the stage reads (`instance`, `pipeline_dir`; see
     /// `Stage::key_context`); absent for stages that read none, so their keys are unchanged.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
@@ -159,6 +175,7 @@ mod tests {
             version: 1,
             params,
             inputs: BTreeMap::new(),
+            deps: BTreeMap::new(),
             context: BTreeMap::new(),
         }
     }
@@ -186,6 +203,11 @@ mod tests {
         assert_ne!(base.fingerprint(), other.fingerprint());
         let mut other = base.clone();
         other.context.insert("instance".into(), "a".into());
+        assert_ne!(base.fingerprint(), other.fingerprint());
+        let mut other = base.clone();
+        other
+            .deps
+            .insert("script".into(), DepKey::File(Digest::of(b"print(1)")));
         assert_ne!(base.fingerprint(), other.fingerprint());
         assert_ne!(
             base.fingerprint(),

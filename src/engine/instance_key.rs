@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::fingerprint::{Digest, GatheredKey, InputKey, KeyComponents};
+use crate::engine::fingerprint::{DepKey, Digest, GatheredKey, InputKey, KeyComponents};
 use crate::engine::pipeline::Pipeline;
 use crate::engine::stage::{ContextValue, RunsIn};
 use crate::engine::worker::numerics;
@@ -21,6 +21,8 @@ pub(crate) struct KeyTemplate {
     pub(crate) params: serde_json::Value,
     /// Input name → the upstream instances (indices into the pipeline) it binds.
     pub(crate) inputs: BTreeMap<String, TemplateInput>,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub(crate) deps: BTreeMap<String, DepKey>,
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub(crate) context: BTreeMap<String, String>,
 }
@@ -73,10 +75,9 @@ impl KeyTemplate {
             .into_iter()
             .map(|c| match c {
                 ContextValue::Instance => ("instance".to_string(), inst.name.clone()),
-                ContextValue::PipelineDir => (
-                    "pipeline_dir".to_string(),
-                    pipeline.dir.display().to_string(),
-                ),
+                ContextValue::PipelineDir => {
+                    ("pipeline_dir".to_string(), pipeline.dir_in_project())
+                }
             })
             .collect();
         // libtorch's kernels decide a worker's bytes: the pin they run under joins the key.
@@ -88,6 +89,11 @@ impl KeyTemplate {
             version: inst.version,
             params: inst.params.clone(),
             inputs,
+            deps: inst
+                .file_deps
+                .iter()
+                .map(|d| (d.name.clone(), d.key()))
+                .collect(),
             context,
         }
     }
@@ -119,6 +125,7 @@ impl KeyTemplate {
             version: self.version,
             params: self.params,
             inputs,
+            deps: self.deps,
             context: self.context,
         })
     }

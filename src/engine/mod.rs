@@ -5,6 +5,7 @@
 //! never prints (the CLI renders [`Event`]s).
 #![warn(missing_docs)]
 
+pub mod deps;
 mod events;
 mod executor;
 mod field_names;
@@ -28,20 +29,21 @@ pub mod watchdog;
 pub mod worker;
 
 pub use events::{Event, Observer, Silent};
-pub use fingerprint::{Digest, Fingerprint, GatheredKey, InputKey, KeyComponents};
+pub use fingerprint::{DepKey, Digest, Fingerprint, GatheredKey, InputKey, KeyComponents};
 pub use instance_key::walk_keys;
 pub use pipeline::{
-    Binding, DEFAULT_MAX_INSTANCES, Instance, Override, Pipeline, PipelineError, StageDef, load,
-    load_with,
+    Binding, DEFAULT_MAX_INSTANCES, Instance, LoadOptions, Override, Pipeline, PipelineError,
+    StageDef, load, load_with,
 };
-pub use plan::{Plan, PlanEntry, PlanStatus, Reason, plan};
+pub use plan::{FileChange, Plan, PlanEntry, PlanStatus, Reason, plan, wall_estimate};
 pub use publish::{folder_name, publish};
 pub use recompute::{Recomputed, cached_instances, recompute};
 pub use registry::{Body, DynStage, KindInfo, ParamsError, StageRegistry};
 pub use run::{run, run_in};
 pub use scheduler::{ExecutorChoice, RunOptions};
 pub use stage::{
-    ContextValue, InputArtifact, InputDecl, ParamIssue, Resources, Run, RunsIn, Stage, StageContext,
+    ContextValue, InputArtifact, InputDecl, Mention, Mentioned, ParamIssue, Resources, Run, RunsIn,
+    Stage, StageContext,
 };
 pub use store::{LocalStore, MemoryStore, ReadOnly, Store, StoreError};
 pub use summary::{Counts, InstanceResult, RunSummary, Status};

@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
 
+use crate::engine::deps::DepRun;
 use crate::engine::events::Silent;
 use crate::engine::executor::{Executor as _, InputSource, Job, Local, Outcome};
 use crate::engine::fingerprint::{Digest, Fingerprint};
@@ -139,6 +140,7 @@ pub fn recompute(
             inputs,
             threads: inst.resources.threads.max(1),
             pipeline_dir: &pipeline.dir,
+            deps: DepRun::of(&inst.file_deps),
         };
         let local = Local {
             workers: Some(WorkerPool::new(worker.to_path_buf(), scratch.cache_dir())),

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use crate::engine::field_names::field_names;
 use crate::engine::stage::{
-    ContextValue, InputDecl, ParamIssue, Resources, Run, RunsIn, Stage, StageContext,
+    ContextValue, InputDecl, Mention, ParamIssue, Resources, Run, RunsIn, Stage, StageContext,
 };
 
 /// A stage instance as the engine sees it: its params fixed, its kind erased.
@@ -20,6 +20,10 @@ pub trait DynStage: Send + Sync {
     fn resources(&self) -> Resources;
     /// The context values that join its key ([`Stage::key_context`]).
     fn key_context(&self) -> Vec<ContextValue>;
+    /// What its params name ([`Stage::mentions`]).
+    fn mentions(&self) -> Vec<Mention>;
+    /// Optional inputs its params need ([`Stage::required_inputs`]).
+    fn required_inputs(&self) -> Vec<(&'static str, String)>;
     /// Where it runs: here, or in a worker process.
     fn runs_in(&self) -> RunsIn;
     /// Runs it in this process (an error for a kind whose run lives in a worker).
@@ -57,6 +61,14 @@ macro_rules! declared_parts {
 
         fn key_context(&self) -> Vec<ContextValue> {
             Stage::key_context(&self.$field)
+        }
+
+        fn mentions(&self) -> Vec<Mention> {
+            Stage::mentions(&self.$field)
+        }
+
+        fn required_inputs(&self) -> Vec<(&'static str, String)> {
+            Stage::required_inputs(&self.$field)
         }
     };
 }

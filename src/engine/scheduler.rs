@@ -16,6 +16,7 @@ use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use crate::engine::deps::DepRun;
 use crate::engine::events::{Event, Observer};
 use crate::engine::executor::{Executor, InputSource, Job, Outcome};
 use crate::engine::fingerprint::{Digest, Fingerprint, KeyComponents};
@@ -286,6 +287,7 @@ pub(crate) fn execute_pipeline(
                     inputs,
                     threads: need,
                     pipeline_dir: &pipeline.dir,
+                    deps: DepRun::of(&inst.file_deps),
                 };
                 let tx = tx.clone();
                 std::thread::Builder::new()

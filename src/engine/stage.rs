@@ -56,11 +56,44 @@ pub trait Stage: Serialize + DeserializeOwned + Send + Sync + 'static {
 
     /// The values of its context beyond params and inputs that change what this stage
     /// computes, so that they join its key: `instance` (its instance name), `pipeline_dir`
-    /// (the absolute folder of the pipeline file). Stages of the project's own kinds read
+    /// (the pipeline file's folder, relative to the project folder). Stages of the project's own kinds read
     /// neither; a `command` does when its arguments name them.
     fn key_context(&self) -> Vec<ContextValue> {
         Vec::new()
     }
+
+    /// The inputs, deps and files its params name, checked when the pipeline is loaded.
+    fn mentions(&self) -> Vec<Mention> {
+        Vec::new()
+    }
+
+    /// Optional inputs that these params need bound, each with why (`lambda` > 0 needs
+    /// risk labels): checked when the pipeline is loaded, not hours later at run time.
+    fn required_inputs(&self) -> Vec<(&'static str, String)> {
+        Vec::new()
+    }
+}
+
+/// Something a stage's params refer to by name or path, for the loader to check against
+/// the pipeline ([`Stage::mentions`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Mention {
+    /// The param it is in, e.g. `argv[2]`.
+    pub param: String,
+    /// What it names.
+    pub what: Mentioned,
+}
+
+/// What a [`Mention`] names.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Mentioned {
+    /// An input, by name (`{inputs.NAME}`): it must be bound.
+    Input(String),
+    /// A dep, by name (`{deps.NAME}`): it must be declared.
+    Dep(String),
+    /// Text that may be a file the stage reads, relative to the pipeline's folder
+    /// (`train.py` in `python3 train.py`): when it is one, it should be a dep.
+    Path(String),
 }
 
 /// How a [`Stage`] runs in this process.
@@ -85,7 +118,7 @@ pub enum RunsIn {
 pub enum ContextValue {
     /// The instance's name (it carries the stage id, which keys otherwise never hold).
     Instance,
-    /// The absolute folder of the pipeline file.
+    /// The folder of the pipeline file, relative to the project folder.
     PipelineDir,
 }
 
@@ -101,6 +134,9 @@ pub struct InputDecl {
     pub optional: bool,
     /// One line for `pipe stages`.
     pub doc: &'static str,
+    /// The kinds whose results it reads (empty: any); binding another is refused when
+    /// the pipeline is loaded.
+    pub kinds: &'static [&'static str],
 }
 
 impl InputDecl {
@@ -111,6 +147,7 @@ impl InputDecl {
             many: false,
             optional: false,
             doc,
+            kinds: &[],
         }
     }
 
@@ -120,6 +157,11 @@ impl InputDecl {
             many: true,
             ..InputDecl::one(name, doc)
         }
+    }
+
+    /// The same input, reading only results of `kinds`.
+    pub const fn from(self, kinds: &'static [&'static str]) -> InputDecl {
+        InputDecl { kinds, ..self }
     }
 
     /// The same input, allowed to stay unbound.
@@ -194,6 +236,7 @@ pub struct StageContext<'a> {
     pub(crate) inputs: &'a BTreeMap<String, Vec<InputArtifact>>,
     pub(crate) out_dir: &'a Path,
     pub(crate) pipeline_dir: &'a Path,
+    pub(crate) deps: &'a BTreeMap<String, Vec<String>>,
     pub(crate) threads: usize,
     pub(crate) log: &'a mut File,
     pub(crate) progress: &'a (dyn Fn(u64, u64) + Sync),
@@ -265,6 +308,15 @@ impl StageContext<'_> {
     /// The folder of the pipeline file, for stages that resolve paths relative to it.
     pub fn pipeline_dir(&self) -> &Path {
         self.pipeline_dir
+    }
+
+    /// What the dep called `name` stands for: paths relative to the pipeline's folder (the
+    /// file, the folder, or each file a glob matched).
+    pub fn dep(&self, name: &str) -> anyhow::Result<&[String]> {
+        self.deps
+            .get(name)
+            .map(Vec::as_slice)
+            .with_context(|| format!("stage has no dep named `{name}`"))
     }
 
     /// The thread slots this instance holds: size thread pools (and libtorch) with it.

@@ -12,15 +12,20 @@
 //! ```
 //! Placeholders: `{out}` (the output folder), `{inputs.NAME}` (an input's folder; an
 //! argument that is exactly the placeholder of a gathering input becomes one argument per
-//! folder), `{vars.NAME}`, `{threads}`, `{instance}`, `{pipeline_dir}`; `{{` and `}}` are
-//! literal braces. `{instance}` and `{pipeline_dir}` join the instance's key when used (they
-//! change what runs); `{out}` and `{inputs.NAME}` are private folders of this run and
-//! `{threads}` is the thread reservation, none of which may change what the program writes.
+//! folder), `{deps.NAME}` (a dep's path relative to the pipeline's folder; an argument that
+//! is exactly the placeholder of a glob dep becomes one argument per file), `{vars.NAME}`,
+//! `{threads}`, `{instance}`, `{pipeline_dir}`; `{{` and `}}` are literal braces.
+//! `{instance}` and `{pipeline_dir}` join the instance's key when used (they change what
+//! runs; the folder relative to the project folder, so clones share); `{out}` and
+//! `{inputs.NAME}` are private folders of this run and `{threads}` is the thread
+//! reservation, none of which may change what the program writes.
 //! The program runs in the pipeline file's folder with `PIPE_OUT`,
 //! `PIPE_THREADS` and `OMP_NUM_THREADS` set; its stdout and stderr go to the instance's log
-//! in the store. It must exit 0 and write every declared output. Only params and inputs are
-//! hashed: a script the command runs is not, unless it arrives as an input or its content
-//! is given in `vars`. Commands are not sandboxed: the program can do whatever its user
+//! in the store. It must exit 0 and write every declared output. Params, inputs and the
+//! stage's `deps:` (by content) are hashed: a script or data file the command reads must be
+//! declared there (`deps: { script: train.py }`, then `{deps.script}`), and the loader
+//! warns about a file of the pipeline's folder that the argv names but no dep lists
+//! (`--strict-deps` makes it an error). Commands are not sandboxed: the program can do whatever its user
 //! can; `pipe` only guarantees what it records (outputs under `{out}`, inputs read-only and
 //! checked unchanged, every process of the stage ended with it).
 
@@ -31,7 +36,7 @@ use anyhow::{Context as _, bail};
 use serde::{Deserialize, Serialize};
 
 use crate::engine::interrupt::run_stage_process;
-use crate::engine::{ContextValue, ParamIssue, Run, Stage, StageContext};
+use crate::engine::{ContextValue, Mention, Mentioned, ParamIssue, Run, Stage, StageContext};
 
 /// Params of `command`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -105,13 +110,17 @@ impl Command {
         let mut out = Vec::new();
         for arg in &self.argv {
             let pieces = parse_template(arg).map_err(anyhow::Error::msg)?;
-            if let [Piece::Field(f)] = pieces.as_slice()
-                && let Some(name) = f.strip_prefix("inputs.")
-            {
-                for input in ctx.inputs(name)? {
-                    out.push(input.dir.display().to_string());
+            if let [Piece::Field(f)] = pieces.as_slice() {
+                if let Some(name) = f.strip_prefix("inputs.") {
+                    for input in ctx.inputs(name)? {
+                        out.push(input.dir.display().to_string());
+                    }
+                    continue;
                 }
-                continue;
+                if let Some(name) = f.strip_prefix("deps.") {
+                    out.extend(ctx.dep(name)?.iter().cloned());
+                    continue;
+                }
             }
             let mut s = String::new();
             for p in pieces {
@@ -138,6 +147,8 @@ impl Command {
                         .map(|i| i.dir.display().to_string())
                         .collect::<Vec<_>>()
                         .join(" ")
+                } else if let Some(name) = f.strip_prefix("deps.") {
+                    ctx.dep(name)?.join(" ")
                 } else if let Some(name) = f.strip_prefix("vars.") {
                     var_text(
                         self.vars
@@ -180,6 +191,40 @@ impl Stage for Command {
         used
     }
 
+    fn mentions(&self) -> Vec<Mention> {
+        let mut out = Vec::new();
+        for (i, arg) in self.argv.iter().enumerate() {
+            let Ok(pieces) = parse_template(arg) else {
+                continue;
+            };
+            let param = format!("argv[{i}]");
+            let mention = |what| Mention {
+                param: param.clone(),
+                what,
+            };
+            for p in &pieces {
+                if let Piece::Field(f) = p {
+                    if let Some(n) = f.strip_prefix("inputs.") {
+                        out.push(mention(Mentioned::Input(n.to_string())));
+                    } else if let Some(n) = f.strip_prefix("deps.") {
+                        out.push(mention(Mentioned::Dep(n.to_string())));
+                    }
+                }
+            }
+            // Text that may name a file of the pipeline's folder: a whole argument
+            // (`train.py`), the value of `--flag=value`, or what follows `{pipeline_dir}/`.
+            let path = match pieces.as_slice() {
+                [Piece::Text(t)] => Some(t.split_once('=').map_or(t.as_str(), |(_, v)| v)),
+                [Piece::Field("pipeline_dir"), Piece::Text(t)] => t.strip_prefix('/'),
+                _ => None,
+            };
+            if let Some(p) = path.filter(|p| !p.is_empty() && !p.contains(char::is_whitespace)) {
+                out.push(mention(Mentioned::Path(p.to_string())));
+            }
+        }
+        out
+    }
+
     fn validate(&self) -> Vec<ParamIssue> {
         let mut issues = Vec::new();
         if self.argv.is_empty() {
@@ -210,12 +255,13 @@ impl Stage for Command {
                             let known =
                                 matches!(f, "out" | "threads" | "instance" | "pipeline_dir")
                                     || f.strip_prefix("inputs.").is_some_and(|n| !n.is_empty())
+                                    || f.strip_prefix("deps.").is_some_and(|n| !n.is_empty())
                                     || f.strip_prefix("vars.")
                                         .is_some_and(|n| self.vars.contains_key(n));
                             if !known {
                                 issues.push(ParamIssue::new(
                                     format!("argv[{i}]"),
-                                    format!("unknown placeholder `{{{f}}}` (known: out, threads, instance, pipeline_dir, inputs.NAME, vars.NAME for the names under `vars`)"),
+                                    format!("unknown placeholder `{{{f}}}` (known: out, threads, instance, pipeline_dir, inputs.NAME, deps.NAME, vars.NAME for the names under `vars`)"),
                                 ));
                             }
                         }

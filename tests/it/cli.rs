@@ -71,7 +71,28 @@ stages:
 fn plan_why_show_and_dag_explain_the_pipeline() {
     let p = TestProject::new();
     p.pipeline("t", &two_stage());
-    let plan = p.pipe(&["plan", "pipelines/t.yaml"]).success();
+    let table = p.pipe(&["plan", "pipelines/t.yaml"]).success().stdout;
+    let row = table
+        .lines()
+        .find(|l| l.starts_with("gen "))
+        .unwrap_or_default();
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    assert_eq!(
+        cells[..6],
+        ["gen", "command", "2", "0", "2", "0"],
+        "{table}"
+    );
+    let row = table
+        .lines()
+        .find(|l| l.starts_with("use "))
+        .unwrap_or_default();
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    assert_eq!(
+        cells[..6],
+        ["use", "command", "2", "0", "0", "2"],
+        "{table}"
+    );
+    let plan = p.pipe(&["plan", "pipelines/t.yaml", "-v"]).success();
     assert!(
         plan.stdout.contains("will run  gen[vars.n=1]"),
         "{}",
@@ -245,7 +266,18 @@ fn plan_estimates_what_will_run_from_earlier_runs() {
         entry("gen[vars.n=1]")["estimate_s"].is_null(),
         "cached: no estimate"
     );
-    let text = p.pipe(&["plan", "pipelines/t.yaml"]).success().stdout;
+    let text = p.pipe(&["plan", "pipelines/t.yaml", "-v"]).success().stdout;
     assert!(text.contains("estimated: "), "{text}");
+    assert!(text.contains("of wall time at --jobs"), "{text}");
+    let totals = &v["totals"];
+    assert!(
+        totals["wall_s"].as_f64().is_some_and(|w| w > 0.0),
+        "{totals}"
+    );
+    assert!(
+        totals["wall_s"].as_f64() <= totals["stage_s"].as_f64(),
+        "{totals}"
+    );
+    assert_eq!(v["stages"][0]["stage"], "gen");
     assert!(text.contains("will run  gen[vars.n=3]  (~"), "{text}");
 }

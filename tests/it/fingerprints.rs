@@ -28,6 +28,7 @@ fn committed_pipeline_fingerprints_are_stable() {
                 version: inst.version,
                 params: inst.params.clone(),
                 inputs: BTreeMap::new(),
+                deps: BTreeMap::new(),
                 context: BTreeMap::new(),
             }
             .fingerprint();

@@ -7,11 +7,13 @@ mod daa_data; // the DAA world and data sets
 mod daa_detector; // the detector trained and scored on a tiny budget
 mod daa_quick; // pipelines/daa-quick.yaml end to end, reruns after edits
 mod daa_references; // the closed loop's reference perceptions against the spec
+mod deps; // `deps:` files in keys: edits, folders, refusals, undeclared reads, clones
 mod engine_properties; // random DAGs, --jobs, renames, matrices on toy stages and a memory store
 mod fingerprints; // snapshot of the committed pipelines' keys
 mod fuzz; // generated, mutated and raw pipeline files: never a panic or a hang
 mod integrity; // private inputs, immutable blobs, odd entries, paths, keys, signals
 mod invalid_pipelines; // one fixture per mistake → message with file:line:column
+mod kind_versions; // every kind run once: output bytes held against VERSION
 mod matrix; // sweeps: expansion, fan-out, gathering, adding values
 mod nesting; // instances never run inside one another
 mod pendulum; // pipelines/pendulum-quick.yaml end to end, pipe report

@@ -138,6 +138,7 @@ fn a_worker_refuses_a_key_of_another_build_and_a_malformed_request() {
         version: 999,
         params: serde_json::json!({ "hidden": 4, "epochs": 1, "lr": 0.01, "seed": 1 }),
         inputs: Default::default(),
+        deps: Default::default(),
         context: Default::default(),
     };
     let mut ask = |key: &pipe::engine::KeyComponents| {
@@ -148,6 +149,7 @@ fn a_worker_refuses_a_key_of_another_build_and_a_malformed_request() {
             inputs: Default::default(),
             threads: 1,
             pipeline_dir: dir.path().to_path_buf(),
+            deps: Default::default(),
         };
         writeln!(to, "{}", serde_json::to_string(&request).unwrap()).unwrap();
         let mut line = String::new();

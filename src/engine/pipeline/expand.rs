@@ -5,6 +5,7 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
+use crate::engine::pipeline::deps::DepResolver;
 use crate::engine::pipeline::matrix::{Matrix, Row};
 use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::raw::{Bind, RawInput, RawStage};
@@ -81,8 +82,9 @@ struct Join {
 }
 
 /// The expansion so far: every stage in topological order, one [`Expander::stage`] each.
-struct Expander<'a, 'n> {
+struct Expander<'a, 'n, 's> {
     registry: &'a StageRegistry,
+    deps: &'a mut DepResolver<'s>,
     max_instances: usize,
     problems: &'a mut Vec<Problem>,
     instances: Vec<Instance>,
@@ -97,10 +99,12 @@ pub(crate) fn expand(
     order: &[usize],
     registry: &StageRegistry,
     max_instances: usize,
+    deps: &mut DepResolver<'_>,
     problems: &mut Vec<Problem>,
 ) -> (Vec<StageDef>, Vec<Instance>) {
     let mut x = Expander {
         registry,
+        deps,
         max_instances,
         problems,
         instances: Vec::new(),
@@ -113,7 +117,7 @@ pub(crate) fn expand(
     (x.defs, x.instances)
 }
 
-impl<'n> Expander<'_, 'n> {
+impl<'n> Expander<'_, 'n, '_> {
     fn budget(&self) -> usize {
         self.max_instances.saturating_sub(self.instances.len())
     }
@@ -319,7 +323,10 @@ impl<'n> Expander<'_, 'n> {
                             o.stage, o.path, stage.id
                         ),
                     )
-                    .hint("edit the matrix in the file to change its values"),
+                    .hint(format!(
+                        "give a list to replace the axis's values: `--set '{}.{}=[a, b]'`",
+                        o.stage, o.path
+                    )),
                 );
             } else if let Err(e) = set_path(&mut base, &o.path, o.value.clone()) {
                 self.problems.push(
@@ -378,6 +385,14 @@ impl<'n> Expander<'_, 'n> {
                     continue;
                 }
             };
+            let params_json = built.params_json();
+            let Some(deps) =
+                self.deps
+                    .instance_deps(&stage.id, &stage.deps, &params_json, self.problems)
+            else {
+                failed = true;
+                continue;
+            };
             if upstream_failed {
                 continue;
             }
@@ -390,9 +405,10 @@ impl<'n> Expander<'_, 'n> {
                 kind: stage.kind.to_string(),
                 version: info.version,
                 axes: row,
-                params: built.params_json(),
+                params: params_json,
                 resources,
                 inputs,
+                file_deps: deps,
                 stage_impl: built,
             });
         }
@@ -462,13 +478,33 @@ fn candidates(
                 })
             });
             if ok && candidates.is_empty() {
-                problems.push(Problem::new(
-                    input.loc,
-                    format!(
-                        "`where` of input `{}` matches no instance of stage `{}`",
-                        input.name, input.upstream
-                    ),
-                ));
+                let values: Vec<String> = with
+                    .iter()
+                    .map(|(axis, _, _)| {
+                        let mut seen: Vec<String> = up
+                            .instances
+                            .iter()
+                            .filter_map(|&u| instances[u].axes.get(axis).map(ToString::to_string))
+                            .collect();
+                        seen.sort();
+                        seen.dedup();
+                        format!("`{axis}` has {}", seen.join(", "))
+                    })
+                    .collect();
+                problems.push(
+                    Problem::new(
+                        input.loc,
+                        format!(
+                            "`where` of input `{}` matches no instance of stage `{}`",
+                            input.name, input.upstream
+                        ),
+                    )
+                    .hint(format!(
+                        "in stage `{}`, {}",
+                        input.upstream,
+                        values.join("; ")
+                    )),
+                );
                 ok = false;
             }
             let pinned: BTreeSet<String> = with.iter().map(|(a, _, _)| a.clone()).collect();
@@ -532,6 +568,11 @@ fn params_problems(
     issues
         .into_iter()
         .map(|(path, message)| {
+            // serde's "missing field `seed`", in the words of a pipeline file.
+            let message = match message.strip_prefix("missing field ") {
+                Some(rest) => format!("missing required param {rest}"),
+                None => message,
+            };
             let from_matrix = own
                 .iter()
                 .any(|a| path == *a || path.starts_with(&format!("{a}.")));
@@ -566,7 +607,7 @@ fn params_problems(
 }
 
 /// The location of `params.<path>`, or the closest enclosing node that exists.
-fn param_loc(stage: &RawStage<'_>, path: &str) -> Loc {
+pub(super) fn param_loc(stage: &RawStage<'_>, path: &str) -> Loc {
     let Some(mut node) = stage.params else {
         return stage.loc;
     };

@@ -6,11 +6,14 @@
 
 use std::path::Path;
 
+use crate::engine::deps::DepStamps;
+use crate::engine::pipeline::deps::{DepResolver, project_root};
 use crate::engine::pipeline::expand::expand;
 use crate::engine::pipeline::graph::{check_cycles, topo_order};
 use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::raw::Override;
 use crate::engine::pipeline::read::read_stages;
+use crate::engine::pipeline::references::check_references;
 use crate::engine::pipeline::yaml::{self, Loc};
 use crate::engine::pipeline::{Pipeline, PipelineError};
 use crate::engine::registry::StageRegistry;
@@ -19,6 +22,30 @@ use crate::engine::regular_file::read_regular;
 /// The most instances a pipeline may expand to unless the caller allows more.
 pub const DEFAULT_MAX_INSTANCES: usize = 1_000_000;
 
+/// How [`load_with`] loads.
+#[derive(Clone, Copy, Debug)]
+pub struct LoadOptions<'a> {
+    /// A file whose sweeps would expand to more instances is refused with the count
+    /// before the instances are made.
+    pub max_instances: usize,
+    /// Where the digests of dep files are remembered by their stat (none: each file is
+    /// hashed once per load).
+    pub stamps: Option<&'a DepStamps>,
+    /// Undeclared reads (a file the command names that no `deps:` lists) are errors, not
+    /// warnings (`--strict-deps`).
+    pub strict_deps: bool,
+}
+
+impl Default for LoadOptions<'_> {
+    fn default() -> Self {
+        LoadOptions {
+            max_instances: DEFAULT_MAX_INSTANCES,
+            stamps: None,
+            strict_deps: false,
+        }
+    }
+}
+
 /// Reads, validates and expands the pipeline at `file` (at most
 /// [`DEFAULT_MAX_INSTANCES`] instances).
 pub fn load(
@@ -26,16 +53,15 @@ pub fn load(
     registry: &StageRegistry,
     overrides: &[Override],
 ) -> Result<Pipeline, PipelineError> {
-    load_with(file, registry, overrides, DEFAULT_MAX_INSTANCES)
+    load_with(file, registry, overrides, &LoadOptions::default())
 }
 
-/// [`load`] with a budget of `max_instances`: a file whose sweeps would expand to more is
-/// refused with the count before the instances are made.
+/// [`load`] with `options`.
 pub fn load_with(
     file: &Path,
     registry: &StageRegistry,
     overrides: &[Override],
-    max_instances: usize,
+    options: &LoadOptions<'_>,
 ) -> Result<Pipeline, PipelineError> {
     let read_error = |source| PipelineError::Read {
         file: file.to_path_buf(),
@@ -65,27 +91,66 @@ pub fn load_with(
         ])
     })?;
 
-    let mut problems = Vec::new();
-    let stages = read_stages(&root, registry, overrides, &mut problems).unwrap_or_default();
-    check_cycles(&stages, &mut problems);
-    // Params are checked even when the structure has problems, so that one pass reports
-    // everything: stages on a cycle, and those reading a broken stage, are left out.
-    let order = topo_order(&stages);
-    let (stage_defs, instances) = expand(&stages, &order, registry, max_instances, &mut problems);
-    if !problems.is_empty() {
-        problems.sort();
-        problems.dedup();
-        return Err(invalid(problems));
-    }
     let dir = file
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     // Absolute, so that commands (which run in it) and the paths handed to them agree.
     let dir = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
+    let project = project_root(&dir);
+    let no_stamps = DepStamps::none();
+    let mut deps = DepResolver::new(
+        project.clone(),
+        dir.clone(),
+        options.stamps.unwrap_or(&no_stamps),
+    );
+
+    let mut problems = Vec::new();
+    let stages = read_stages(&root, registry, overrides, &mut problems).unwrap_or_default();
+    check_cycles(&stages, &mut problems);
+    // Params are checked even when the structure has problems, so that one pass reports
+    // everything: stages on a cycle, and those reading a broken stage, are left out.
+    let order = topo_order(&stages);
+    let (stage_defs, instances) = expand(
+        &stages,
+        &order,
+        registry,
+        options.max_instances,
+        &mut deps,
+        &mut problems,
+    );
+    let mut warnings = Vec::new();
+    if problems.is_empty() {
+        check_references(
+            &stages,
+            &stage_defs,
+            &instances,
+            &dir,
+            &mut warnings,
+            &mut problems,
+        );
+    }
+    if options.strict_deps {
+        problems.extend(warnings.drain(..).map(|w| Problem {
+            hint: Some(
+                "declare it under the stage's `deps:`, or run without `--strict-deps`".into(),
+            ),
+            ..w
+        }));
+    }
+    if !problems.is_empty() {
+        problems.sort();
+        problems.dedup();
+        return Err(invalid(problems));
+    }
+    if let Some(stamps) = options.stamps {
+        stamps.save();
+    }
     Ok(Pipeline {
         file: file.to_path_buf(),
         dir,
+        root: project,
+        warnings,
         name,
         stages: stage_defs,
         instances,

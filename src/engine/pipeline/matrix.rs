@@ -33,6 +33,34 @@ pub(crate) struct Matrix {
 }
 
 impl Matrix {
+    /// Replaces the values of the plain axis `name` (`--set 'train.lambda=[0, 0.1, 1]'`);
+    /// `Ok(false)` when it has no such axis.
+    pub(crate) fn replace_axis(
+        &mut self,
+        name: &str,
+        values: Vec<serde_json::Value>,
+    ) -> Result<bool, String> {
+        if self.zip.iter().any(|(n, _)| n == name) {
+            return Err(format!(
+                "axis `{name}` moves with a `zip:` group, so its values cannot be replaced alone; edit the file"
+            ));
+        }
+        let Some(axis) = self.axes.iter_mut().find(|(n, _)| n == name) else {
+            return Ok(false);
+        };
+        if values.is_empty() {
+            return Err(format!("axis `{name}` needs at least one value"));
+        }
+        let mut seen = BTreeSet::new();
+        for v in &values {
+            if !seen.insert(v.to_string()) {
+                return Err(format!("value {v} is given twice for axis `{name}`"));
+            }
+        }
+        axis.1 = values;
+        Ok(true)
+    }
+
     /// The axis names (own axes; every row has exactly these).
     pub(crate) fn axis_names(&self) -> BTreeSet<&str> {
         let mut names: BTreeSet<&str> = self

@@ -5,6 +5,7 @@
 //! expanded here, so the graph, the scheduler and the store only ever see plain instances.
 
 pub(crate) mod cluster;
+pub(crate) mod deps;
 mod expand;
 mod fields;
 mod graph;
@@ -13,6 +14,7 @@ mod matrix;
 mod problem;
 mod raw;
 mod read;
+mod references;
 mod yaml;
 
 use std::collections::BTreeMap;
@@ -20,7 +22,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 pub use cluster::ClusterOptions;
-pub use load::{DEFAULT_MAX_INSTANCES, MAX_FILE_BYTES, load, load_with};
+pub use load::{DEFAULT_MAX_INSTANCES, LoadOptions, MAX_FILE_BYTES, load, load_with};
 pub use problem::Problem;
 pub use raw::Override;
 pub use yaml::Loc;
@@ -35,8 +37,14 @@ use crate::engine::stage::Resources;
 pub struct Pipeline {
     /// The file as given on the command line.
     pub file: PathBuf,
-    /// The folder holding it (commands and paths in params resolve against it).
+    /// The folder holding it (commands and paths in params resolve against it), absolute.
     pub dir: PathBuf,
+    /// The project folder: the nearest folder at or above `dir` with `pipe.toml`, a
+    /// `cache/` folder or `.git` (else `dir`). Deps never leave it, and `{pipeline_dir}`
+    /// joins keys relative to it.
+    pub root: PathBuf,
+    /// What is worth saying about the file but does not stop it (undeclared reads).
+    pub warnings: Vec<Problem>,
     /// The file's stem, e.g. `pendulum` for `pipelines/pendulum.yaml`.
     pub name: String,
     /// Stages in dependency order.
@@ -80,6 +88,8 @@ pub struct Instance {
     pub resources: Resources,
     /// Input name → the instances bound to it.
     pub inputs: BTreeMap<String, Binding>,
+    /// Its `deps:`, resolved and hashed.
+    pub file_deps: Vec<Arc<crate::engine::deps::Dep>>,
     pub(crate) stage_impl: Arc<dyn DynStage>,
 }
 
@@ -107,6 +117,15 @@ pub struct Binding {
 }
 
 impl Pipeline {
+    /// The pipeline's folder relative to the project folder (`.` when they are one), as
+    /// `{pipeline_dir}` joins a key.
+    pub fn dir_in_project(&self) -> String {
+        match self.dir.strip_prefix(&self.root) {
+            Ok(rel) if !rel.as_os_str().is_empty() => rel.display().to_string(),
+            _ => ".".to_string(),
+        }
+    }
+
     /// The instance called `name`.
     pub fn instance(&self, name: &str) -> Option<usize> {
         self.instances.iter().position(|i| i.name == name)

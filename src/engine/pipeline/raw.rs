@@ -2,6 +2,7 @@
 //! overrides and `--set` overrides. `read.rs` builds them, `expand.rs` consumes them.
 
 use crate::engine::pipeline::cluster::ClusterOptions;
+use crate::engine::pipeline::deps::RawDep;
 use crate::engine::pipeline::matrix::Matrix;
 use crate::engine::pipeline::yaml::{self, Loc, Node};
 use crate::engine::stage::Resources;
@@ -19,6 +20,8 @@ pub(crate) struct RawStage<'n> {
     pub(crate) overrides: Vec<Override>,
     /// Its `slurm:` block over the file's.
     pub(crate) cluster: ClusterOptions,
+    /// Its `deps:` entries.
+    pub(crate) deps: Vec<RawDep>,
 }
 
 /// One `inputs:` entry.

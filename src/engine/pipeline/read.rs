@@ -4,6 +4,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use crate::engine::pipeline::cluster::{parse_memory, parse_time, read_cluster_options};
+use crate::engine::pipeline::deps::read_deps;
 use crate::engine::pipeline::fields::{duplicate, duplicate_keys, fields, mapping, quoted};
 use crate::engine::pipeline::matrix::parse_matrix;
 use crate::engine::pipeline::problem::{Problem, did_you_mean};
@@ -20,6 +21,7 @@ const STAGE_FIELDS: &[&str] = &[
     "resources",
     "publish",
     "slurm",
+    "deps",
 ];
 const RESOURCE_FIELDS: &[&str] = &["threads", "gpu", "memory", "time"];
 const GATHER_FIELDS: &[&str] = &["gather", "over"];
@@ -89,9 +91,29 @@ pub(super) fn read_stages<'n>(
             stages.push(stage);
         }
     }
+    check_input_kinds(&stages, registry, problems);
     for o in overrides {
         match stages.iter_mut().find(|s| s.id == o.stage) {
-            Some(stage) => stage.overrides.push(o.clone()),
+            Some(stage) => {
+                // A list for a matrix axis replaces the axis's values.
+                let replaced = match (stage.matrix.as_mut(), &o.value) {
+                    (Some(m), serde_json::Value::Array(values)) => {
+                        m.replace_axis(&o.path, values.clone())
+                    }
+                    _ => Ok(false),
+                };
+                match replaced {
+                    Ok(true) => {}
+                    Ok(false) => stage.overrides.push(o.clone()),
+                    Err(e) => problems.push(
+                        Problem::new(
+                            Loc::default(),
+                            format!("`--set {}.{}` cannot be applied: {e}", o.stage, o.path),
+                        )
+                        .hint("a list replaces the values of a plain matrix axis"),
+                    ),
+                }
+            }
             None => problems.push(
                 Problem::new(
                     Loc::default(),
@@ -102,6 +124,51 @@ pub(super) fn read_stages<'n>(
         }
     }
     Some(stages)
+}
+
+/// Every input bound to a stage whose kind it reads.
+fn check_input_kinds(
+    stages: &[RawStage<'_>],
+    registry: &StageRegistry,
+    problems: &mut Vec<Problem>,
+) {
+    for stage in stages {
+        let Some(info) = registry.get(stage.kind) else {
+            continue;
+        };
+        for input in &stage.inputs {
+            let Some(decl) = info.input(&input.name) else {
+                continue;
+            };
+            let Some(up) = stages.iter().find(|s| s.id == input.upstream) else {
+                continue;
+            };
+            if !decl.kinds.is_empty() && !decl.kinds.contains(&up.kind) {
+                problems.push(
+                    Problem::new(
+                        input.loc,
+                        format!(
+                            "input `{}` of stage `{}` is bound to `{}`, a `{}`; kind `{}` reads {} there",
+                            input.name,
+                            stage.id,
+                            up.id,
+                            up.kind,
+                            info.kind,
+                            quoted(decl.kinds)
+                        ),
+                    )
+                    .maybe_hint({
+                        let fits: Vec<&str> = stages
+                            .iter()
+                            .filter(|s| decl.kinds.contains(&s.kind))
+                            .map(|s| s.id.as_str())
+                            .collect();
+                        (!fits.is_empty()).then(|| format!("stages of that kind here: {}", quoted(&fits)))
+                    }),
+                );
+            }
+        }
+    }
 }
 
 fn valid_id(id: &str) -> bool {
@@ -216,8 +283,13 @@ fn read_stage<'n>(
             None
         }
     });
+    let deps = given
+        .get("deps")
+        .map(|n| read_deps(n, &key.name, problems))
+        .unwrap_or_default();
     Some(RawStage {
         id: key.name.clone(),
+        deps,
         loc: key.loc,
         kind: info.kind,
         params,
@@ -448,7 +520,21 @@ fn read_resources(node: &Node, problems: &mut Vec<Problem>) -> Option<ResourcesO
         problems,
     )?;
     let mut out = ResourcesOverride::default();
-    for (k, v) in fields(entries, RESOURCE_FIELDS, "`resources`", problems).iter() {
+    // Other schedulers' words for thread slots, which no edit distance leads to `threads`.
+    let (cpus, entries): (Vec<_>, Vec<_>) = entries.iter().cloned().partition(|(k, _)| {
+        matches!(
+            k.name.as_str(),
+            "cpus" | "cpu" | "cores" | "ncpus" | "nthreads"
+        )
+    });
+    for (k, _) in cpus {
+        problems.push(
+            Problem::new(k.loc, format!("unknown field `{}` in `resources`", k.name)).hint(
+                "write `threads: N`: the thread slots a stage reserves (Slurm's `--cpus-per-task`)",
+            ),
+        );
+    }
+    for (k, v) in fields(&entries, RESOURCE_FIELDS, "`resources`", problems).iter() {
         match (k.name.as_str(), &v.value) {
             ("threads", Value::Int(n)) if *n >= 1 => {
                 out.threads = Some(usize::try_from(*n).unwrap_or(usize::MAX));

@@ -6,14 +6,16 @@
 
 mod cost;
 mod reason;
+mod wall;
 
 use std::collections::HashMap;
 
 use serde::Serialize;
 
-pub use reason::Reason;
+pub use reason::{FileChange, Reason};
+pub use wall::wall_estimate;
 
-use crate::engine::fingerprint::{Digest, InputKey, KeyComponents};
+use crate::engine::fingerprint::{DepKey, Digest, InputKey, KeyComponents};
 use crate::engine::instance_key::instance_key;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::plan::cost::History;
@@ -102,7 +104,9 @@ pub fn plan(
                     upstream: pipeline.instances[u].name.clone(),
                 }];
                 if let Some(old) = previous_key {
-                    reasons.extend(own_changes(&partial_key(pipeline, i), old));
+                    let partial = partial_key(pipeline, i);
+                    reasons.extend(own_changes(&partial, old));
+                    reasons.extend(dep_changes(pipeline, i, &partial, old));
                 }
                 (PlanStatus::Waiting, None, reasons)
             }
@@ -123,6 +127,7 @@ pub fn plan(
                             Some(old) if *old == key => vec![Reason::Missing],
                             Some(old) => {
                                 let mut r = own_changes(&key, old);
+                                r.extend(dep_changes(pipeline, i, &key, old));
                                 r.extend(input_changes(&key, old));
                                 r.extend(context_changes(&key, old));
                                 r
@@ -167,8 +172,69 @@ fn partial_key(pipeline: &Pipeline, i: usize) -> KeyComponents {
         version: inst.version,
         params: inst.params.clone(),
         inputs: std::collections::BTreeMap::new(),
+        deps: inst
+            .file_deps
+            .iter()
+            .map(|d| (d.name.clone(), d.key()))
+            .collect(),
         context: std::collections::BTreeMap::new(),
     }
+}
+
+/// Changes of the deps: each file that changed, appeared or went, by its project path.
+fn dep_changes(
+    pipeline: &Pipeline,
+    i: usize,
+    new: &KeyComponents,
+    old: &KeyComponents,
+) -> Vec<Reason> {
+    let label = |name: &str, file: &str| {
+        pipeline.instances[i]
+            .file_deps
+            .iter()
+            .find(|d| d.name == name)
+            .map_or_else(|| file.to_string(), |d| d.file_label(file))
+    };
+    let mut out = Vec::new();
+    for (name, key) in &new.deps {
+        let Some(was) = old.deps.get(name) else {
+            out.push(Reason::DepAdded { name: name.clone() });
+            continue;
+        };
+        if was == key {
+            continue;
+        }
+        let files = |k: &DepKey| -> std::collections::BTreeMap<String, Digest> {
+            match k {
+                DepKey::File(d) => [(String::new(), *d)].into(),
+                DepKey::Tree(t) => t.clone(),
+            }
+        };
+        let (now, before) = (files(key), files(was));
+        for (file, digest) in &now {
+            let change = match before.get(file) {
+                None => FileChange::Added,
+                Some(d) if d != digest => FileChange::Changed,
+                Some(_) => continue,
+            };
+            out.push(Reason::DepChanged {
+                name: name.clone(),
+                file: label(name, file),
+                change,
+            });
+        }
+        for file in before.keys().filter(|f| !now.contains_key(*f)) {
+            out.push(Reason::DepChanged {
+                name: name.clone(),
+                file: label(name, file),
+                change: FileChange::Removed,
+            });
+        }
+    }
+    for name in old.deps.keys().filter(|n| !new.deps.contains_key(*n)) {
+        out.push(Reason::DepRemoved { name: name.clone() });
+    }
+    out
 }
 
 /// Changes of kind, version and params.
@@ -268,6 +334,7 @@ mod tests {
             version: 1,
             params,
             inputs: Default::default(),
+            deps: Default::default(),
             context: Default::default(),
         }
     }

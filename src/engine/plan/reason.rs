@@ -85,11 +85,42 @@ pub enum Reason {
         /// The input's name.
         name: String,
     },
+    /// A file of a dep holds other bytes, appeared or disappeared.
+    DepChanged {
+        /// The dep's name.
+        name: String,
+        /// The file, as the project names it (`train.py`, `data/raw/b.csv`).
+        file: String,
+        /// What happened to it.
+        change: FileChange,
+    },
+    /// A dep was declared that the last run did not have.
+    DepAdded {
+        /// Its name.
+        name: String,
+    },
+    /// A dep the last run had is no longer declared.
+    DepRemoved {
+        /// Its name.
+        name: String,
+    },
     /// A context value the stage reads (`instance`, `pipeline_dir`) changed.
     ContextChanged {
         /// Which value.
         name: String,
     },
+}
+
+/// What happened to one file of a dep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FileChange {
+    /// Its bytes differ.
+    Changed,
+    /// It is new (in a folder or glob).
+    Added,
+    /// It is gone (from a folder or glob).
+    Removed,
 }
 
 impl fmt::Display for Reason {
@@ -122,6 +153,20 @@ impl fmt::Display for Reason {
                     "input `{name}` changed: upstream wrote different outputs"
                 )
             }
+            Reason::DepChanged { name, file, change } => {
+                let what = match change {
+                    FileChange::Changed => "changed",
+                    FileChange::Added => "added",
+                    FileChange::Removed => "removed",
+                };
+                if name == file {
+                    write!(f, "dep `{file}` {what}")
+                } else {
+                    write!(f, "dep `{name}`: `{file}` {what}")
+                }
+            }
+            Reason::DepAdded { name } => write!(f, "dep `{name}` is new"),
+            Reason::DepRemoved { name } => write!(f, "dep `{name}` was removed"),
             Reason::ContextChanged { name } => write!(f, "its `{name}` changed"),
         }
     }

@@ -385,6 +385,7 @@ fn submit(
                 axes: inst.axes.clone(),
                 threads: inst.resources.threads.max(1),
                 key: SpecKey::Template(t.clone()),
+                deps: crate::engine::deps::DepRun::of(&inst.file_deps),
             },
         );
         for u in inst.deps() {
@@ -394,6 +395,7 @@ fn submit(
                     axes: pipeline.instances[u].axes.clone(),
                     threads: 1,
                     key: SpecKey::Cached(fp),
+                    deps: Default::default(),
                 });
             }
         }

@@ -85,6 +85,7 @@ pub fn run_job(
         inputs: resolved.inputs,
         threads,
         pipeline_dir: &spec.pipeline_dir,
+        deps: entry.deps.clone(),
     };
     let fingerprint = job.fingerprint.to_hex();
     let local = Local {

@@ -33,6 +33,9 @@ pub(crate) struct SpecInstance {
     pub(crate) axes: BTreeMap<String, serde_json::Value>,
     pub(crate) threads: usize,
     pub(crate) key: SpecKey,
+    /// Its deps (checked by content on the node before it runs).
+    #[serde(default)]
+    pub(crate) deps: crate::engine::deps::DepRun,
 }
 
 /// How a job finds an instance's result.

@@ -77,6 +77,7 @@ impl WorkerPool {
                 .collect(),
             threads: job.threads,
             pipeline_dir: job.pipeline_dir.to_path_buf(),
+            deps: job.deps.clone(),
         };
         let mut worker = match self.take() {
             Ok(w) => w,

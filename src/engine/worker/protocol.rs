@@ -25,6 +25,9 @@ pub struct Request {
     pub threads: usize,
     /// The folder of the pipeline file.
     pub pipeline_dir: PathBuf,
+    /// Its deps.
+    #[serde(default)]
+    pub deps: crate::engine::deps::DepRun,
 }
 
 /// One upstream result of a [`Request`].

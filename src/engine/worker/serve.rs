@@ -131,6 +131,7 @@ fn run(registry: &StageRegistry, store: &dyn Store, r: &Request, replies: &Repli
         inputs,
         threads: r.threads.max(1),
         pipeline_dir: &r.pipeline_dir,
+        deps: r.deps.clone(),
     };
     execute(job, store, replies)
 }

@@ -198,7 +198,7 @@ pub(crate) fn box_corners(world: &World, b: (f64, f64, f64, f64), margin: f64) -
 }
 
 /// Input `world`.
-pub const WORLD: InputDecl = InputDecl::one("world", "a `daa.world`");
+pub const WORLD: InputDecl = InputDecl::one("world", "a `daa.world`").from(&["daa.world"]);
 
 impl Stage for Dataset {
     const KIND: &'static str = "daa.dataset";

@@ -16,15 +16,17 @@ use crate::systems::daa::marginal::{LatentWeights, MarginalRisk};
 pub(crate) const CONTROLLER: InputDecl = InputDecl::one(
     "controller",
     "the design `daa.controller` (hmax 300) of the risk tables",
-);
+)
+.from(&["daa.controller"]);
 /// Input `tables`.
 pub(crate) const TABLES: InputDecl =
-    InputDecl::one("tables", "the `daa.risk_solve` of that controller");
+    InputDecl::one("tables", "the `daa.risk_solve` of that controller").from(&["daa.risk_solve"]);
 /// Input `weights`.
 pub(crate) const WEIGHTS: InputDecl = InputDecl::one(
     "weights",
     "the `daa.risk_weights` of those tables (latent weights)",
-);
+)
+.from(&["daa.risk_weights"]);
 
 /// The loaded inputs.
 pub(crate) struct DesignRisk {

@@ -108,11 +108,14 @@ pub fn write_comparison(dir: &std::path::Path, fitted: &ErrorModel) -> anyhow::R
 
 /// Input `data`.
 pub const DATA: InputDecl =
-    InputDecl::one("data", "a state-uniform `daa.dataset` (sampler `state`)");
+    InputDecl::one("data", "a state-uniform `daa.dataset` (sampler `state`)")
+        .from(&["daa.dataset"]);
 /// Input `model`.
-pub const MODEL: InputDecl = InputDecl::one("model", "the `daa.train` detector to fit");
+pub const MODEL: InputDecl =
+    InputDecl::one("model", "the `daa.train` detector to fit").from(&["daa.train"]);
 /// Input `world`.
-pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world` the images are rendered in");
+pub const WORLD: InputDecl =
+    InputDecl::one("world", "the `daa.world` the images are rendered in").from(&["daa.world"]);
 
 impl Stage for ErrorModelFit {
     const KIND: &'static str = "daa.error_model";

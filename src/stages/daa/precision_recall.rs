@@ -38,11 +38,12 @@ fn one() -> u64 {
 }
 
 /// Input `data`.
-pub const DATA: InputDecl = InputDecl::one("data", "the validation `daa.dataset`");
+pub const DATA: InputDecl =
+    InputDecl::one("data", "the validation `daa.dataset`").from(&["daa.dataset"]);
 /// Input `model`.
-pub const MODEL: InputDecl = InputDecl::one("model", "a `daa.train` result");
+pub const MODEL: InputDecl = InputDecl::one("model", "a `daa.train` result").from(&["daa.train"]);
 /// Input `world`.
-pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world`");
+pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world`").from(&["daa.world"]);
 
 impl Stage for PrecisionRecall {
     const KIND: &'static str = "daa.precision_recall";

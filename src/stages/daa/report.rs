@@ -133,27 +133,37 @@ pub const ERROR_MODEL: InputDecl = InputDecl::one(
     "error_model",
     "a `daa.error_model` refit, drawn beside the authors' p_detect",
 )
-.optional();
+.optional()
+.from(&["daa.error_model"]);
 /// Input `examples`.
 pub const EXAMPLES: InputDecl =
-    InputDecl::one("examples", "a `daa.dataset` to draw example frames from").optional();
+    InputDecl::one("examples", "a `daa.dataset` to draw example frames from")
+        .optional()
+        .from(&["daa.dataset"]);
 /// Input `loops`.
-pub const LOOPS: InputDecl = InputDecl::many("loops", "`daa.simulate` of every model").optional();
+pub const LOOPS: InputDecl = InputDecl::many("loops", "`daa.simulate` of every model")
+    .optional()
+    .from(&["daa.simulate"]);
 /// Input `model`.
 pub const MODEL: InputDecl = InputDecl::many(
     "model",
     "`daa.train` results: the first one's boxes are drawn on the examples",
 )
-.optional();
+.optional()
+.from(&["daa.train"]);
 /// Input `references`.
 pub const REFERENCES: InputDecl =
-    InputDecl::many("references", "`daa.simulate` with reference perceptions").optional();
+    InputDecl::many("references", "`daa.simulate` with reference perceptions")
+        .optional()
+        .from(&["daa.simulate"]);
 /// Input `scores`.
-pub const SCORES: InputDecl =
-    InputDecl::many("scores", "`daa.precision_recall` of every model").optional();
+pub const SCORES: InputDecl = InputDecl::many("scores", "`daa.precision_recall` of every model")
+    .optional()
+    .from(&["daa.precision_recall"]);
 /// Input `world`.
-pub const WORLD: InputDecl =
-    InputDecl::one("world", "the `daa.world` of the example frames").optional();
+pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world` of the example frames")
+    .optional()
+    .from(&["daa.world"]);
 
 impl Stage for Report {
     const KIND: &'static str = "daa.report";

@@ -61,7 +61,7 @@ impl RiskLabelSet {
 }
 
 /// Input `data`.
-pub const DATA: InputDecl = InputDecl::one("data", "a `daa.dataset`");
+pub const DATA: InputDecl = InputDecl::one("data", "a `daa.dataset`").from(&["daa.dataset"]);
 
 impl Stage for RiskLabels {
     const KIND: &'static str = "daa.risk_labels";

@@ -23,13 +23,15 @@ use crate::systems::daa::risk_mdp::DaaRiskMdp;
 pub struct RiskSolve {}
 
 /// Input `controller`.
-pub const CONTROLLER: InputDecl = InputDecl::one("controller", "a `daa.controller` result");
+pub const CONTROLLER: InputDecl =
+    InputDecl::one("controller", "a `daa.controller` result").from(&["daa.controller"]);
 /// Input `error_model`.
 pub const ERROR_MODEL: InputDecl = InputDecl::one(
     "error_model",
     "a `daa.error_model` refit to use as π_e (default: the authors' weights)",
 )
-.optional();
+.optional()
+.from(&["daa.error_model"]);
 
 impl Stage for RiskSolve {
     const KIND: &'static str = "daa.risk_solve";

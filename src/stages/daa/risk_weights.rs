@@ -43,9 +43,11 @@ pub struct RiskWeights {
 pub const CONTROLLER: InputDecl = InputDecl::one(
     "controller",
     "the `daa.controller` the tables were solved with",
-);
+)
+.from(&["daa.controller"]);
 /// Input `tables`.
-pub const TABLES: InputDecl = InputDecl::one("tables", "a `daa.risk_solve` result");
+pub const TABLES: InputDecl =
+    InputDecl::one("tables", "a `daa.risk_solve` result").from(&["daa.risk_solve"]);
 
 impl Stage for RiskWeights {
     const KIND: &'static str = "daa.risk_weights";

@@ -64,24 +64,30 @@ fn one() -> u64 {
 
 /// Input `controller`.
 pub const CONTROLLER: InputDecl =
-    InputDecl::one("controller", "the evaluation `daa.controller` (hmax 500)");
+    InputDecl::one("controller", "the evaluation `daa.controller` (hmax 500)")
+        .from(&["daa.controller"]);
 /// Input `encounters`.
-pub const ENCOUNTERS: InputDecl = InputDecl::one("encounters", "a `daa.encounters` set");
+pub const ENCOUNTERS: InputDecl =
+    InputDecl::one("encounters", "a `daa.encounters` set").from(&["daa.encounters"]);
 /// Input `model`.
 pub const MODEL: InputDecl =
-    InputDecl::one("model", "a `daa.train` detector: replaces the reference").optional();
+    InputDecl::one("model", "a `daa.train` detector: replaces the reference")
+        .optional()
+        .from(&["daa.train"]);
 /// Input `tables`.
 pub const TABLES: InputDecl = InputDecl::one(
     "tables",
     "the `daa.risk_solve` of the evaluation controller: each step's risk (§5.7)",
 )
-.optional();
+.optional()
+.from(&["daa.risk_solve"]);
 /// Input `world`.
 pub const WORLD: InputDecl = InputDecl::one(
     "world",
     "the `daa.world` the detector looks through (with `model`)",
 )
-.optional();
+.optional()
+.from(&["daa.world"]);
 
 impl Stage for Simulate {
     const KIND: &'static str = "daa.simulate";

@@ -57,15 +57,17 @@ fn max_lr() -> f64 {
 }
 
 /// Input `data`.
-pub const DATA: InputDecl = InputDecl::one("data", "a `daa.dataset`");
+pub const DATA: InputDecl = InputDecl::one("data", "a `daa.dataset`").from(&["daa.dataset"]);
 /// Input `risk`.
 pub const RISK: InputDecl = InputDecl::one(
     "risk",
     "the `daa.risk_labels` of `data`, for the risk loss (`lambda` > 0)",
 )
-.optional();
+.optional()
+.from(&["daa.risk_labels"]);
 /// Input `world`.
-pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world` the data set is rendered in");
+pub const WORLD: InputDecl =
+    InputDecl::one("world", "the `daa.world` the data set is rendered in").from(&["daa.world"]);
 
 impl Stage for Train {
     const KIND: &'static str = "daa.train";
@@ -73,6 +75,20 @@ impl Stage for Train {
     const DOC: &'static str =
         "trains the DAA detector on a data set rendered from its world (risk loss with `lambda`)";
     const INPUTS: &'static [InputDecl] = &[WORLD, DATA, RISK];
+
+    fn required_inputs(&self) -> Vec<(&'static str, String)> {
+        if self.lambda > 0.0 {
+            vec![(
+                RISK.name,
+                format!(
+                    "`lambda` is {}, and the risk loss needs the `daa.risk_labels` of the data set",
+                    self.lambda
+                ),
+            )]
+        } else {
+            Vec::new()
+        }
+    }
 
     fn validate(&self) -> Vec<ParamIssue> {
         params::issues([

@@ -38,7 +38,8 @@ pub struct Fit {
 }
 
 /// Input `samples`.
-pub const SAMPLES: InputDecl = InputDecl::one("samples", "a `demo.samples` result");
+pub const SAMPLES: InputDecl =
+    InputDecl::one("samples", "a `demo.samples` result").from(&["demo.samples"]);
 
 impl Stage for Fit {
     const KIND: &'static str = "demo.fit";

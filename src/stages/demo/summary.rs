@@ -17,7 +17,8 @@ use crate::stages::json_file::JsonArtifact as _;
 pub struct Summary {}
 
 /// Input `fits`.
-pub const FITS: InputDecl = InputDecl::many("fits", "every `demo.fit` instance");
+pub const FITS: InputDecl =
+    InputDecl::many("fits", "every `demo.fit` instance").from(&["demo.fit"]);
 
 impl Stage for Summary {
     const KIND: &'static str = "demo.summary";

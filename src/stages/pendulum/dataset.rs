@@ -103,7 +103,8 @@ fn write(
 }
 
 /// Input `tables`.
-pub const TABLES: InputDecl = InputDecl::one("tables", "a `pendulum.risk_solve` result");
+pub const TABLES: InputDecl =
+    InputDecl::one("tables", "a `pendulum.risk_solve` result").from(&["pendulum.risk_solve"]);
 
 impl Stage for Dataset {
     const KIND: &'static str = "pendulum.dataset";

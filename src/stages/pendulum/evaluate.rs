@@ -35,7 +35,8 @@ pub struct Evaluate {
 }
 
 /// Input `model`.
-pub const MODEL: InputDecl = InputDecl::one("model", "a `pendulum.train` result");
+pub const MODEL: InputDecl =
+    InputDecl::one("model", "a `pendulum.train` result").from(&["pendulum.train"]);
 
 impl Stage for Evaluate {
     const KIND: &'static str = "pendulum.evaluate";

@@ -155,22 +155,28 @@ fn fmt_bar(b: Bar, trials: Option<usize>) -> String {
 
 /// Input `risk_data`.
 pub const RISK_DATA: InputDecl =
-    InputDecl::many("risk_data", "`pendulum.evaluate` of the risk-data designs").optional();
+    InputDecl::many("risk_data", "`pendulum.evaluate` of the risk-data designs")
+        .optional()
+        .from(&["pendulum.evaluate"]);
 /// Input `risk_data_baseline`.
 pub const RISK_DATA_BASELINE: InputDecl = InputDecl::many(
     "risk_data_baseline",
     "`pendulum.evaluate` of the uniform-data baselines",
 )
-.optional();
+.optional()
+.from(&["pendulum.evaluate"]);
 /// Input `risk_loss`.
 pub const RISK_LOSS: InputDecl =
-    InputDecl::many("risk_loss", "`pendulum.evaluate` of the risk-loss designs").optional();
+    InputDecl::many("risk_loss", "`pendulum.evaluate` of the risk-loss designs")
+        .optional()
+        .from(&["pendulum.evaluate"]);
 /// Input `risk_loss_baseline`.
 pub const RISK_LOSS_BASELINE: InputDecl = InputDecl::many(
     "risk_loss_baseline",
     "`pendulum.evaluate` of the MSE baselines",
 )
-.optional();
+.optional()
+.from(&["pendulum.evaluate"]);
 
 impl Stage for Report {
     const KIND: &'static str = "pendulum.report";

@@ -22,9 +22,11 @@ pub struct RiskFunction {
 }
 
 /// Input `risk`.
-pub const RISK: InputDecl = InputDecl::one("risk", "a `pendulum.risk_function` result");
+pub const RISK: InputDecl =
+    InputDecl::one("risk", "a `pendulum.risk_function` result").from(&["pendulum.risk_function"]);
 /// Input `tables`.
-pub const TABLES: InputDecl = InputDecl::one("tables", "a `pendulum.risk_solve` result");
+pub const TABLES: InputDecl =
+    InputDecl::one("tables", "a `pendulum.risk_solve` result").from(&["pendulum.risk_solve"]);
 
 impl Stage for RiskFunction {
     const KIND: &'static str = "pendulum.risk_function";

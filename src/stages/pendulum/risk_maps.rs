@@ -36,7 +36,8 @@ pub struct RiskMaps {
 }
 
 /// Input `tables`.
-pub const TABLES: InputDecl = InputDecl::one("tables", "a `pendulum.risk_solve` result");
+pub const TABLES: InputDecl =
+    InputDecl::one("tables", "a `pendulum.risk_solve` result").from(&["pendulum.risk_solve"]);
 
 impl Stage for RiskMaps {
     const KIND: &'static str = "pendulum.risk_maps";

@@ -38,13 +38,15 @@ pub struct Train {
 pub const DATA: InputDecl = InputDecl::one(
     "data",
     "a `pendulum.dataset` or `pendulum.risk_dataset` result",
-);
+)
+.from(&["pendulum.dataset", "pendulum.risk_dataset"]);
 /// Input `risk`.
 pub const RISK: InputDecl = InputDecl::one(
     "risk",
     "a `pendulum.risk_function` or `pendulum.risk_surrogate` result: adds the risk term",
 )
-.optional();
+.optional()
+.from(&["pendulum.risk_function", "pendulum.risk_surrogate"]);
 
 impl Stage for Train {
     const KIND: &'static str = "pendulum.train";
