@@ -9,8 +9,13 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 . "$ROOT/scripts/env.sh"
 REPS=${REPS:-5}
-cargo build --release --locked --quiet --manifest-path "$ROOT/Cargo.toml" --bin pipe
-PIPE="$CARGO_TARGET_DIR/release/pipe"
+# PIPE_BIN: a pipe already built (the dev profile is optimized too), else a release build.
+if [ -n "${PIPE_BIN:-}" ]; then
+  PIPE=$PIPE_BIN
+else
+  cargo build --release --locked --quiet --manifest-path "$ROOT/Cargo.toml" --bin pipe
+  PIPE="$CARGO_TARGET_DIR/release/pipe"
+fi
 W=$(mktemp -d)
 trap 'rm -rf "$W"' EXIT
 

@@ -72,26 +72,17 @@ fn plan_why_show_and_dag_explain_the_pipeline() {
     let p = TestProject::new();
     p.pipeline("t", &two_stage());
     let table = p.pipe(&["plan", "pipelines/t.yaml"]).success().stdout;
-    let row = table
-        .lines()
-        .find(|l| l.starts_with("gen "))
-        .unwrap_or_default();
-    let cells: Vec<&str> = row.split_whitespace().collect();
-    assert_eq!(
-        cells[..6],
+    // stage, kind, instances, cached, will run, waiting.
+    for row in [
         ["gen", "command", "2", "0", "2", "0"],
-        "{table}"
-    );
-    let row = table
-        .lines()
-        .find(|l| l.starts_with("use "))
-        .unwrap_or_default();
-    let cells: Vec<&str> = row.split_whitespace().collect();
-    assert_eq!(
-        cells[..6],
         ["use", "command", "2", "0", "0", "2"],
-        "{table}"
-    );
+    ] {
+        let line = table
+            .lines()
+            .find(|l| l.starts_with(&format!("{} ", row[0])));
+        let cells: Vec<&str> = line.unwrap_or_default().split_whitespace().collect();
+        assert_eq!(cells[..6], row, "{table}");
+    }
     let plan = p.pipe(&["plan", "pipelines/t.yaml", "-v"]).success();
     assert!(
         plan.stdout.contains("will run  gen[vars.n=1]"),
