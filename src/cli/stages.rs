@@ -1,4 +1,5 @@
-//! `pipe stages`: every kind this build knows, with its inputs and params.
+//! `pipe stages [KIND]`: every kind this build knows (or one), with its inputs, the kinds
+//! each input reads, and its params.
 
 use std::fmt::Write as _;
 
@@ -10,6 +11,8 @@ use crate::stages::registry;
 
 #[derive(Debug, Args)]
 pub(crate) struct StagesArgs {
+    /// Only this kind, e.g. `daa.train`.
+    kind: Option<String>,
     /// Print as JSON.
     #[arg(long)]
     json: bool,
@@ -17,16 +20,27 @@ pub(crate) struct StagesArgs {
 
 pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
     let r = registry();
+    if let Some(k) = &args.kind
+        && r.get(k).is_none()
+    {
+        let names: Vec<&str> = r.kinds().map(|k| k.kind).collect();
+        return Err(CliError::Usage(format!(
+            "unknown stage kind `{k}` (known: {})",
+            names.join(", ")
+        )));
+    }
+    let chosen = |k: &&crate::engine::KindInfo| args.kind.as_deref().is_none_or(|n| n == k.kind);
     if args.json {
         let kinds: Vec<serde_json::Value> = r
             .kinds()
+            .filter(chosen)
             .map(|k| {
                 serde_json::json!({
                     "kind": k.kind,
                     "version": k.version,
                     "doc": k.doc,
                     "params": k.fields,
-                    "inputs": k.inputs.iter().map(|i| serde_json::json!({"name": i.name, "many": i.many, "optional": i.optional, "doc": i.doc})).collect::<Vec<_>>(),
+                    "inputs": k.inputs.iter().map(|i| serde_json::json!({"name": i.name, "many": i.many, "optional": i.optional, "doc": i.doc, "kinds": i.kinds})).collect::<Vec<_>>(),
                     "any_inputs": k.any_inputs,
                     "publish": k.publish,
                 })
@@ -36,7 +50,7 @@ pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
         return Ok(());
     }
     let mut text = String::new();
-    for k in r.kinds() {
+    for k in r.kinds().filter(chosen) {
         let _ = writeln!(text, "{} (v{})\n  {}", k.kind, k.version, k.doc);
         if !k.fields.is_empty() {
             let _ = writeln!(text, "  params: {}", k.fields.join(", "));
@@ -44,7 +58,12 @@ pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
         for i in k.inputs {
             let how = if i.many { "gathers" } else { "reads" };
             let opt = if i.optional { ", optional" } else { "" };
-            let _ = writeln!(text, "  input `{}` ({how}{opt}): {}", i.name, i.doc);
+            let from = if i.kinds.is_empty() {
+                String::new()
+            } else {
+                format!(" [reads {}]", i.kinds.join(" | "))
+            };
+            let _ = writeln!(text, "  input `{}` ({how}{opt}): {}{from}", i.name, i.doc);
         }
         if k.any_inputs {
             let _ = writeln!(text, "  inputs: any names");

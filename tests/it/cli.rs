@@ -170,6 +170,18 @@ fn stages_lists_every_kind_with_its_params() {
             .iter()
             .any(|k| k["kind"] == "demo.fit")
     );
+    // One kind: its inputs and the kinds each reads.
+    let one = p.pipe(&["stages", "daa.train"]).success().stdout;
+    assert!(one.starts_with("daa.train (v"), "{one}");
+    assert_eq!(one.matches(" (v").count(), 1, "{one}");
+    assert!(one.contains("[reads daa.risk_labels]"), "{one}");
+    let r = p.pipe(&["stages", "daa.trian"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("unknown stage kind `daa.trian`"),
+        "{}",
+        r.stderr
+    );
 }
 
 #[test]
