@@ -232,3 +232,31 @@ fn two_clones_at_different_paths_share_results_through_a_remote() {
         r.ran()
     );
 }
+
+#[test]
+fn a_dep_edited_while_its_stage_runs_fails_the_instance_and_records_nothing() {
+    let p = TestProject::new();
+    write(&p, "pipelines/self.sh", "echo x > \"$1\"\n");
+    // The command rewrites its own script after reading it, with other bytes.
+    p.pipeline(
+        "e",
+        r#"version: 1
+stages:
+  s:
+    kind: command
+    deps: { script: self.sh }
+    params: { argv: [sh, -c, "sh {deps.script} {out}/f; echo '# edited' >> {deps.script}"], outputs: [f] }
+"#,
+    );
+    let r = p.run("e", &[]);
+    assert_eq!(r.code, 4, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("changed while the stage ran"),
+        "{}",
+        r.stderr
+    );
+    assert!(p.cache_entries("ac").is_empty(), "nothing recorded");
+    // The edit stays; the next run hashes the new script and fails again, never serving.
+    let r = p.run("e", &[]);
+    assert_eq!(r.code, 4, "{}", r.stderr);
+}
