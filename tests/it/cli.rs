@@ -282,5 +282,15 @@ fn plan_estimates_what_will_run_from_earlier_runs() {
         "{totals}"
     );
     assert_eq!(v["stages"][0]["stage"], "gen");
+    // One slot: the instances run one after another, so the wall time is their sum.
+    let one = p
+        .pipe(&["plan", "pipelines/t.yaml", "--json", "--jobs", "1"])
+        .success();
+    let one: serde_json::Value = serde_json::from_str(&one.stdout).unwrap();
+    let (wall, sum) = (
+        one["totals"]["wall_s"].as_f64().unwrap(),
+        one["totals"]["stage_s"].as_f64().unwrap(),
+    );
+    assert!((wall - sum).abs() < 1e-9, "{}", one["totals"]);
     assert!(text.contains("will run  gen[vars.n=3]  (~"), "{text}");
 }
