@@ -64,7 +64,8 @@ impl fmt::Display for CliError {
                     "{}",
                     Problems {
                         file: &name,
-                        problems
+                        problems,
+                        severity: "error",
                     }
                 )?;
                 let n = problems.len();

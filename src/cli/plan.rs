@@ -160,7 +160,7 @@ fn stage_table(rows: &[StageRow]) -> String {
         .iter()
         .map(|r| {
             let estimate = match (r.estimate_s, r.unestimated) {
-                (_, _) if r.will_run + r.waiting == 0 => "-".to_string(),
+                _ if r.will_run + r.waiting == 0 => "-".to_string(),
                 (Some(s), 0) => format!("~{}", duration(s)),
                 (Some(s), n) => format!("~{} (+{n} unknown)", duration(s)),
                 (None, _) => "unknown".to_string(),

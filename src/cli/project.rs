@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use crate::cli::err_line;
 use crate::cli::error::CliError;
 use crate::engine::deps::DepStamps;
+use crate::engine::pipeline::Problems;
 use crate::engine::{
     DEFAULT_MAX_INSTANCES, LoadOptions, LocalStore, Override, Pipeline, Plan, ReadOnly, load_with,
     plan,
@@ -101,17 +102,13 @@ pub(crate) fn open_with(
         strict_deps,
     };
     let pipeline = load_with(file, &registry(), &overrides, &options)?;
-    for w in &pipeline.warnings {
-        let at = if w.loc.line > 0 {
-            format!("{}:{}", file.display(), w.loc)
-        } else {
-            file.display().to_string()
+    if !pipeline.warnings.is_empty() {
+        let warnings = Problems {
+            file: &file.display().to_string(),
+            problems: &pipeline.warnings,
+            severity: "warning",
         };
-        let hint = w
-            .hint
-            .as_ref()
-            .map_or_else(String::new, |h| format!("\n  hint: {h}"));
-        err_line(&format!("{at}: warning: {}{hint}", w.message));
+        err_line(&warnings.to_string());
     }
     let store = LocalStore::open(&dir)?;
     let root = std::fs::canonicalize(&dir)

@@ -34,6 +34,30 @@ impl Stamp {
         (self.dev, self.ino, self.size, self.mtime_ns)
     }
 
+    /// `<digest> <dev> <ino> <size> <mtime_ns>`: a line of a stamp file (blob stamps and
+    /// dep stamps alike), without its newline.
+    pub(crate) fn line(&self, digest: &Digest) -> String {
+        format!(
+            "{digest} {} {} {} {}",
+            self.dev, self.ino, self.size, self.mtime_ns
+        )
+    }
+
+    /// The digest and stamp of a [`line`](Self::line), and what follows it (after one
+    /// space; empty when nothing does); `None` for a malformed line.
+    pub(crate) fn parse_line(line: &str) -> Option<(Digest, Stamp, &str)> {
+        let mut f = line.splitn(6, ' ');
+        let digest = f.next()?.parse::<Digest>().ok()?;
+        let mut num = || f.next()?.parse::<u64>().ok();
+        let (dev, ino, size) = (num()?, num()?, num()?);
+        let mtime_ns = f.next()?.parse::<i128>().ok()?;
+        Some((
+            digest,
+            Stamp::new(dev, ino, size, mtime_ns),
+            f.next().unwrap_or(""),
+        ))
+    }
+
     pub(crate) fn of(meta: &Metadata) -> Stamp {
         Stamp {
             dev: meta.dev(),

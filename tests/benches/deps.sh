@@ -19,16 +19,7 @@ fi
 W=$(mktemp -d)
 trap 'rm -rf "$W"' EXIT
 
-best() {
-  local b=
-  for _ in $(seq "$REPS"); do
-    local s e
-    s=$(date +%s%N); "$@" >/dev/null 2>&1; e=$(date +%s%N)
-    local t=$(( (e - s) / 1000 ))
-    if [ -z "$b" ] || [ "$t" -lt "$b" ]; then b=$t; fi
-  done
-  awk -v us="$b" 'BEGIN { printf "%.4f", us / 1e6 }'
-}
+. "$ROOT/tests/benches/best.sh"
 
 gen() { # with_deps
   echo "version: 1"; echo "stages:"
@@ -56,8 +47,8 @@ for v in plain deps; do
   cd "$W/$v"
   "$PIPE" run pipelines/p.yaml --jobs 2 >/dev/null 2>&1
 done
-cd "$W/plain"; plain=$(best "$PIPE" run pipelines/p.yaml --jobs 2)
-cd "$W/deps"; deps=$(best "$PIPE" run pipelines/p.yaml --jobs 2)
+cd "$W/plain"; plain=$(best "" "$PIPE" run pipelines/p.yaml --jobs 2)
+cd "$W/deps"; deps=$(best "" "$PIPE" run pipelines/p.yaml --jobs 2)
 
 printf '%-48s %10s\n' "1000 command stages, no-op rerun" "seconds"
 printf '%-48s %10s\n' "without deps" "$plain"

@@ -19,19 +19,7 @@ PIPE="$CARGO_TARGET_DIR/release/pipe"
 W=$(mktemp -d)
 trap 'rm -rf "$W"' EXIT
 
-# Best wall time of $REPS runs of "$@" (after `prep`, untimed, before each when given).
-best() {
-  local prep=$1; shift
-  local b=
-  for _ in $(seq "$REPS"); do
-    [ -n "$prep" ] && eval "$prep"
-    local s e
-    s=$(date +%s%N); "$@" >/dev/null 2>&1; e=$(date +%s%N)
-    local t=$(( (e - s) / 1000 ))
-    if [ -z "$b" ] || [ "$t" -lt "$b" ]; then b=$t; fi
-  done
-  awk -v us="$b" 'BEGIN { printf "%.4f", us / 1e6 }'
-}
+. "$ROOT/tests/benches/best.sh"
 
 # pipe: stage s1 … sL, each matrixed over the chain c, each reading its predecessor.
 gen_pipe() { # chains length

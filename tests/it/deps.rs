@@ -179,7 +179,10 @@ stages:
         plan.contains("dep `config`: `configs/big.yaml` changed"),
         "{plan}"
     );
-    assert!(plan.contains("dep `all`: `big.yaml` changed"), "{plan}");
+    assert!(
+        plan.contains("dep `all`: `configs/big.yaml` changed"),
+        "{plan}"
+    );
     let r = p.run("m", &[]).success();
     assert_eq!(r.ran().len(), 2);
 }

@@ -33,6 +33,8 @@ pub struct Dep {
     /// What `{deps.NAME}` stands for (paths relative to the pipeline's folder).
     pub shown: Vec<String>,
     pub(crate) shape: Shape,
+    /// What the files' names are relative to ([`Resolved::base`]).
+    pub(crate) base: String,
     /// Each file, hashed.
     pub files: Vec<DepFile>,
 }
@@ -68,10 +70,10 @@ impl Dep {
     /// The file of the project called `name` in this dep, as the project names it (for
     /// messages: `data/raw/b.csv`).
     pub fn file_label(&self, file: &str) -> String {
-        match (self.shape, self.shown.as_slice()) {
-            (Shape::File, [one]) => one.clone(),
-            (Shape::Folder, [folder]) => format!("{folder}/{file}"),
-            _ => file.to_string(),
+        match (self.shape, self.base.as_str()) {
+            (Shape::File, path) => path.to_string(),
+            (Shape::Folder | Shape::Glob, ".") => file.to_string(),
+            (Shape::Folder | Shape::Glob, base) => format!("{base}/{file}"),
         }
     }
 }
@@ -93,6 +95,7 @@ pub(crate) fn hash(name: &str, resolved: Resolved, stamps: &DepStamps) -> Result
     Ok(Dep {
         name: name.to_string(),
         shown: resolved.shown,
+        base: resolved.base,
         shape: resolved.shape,
         files,
     })

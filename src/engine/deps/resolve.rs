@@ -34,6 +34,9 @@ pub(crate) struct Resolved {
     /// What `{deps.NAME}` stands for: paths relative to the pipeline's folder (the folder
     /// the command runs in): the file, the folder, or each matched file.
     pub(crate) shown: Vec<String>,
+    /// The file, the folder, or the glob's fixed prefix, relative to the pipeline's folder:
+    /// what the names in the key are relative to (`.` for a glob without one).
+    pub(crate) base: String,
     /// Each file: its name in the key (relative to the folder or glob prefix; empty for a
     /// single file) and its resolved path.
     pub(crate) files: Vec<(String, PathBuf)>,
@@ -77,7 +80,8 @@ pub(crate) fn resolve(root: &Path, dir: &Path, pattern: &str) -> Result<Resolved
         Err(e) => return Err(format!("`{pattern}` cannot be read: {e}")),
     };
     let (path, meta) = follow(root, &base, meta, pattern)?;
-    let shown = vec![shown_path(dir, &base)];
+    let base_shown = shown_path(dir, &base);
+    let shown = vec![base_shown.clone()];
     if meta.is_dir() {
         let mut files = Vec::new();
         let mut seen = BTreeSet::new();
@@ -85,12 +89,14 @@ pub(crate) fn resolve(root: &Path, dir: &Path, pattern: &str) -> Result<Resolved
         Ok(Resolved {
             shape: Shape::Folder,
             shown,
+            base: base_shown,
             files,
         })
     } else if meta.is_file() {
         Ok(Resolved {
             shape: Shape::File,
             shown,
+            base: base_shown,
             files: vec![(String::new(), path)],
         })
     } else {
@@ -237,6 +243,7 @@ fn glob_files(
     Ok(Resolved {
         shape: Shape::Glob,
         shown,
+        base: shown_path(dir, base),
         files,
     })
 }
@@ -292,6 +299,7 @@ mod tests {
         assert_eq!(d.shown, ["data"]);
         let g = resolve(&root, &dir, "data/**/*.csv").unwrap();
         assert_eq!(g.shown, ["data/a.csv", "data/sub/b.csv"]);
+        assert_eq!(g.base, "data");
         let up = resolve(&root, &dir, "../shared.py").unwrap();
         assert_eq!(up.shown, ["../shared.py"]);
     }

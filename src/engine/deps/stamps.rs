@@ -12,6 +12,7 @@ use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use crate::engine::fingerprint::Digest;
@@ -28,7 +29,8 @@ const MAX_TABLE_BYTES: u64 = 256 << 20;
 pub struct DepStamps {
     file: Option<PathBuf>,
     known: Mutex<HashMap<PathBuf, (Stamp, Digest)>>,
-    changed: Mutex<bool>,
+    /// Whether a file was hashed since the table was read (else `save` has nothing to do).
+    changed: AtomicBool,
 }
 
 impl DepStamps {
@@ -44,7 +46,7 @@ impl DepStamps {
         DepStamps {
             file: Some(file),
             known: Mutex::new(known),
-            changed: Mutex::new(false),
+            changed: AtomicBool::new(false),
         }
     }
 
@@ -63,7 +65,7 @@ impl DepStamps {
             .lock()
             .expect("stamps lock")
             .insert(path.to_path_buf(), (stamp, digest));
-        *self.changed.lock().expect("stamps lock") = true;
+        self.changed.store(true, Ordering::Relaxed);
         Ok((digest, stamp))
     }
 
@@ -71,7 +73,7 @@ impl DepStamps {
     /// meanwhile), atomically; a failure only means rehashing next time.
     pub fn save(&self) {
         let Some(file) = &self.file else { return };
-        if !std::mem::take(&mut *self.changed.lock().expect("stamps lock")) {
+        if !self.changed.swap(false, Ordering::Relaxed) {
             return;
         }
         let now = SystemTime::now()
@@ -87,9 +89,8 @@ impl DepStamps {
         }
         let mut text = String::new();
         for (path, (stamp, digest)) in &table {
-            let (dev, ino, size, mtime_ns) = stamp.parts();
-            if let Some(p) = path.to_str().filter(|p| !p.contains('\n')) {
-                text.push_str(&format!("{digest} {dev} {ino} {size} {mtime_ns} {p}\n"));
+            if let Some(p) = path.to_str().filter(|p| !p.is_empty() && !p.contains('\n')) {
+                text.push_str(&format!("{} {p}\n", stamp.line(digest)));
             }
         }
         let tmp = file.with_extension(format!("tmp-{}", std::process::id()));
@@ -105,17 +106,9 @@ fn read_table(file: &Path) -> HashMap<PathBuf, (Stamp, Digest)> {
     };
     String::from_utf8_lossy(&bytes)
         .lines()
-        .filter_map(|line| {
-            let mut f = line.splitn(6, ' ');
-            let digest = f.next()?.parse::<Digest>().ok()?;
-            let mut num = || f.next()?.parse::<i128>().ok();
-            let (dev, ino, size, mtime_ns) = (num()?, num()?, num()?, num()?);
-            let path = PathBuf::from(f.next()?);
-            let u = |v: i128| u64::try_from(v).ok();
-            Some((
-                path,
-                (Stamp::new(u(dev)?, u(ino)?, u(size)?, mtime_ns), digest),
-            ))
+        .filter_map(|line| match Stamp::parse_line(line)? {
+            (_, _, "") => None,
+            (digest, stamp, path) => Some((PathBuf::from(path), (stamp, digest))),
         })
         .collect()
 }

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::engine::deps::{self, Dep, DepStamps};
+use crate::engine::pipeline::expand::get_path;
 use crate::engine::pipeline::fields::duplicate;
 use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::yaml::{Loc, Node, Value};
@@ -171,9 +172,7 @@ fn fill(pattern: &str, params: &serde_json::Value) -> Result<String, String> {
             .find('}')
             .ok_or_else(|| format!("unclosed `{{` in `{pattern}`"))?;
         let path = &after[..end];
-        let value = path
-            .split('.')
-            .try_fold(params, |v, seg| v.get(seg))
+        let value = get_path(params, path)
             .ok_or_else(|| format!("`{{{path}}}` in `{pattern}` names no param"))?;
         match value {
             serde_json::Value::String(s) => out.push_str(s),

@@ -655,7 +655,11 @@ fn path_segments(path: &str) -> Vec<Seg<'_>> {
     out
 }
 
-fn get_path<'v>(value: &'v serde_json::Value, path: &str) -> Option<&'v serde_json::Value> {
+/// The value at dotted `path` (`grid.theta`) of a params object.
+pub(super) fn get_path<'v>(
+    value: &'v serde_json::Value,
+    path: &str,
+) -> Option<&'v serde_json::Value> {
     path.split('.').try_fold(value, |v, seg| v.get(seg))
 }
 

@@ -159,7 +159,7 @@ pub enum PipelineError {
         source: std::io::Error,
     },
     /// The file has mistakes; every one found is listed.
-    #[error("{}", Problems { file: &file.display().to_string(), problems })]
+    #[error("{}", Problems { file: &file.display().to_string(), problems, severity: "error" })]
     Invalid {
         /// The file.
         file: PathBuf,

@@ -35,10 +35,13 @@ impl Problem {
     }
 }
 
-/// The problems of one file, each printed as `file:line:column: error: …` plus its hint.
+/// The problems of one file, each printed as `file:line:column: error: …` (or `warning:`)
+/// plus its hint.
 pub(crate) struct Problems<'a> {
     pub(crate) file: &'a str,
     pub(crate) problems: &'a [Problem],
+    /// `error` for problems that stop the file, `warning` for what only needs saying.
+    pub(crate) severity: &'static str,
 }
 
 impl fmt::Display for Problems<'_> {
@@ -47,10 +50,11 @@ impl fmt::Display for Problems<'_> {
             if i > 0 {
                 writeln!(f)?;
             }
+            let severity = self.severity;
             if p.loc.line > 0 {
-                write!(f, "{}:{}: error: {}", self.file, p.loc, p.message)?;
+                write!(f, "{}:{}: {severity}: {}", self.file, p.loc, p.message)?;
             } else {
-                write!(f, "{}: error: {}", self.file, p.message)?;
+                write!(f, "{}: {severity}: {}", self.file, p.message)?;
             }
             if let Some(h) = &p.hint {
                 write!(f, "\n  hint: {h}")?;

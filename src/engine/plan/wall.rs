@@ -33,7 +33,9 @@ pub fn wall_estimate(pipeline: &Pipeline, plan: &Plan, jobs: usize) -> f64 {
     let (mut now, mut free, mut gpu_free) = (0.0f64, jobs, true);
     loop {
         let mut started = true;
-        while started {
+        // Every instance takes a slot: with none free, nothing starts (and the ready set,
+        // which may hold a whole sweep, is not scanned).
+        while started && free > 0 {
             started = false;
             let pick = ready.iter().copied().find(|&i| {
                 let r = pipeline.instances[i].resources;

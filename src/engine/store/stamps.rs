@@ -31,15 +31,9 @@ pub(crate) fn read(root: &Path, key: &Fingerprint) -> Stamps {
     };
     String::from_utf8_lossy(&bytes)
         .lines()
-        .filter_map(|line| {
-            let mut f = line.split(' ');
-            let digest = f.next()?.parse::<Digest>().ok()?;
-            let nums: Vec<i128> = f.map(|n| n.parse().ok()).collect::<Option<_>>()?;
-            let [dev, ino, size, mtime_ns] = nums[..] else {
-                return None;
-            };
-            let u = |v: i128| u64::try_from(v).ok();
-            Some((digest, Stamp::new(u(dev)?, u(ino)?, u(size)?, mtime_ns)))
+        .filter_map(|line| match Stamp::parse_line(line)? {
+            (digest, stamp, "") => Some((digest, stamp)),
+            _ => None,
         })
         .collect()
 }
@@ -48,8 +42,8 @@ pub(crate) fn read(root: &Path, key: &Fingerprint) -> Stamps {
 pub(crate) fn write(root: &Path, key: &Fingerprint, stamps: &Stamps, unique: &str) {
     let mut text = String::new();
     for (d, s) in stamps {
-        let (dev, ino, size, mtime_ns) = s.parts();
-        text.push_str(&format!("{d} {dev} {ino} {size} {mtime_ns}\n"));
+        text.push_str(&s.line(d));
+        text.push('\n');
     }
     let tmp = root.join("tmp").join(format!("stamps-{unique}"));
     if fs::write(&tmp, text).is_ok() && fs::rename(&tmp, path(root, key)).is_err() {
