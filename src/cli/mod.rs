@@ -6,6 +6,7 @@ mod cache;
 mod dag;
 mod error;
 pub mod exit_code;
+mod param_words;
 mod plan;
 mod progress;
 mod project;

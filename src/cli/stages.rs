@@ -7,6 +7,7 @@ use clap::Args;
 
 use crate::cli::error::CliError;
 use crate::cli::out;
+use crate::cli::param_words::describe;
 use crate::stages::registry;
 
 #[derive(Debug, Args)]
@@ -35,11 +36,22 @@ pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
             .kinds()
             .filter(chosen)
             .map(|k| {
+                let details: Vec<serde_json::Value> = describe(&(k.schema)(), &k.fields)
+                    .into_iter()
+                    .map(|p| {
+                        serde_json::json!({
+                            "name": p.name, "type": p.kind, "required": p.required,
+                            "default": p.default, "doc": p.doc,
+                        })
+                    })
+                    .collect();
                 serde_json::json!({
                     "kind": k.kind,
                     "version": k.version,
                     "doc": k.doc,
                     "params": k.fields,
+                    "param_details": details,
+                    "resources": k.resources,
                     "inputs": k.inputs.iter().map(|i| serde_json::json!({"name": i.name, "many": i.many, "optional": i.optional, "doc": i.doc, "kinds": i.kinds})).collect::<Vec<_>>(),
                     "any_inputs": k.any_inputs,
                     "publish": k.publish,
@@ -52,7 +64,30 @@ pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
     let mut text = String::new();
     for k in r.kinds().filter(chosen) {
         let _ = writeln!(text, "{} (v{})\n  {}", k.kind, k.version, k.doc);
-        if !k.fields.is_empty() {
+        if args.kind.is_some() {
+            // One kind: each param in words.
+            for p in describe(&(k.schema)(), &k.fields) {
+                let need = match (&p.default, p.required) {
+                    (_, true) => "required".to_string(),
+                    // A whole block of defaults (the world's renderer) is for `--json`.
+                    (Some(d), false) if d.chars().count() > 60 => {
+                        "every field has a default (`pipe stages --json` lists them)".to_string()
+                    }
+                    (Some(d), false) => format!("default {d}"),
+                    (None, false) => "optional".to_string(),
+                };
+                let doc = p.doc.map_or_else(String::new, |d| format!(" — {d}"));
+                let _ = writeln!(text, "  param `{}`: {}, {need}{doc}", p.name, p.kind);
+            }
+            let r = k.resources;
+            let gpu = if r.gpu { ", the gpu slot" } else { "" };
+            let _ = writeln!(
+                text,
+                "  resources: {} thread slot{}{gpu} (a pipeline's `resources:` overrides)",
+                r.threads,
+                if r.threads == 1 { "" } else { "s" }
+            );
+        } else if !k.fields.is_empty() {
             let _ = writeln!(text, "  params: {}", k.fields.join(", "));
         }
         for i in k.inputs {

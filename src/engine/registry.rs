@@ -145,6 +145,11 @@ pub struct KindInfo {
     pub fields: Vec<&'static str>,
     /// Where its instances run.
     pub runs_in: RunsIn,
+    /// The JSON Schema of its params (types, defaults, which are required, the doc
+    /// comments), made when asked for: `pipe stages KIND`, and a params block that failed.
+    pub schema: fn() -> serde_json::Value,
+    /// What an instance reserves unless its params say otherwise.
+    pub resources: Resources,
     build: Builder,
 }
 
@@ -163,21 +168,72 @@ impl KindInfo {
     }
 }
 
+fn schema_of<S: Stage>() -> serde_json::Value {
+    schemars::schema_for!(S).to_value()
+}
+
 /// Deserializes and validates `S`'s params.
 fn parse<S: Stage>(params: serde_json::Value) -> Result<S, ParamsError> {
-    let stage: S = serde_path_to_error::deserialize(params).map_err(|e| ParamsError::Shape {
-        path: match e.path().to_string() {
-            p if p == "." => String::new(),
-            p => p,
-        },
-        message: e.into_inner().to_string(),
-    })?;
+    // The names given, kept for the error path (deserializing consumes the params).
+    let given: Option<Vec<String>> = params.as_object().map(|m| m.keys().cloned().collect());
+    let stage: S = match serde_path_to_error::deserialize(params) {
+        Ok(stage) => stage,
+        Err(e) => {
+            // Every missing and unknown field of the block at once, not serde's first.
+            let fields = given.map_or_else(Vec::new, |g| field_issues(&schema_of::<S>(), &g));
+            if !fields.is_empty() {
+                return Err(ParamsError::Values(fields));
+            }
+            return Err(ParamsError::Shape {
+                path: match e.path().to_string() {
+                    p if p == "." => String::new(),
+                    p => p,
+                },
+                message: e.into_inner().to_string(),
+            });
+        }
+    };
     let issues = stage.validate();
     if issues.is_empty() {
         Ok(stage)
     } else {
         Err(ParamsError::Values(issues))
     }
+}
+
+/// The fields `schema` requires that `given` lacks, and those given that it does not know.
+fn field_issues(schema: &serde_json::Value, given: &[String]) -> Vec<ParamIssue> {
+    let known: Vec<&str> = schema["properties"]
+        .as_object()
+        .map(|p| p.keys().map(String::as_str).collect())
+        .unwrap_or_default();
+    let mut issues: Vec<ParamIssue> = schema["required"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(serde_json::Value::as_str)
+        .filter(|r| !given.iter().any(|g| g == r))
+        .map(|r| ParamIssue::new("", format!("missing required param `{r}`")))
+        .collect();
+    let expected = known
+        .iter()
+        .map(|k| format!("`{k}`"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    issues.extend(
+        given
+            .iter()
+            .filter(|g| !known.contains(&g.as_str()))
+            .map(|g| {
+                let guess = crate::engine::pipeline::did_you_mean(g, known.iter().copied())
+                    .map_or_else(String::new, |d| format!(" ({d})"));
+                ParamIssue::new(
+                    g.clone(),
+                    format!("unknown field `{g}`{guess}, expected one of {expected}"),
+                )
+            }),
+    );
+    issues
 }
 
 /// The known kinds.
@@ -248,6 +304,8 @@ impl StageRegistry {
             publish: S::PUBLISH,
             fields: field_names::<S>(),
             runs_in,
+            schema: schema_of::<S>,
+            resources: S::RESOURCES,
             build,
         };
         let previous = self.kinds.insert(S::KIND, info);

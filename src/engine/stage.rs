@@ -28,7 +28,9 @@ use serde::de::DeserializeOwned;
 /// `Self` and hashes `Self`'s serialization into the fingerprint. So everything that changes
 /// the outputs must be a field, or a bump of `VERSION`: never the environment, the clock or
 /// an unseeded RNG.
-pub trait Stage: Serialize + DeserializeOwned + Send + Sync + 'static {
+pub trait Stage:
+    Serialize + DeserializeOwned + schemars::JsonSchema + Send + Sync + 'static
+{
     /// The `kind:` name used in pipeline files: `<area>.<file>`.
     const KIND: &'static str;
     /// Bump when the code changes what this stage writes for the same params and inputs.
@@ -48,10 +50,14 @@ pub trait Stage: Serialize + DeserializeOwned + Send + Sync + 'static {
         Vec::new()
     }
 
+    /// What an instance reserves unless its params say otherwise (`pipe stages KIND`
+    /// shows it).
+    const RESOURCES: Resources = Resources::DEFAULT;
+
     /// Thread slots and exclusive resources this stage needs; a pipeline's `resources:`
     /// block overrides it.
     fn resources(&self) -> Resources {
-        Resources::default()
+        Self::RESOURCES
     }
 
     /// The values of its context beyond params and inputs that change what this stage
@@ -205,14 +211,19 @@ pub struct Resources {
     pub time_s: Option<u64>,
 }
 
+impl Resources {
+    /// One thread slot, no GPU, no cluster wishes.
+    pub const DEFAULT: Resources = Resources {
+        threads: 1,
+        gpu: false,
+        memory_mb: None,
+        time_s: None,
+    };
+}
+
 impl Default for Resources {
     fn default() -> Self {
-        Resources {
-            threads: 1,
-            gpu: false,
-            memory_mb: None,
-            time_s: None,
-        }
+        Resources::DEFAULT
     }
 }
 

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Which difference a weight takes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum WeightRule {
     /// The paper's max_ε ρ(s, ε) − ρ(s, 0) (what the pendulum's data generation uses).

@@ -39,7 +39,7 @@ use crate::engine::interrupt::run_stage_process;
 use crate::engine::{ContextValue, Mention, Mentioned, ParamIssue, Run, Stage, StageContext};
 
 /// Params of `command`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Command {
     /// The program and its arguments, with placeholders.

@@ -22,7 +22,7 @@ use pipe::engine::{
 use serde::{Deserialize, Serialize};
 
 /// Writes one small file.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct Touch {
     i: u64,
@@ -43,7 +43,7 @@ impl Run for Touch {
 }
 
 /// Copies its input.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct Copy {}
 

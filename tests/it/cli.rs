@@ -175,6 +175,19 @@ fn stages_lists_every_kind_with_its_params() {
     assert!(one.starts_with("daa.train (v"), "{one}");
     assert_eq!(one.matches(" (v").count(), 1, "{one}");
     assert!(one.contains("[reads daa.risk_labels]"), "{one}");
+    // Each param in words: its type, default or required, and its doc comment.
+    assert!(
+        one.contains("param `epochs`: integer ≥ 0, default 5 — Passes over the data."),
+        "{one}"
+    );
+    assert!(one.contains("param `seed`: integer ≥ 0, required"), "{one}");
+    assert!(
+        one.contains("param `device`: one of `cpu`, `cuda`"),
+        "{one}"
+    );
+    assert!(one.contains("resources: 1 thread slot"), "{one}");
+    let solve = p.pipe(&["stages", "pendulum.risk_solve"]).success().stdout;
+    assert!(solve.contains("resources: 2 thread slots"), "{solve}");
     let r = p.pipe(&["stages", "daa.trian"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(

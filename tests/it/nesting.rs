@@ -29,7 +29,7 @@ fn leave() {
 }
 
 /// Waits `ms` inside a rayon pool of its own.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct Wait {
     ms: u64,
@@ -54,7 +54,7 @@ impl Run for Wait {
 }
 
 /// Sleeps `ms` (after an optional input).
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct Sleep {
     ms: u64,

@@ -596,10 +596,7 @@ fn params_problems(
             let hint = if overridden.is_some() {
                 format!("the value came from `--set {}.{path}`", stage.id)
             } else {
-                format!(
-                    "run `pipe stages` to see the params of kind `{}`",
-                    stage.kind
-                )
+                format!("run `pipe stages {}` to see its params", stage.kind)
             };
             Problem::new(loc, text).hint(hint)
         })

@@ -13,7 +13,7 @@ use crate::stages::params;
 use crate::systems::daa::controller::Policy;
 
 /// Params of `daa.controller`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Controller {
     /// Largest |h| of the grid: 300 for design, 500 for evaluation.

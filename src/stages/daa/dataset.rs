@@ -30,7 +30,7 @@ use crate::systems::daa::risk_sampler::{Weigher, WeightMap, sample_risk_states};
 use crate::systems::daa::world::World;
 
 /// Which geometries.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Sampler {
     /// The intruder inside the field of view (§4.2).
@@ -53,7 +53,7 @@ impl Sampler {
 }
 
 /// Params of `daa.dataset`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Dataset {
     /// The sampler.

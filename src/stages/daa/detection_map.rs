@@ -11,7 +11,7 @@ use crate::stages::params;
 use crate::systems::daa::detection::p_detect;
 
 /// Params of `daa.detection_map`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DetectionMap {
     /// |h| range shown.

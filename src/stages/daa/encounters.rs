@@ -17,7 +17,7 @@ use crate::stages::params;
 use crate::systems::daa::encounter::{Encounter, Features, Placement, placed, sample_draws};
 
 /// Params of `daa.encounters`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Encounters {
     /// How many encounters (in this block).

@@ -18,7 +18,7 @@ use crate::stages::params;
 use crate::systems::daa::detection::{ErrorModel, FIT_BATCH, FIT_EPOCHS, FIT_LR};
 
 /// Params of `daa.error_model`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ErrorModelFit {
     /// Seeds the sensor noise, the design-time draws, the weights and the shuffles.

@@ -22,7 +22,7 @@ use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, STRIDE, accepted, 
 use crate::systems::daa::render::{render, with_noise};
 
 /// Params of `daa.precision_recall`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PrecisionRecall {
     /// Seed of the validation frames' sensor noise.

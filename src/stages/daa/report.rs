@@ -38,7 +38,7 @@ use crate::systems::daa::render::{render, with_noise};
 use crate::systems::daa::step_risk::{CDF_MAX, RiskCdf};
 
 /// Params of `daa.report`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Report {
     /// Validation frames shown in `examples.png`.

@@ -17,7 +17,7 @@ use crate::stages::params;
 use crate::systems::daa::risk_labels::{Latent, RiskLabel, label};
 
 /// Params of `daa.risk_labels`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RiskLabels {
     /// Seeds the design-time speeds and heading and the latent draws.

@@ -18,7 +18,7 @@ use crate::systems::daa::detection::ErrorModel;
 use crate::systems::daa::risk_mdp::DaaRiskMdp;
 
 /// Params of `daa.risk_solve` (none: the grid is the controller's).
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RiskSolve {}
 

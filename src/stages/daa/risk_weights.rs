@@ -24,7 +24,7 @@ fn default_rule() -> WeightRule {
 }
 
 /// Params of `daa.risk_weights`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RiskWeights {
     /// Simulated episodes for the latent weights.

@@ -31,7 +31,7 @@ use crate::systems::daa::detection_stats::{
 use crate::systems::daa::step_risk::{RiskCdf, StepRisk, step_risks};
 
 /// Which reference perception.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Reference {
     /// The controller never alerts.
@@ -43,7 +43,7 @@ pub enum Reference {
 }
 
 /// Params of `daa.simulate`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Simulate {
     /// The reference perception; leave it out when a `model` is bound.

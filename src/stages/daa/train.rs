@@ -13,7 +13,9 @@ use crate::engine::{InputDecl, ParamIssue, Stage};
 use crate::stages::params;
 
 /// Where to train.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Where {
     /// The CPU.
@@ -24,7 +26,7 @@ pub enum Where {
 }
 
 /// Params of `daa.train`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Train {
     /// Passes over the data.

@@ -11,7 +11,7 @@ use crate::stages::json_file::JsonArtifact;
 use crate::systems::daa::world::{World, WorldParams};
 
 /// Params of `daa.world`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WorldStage {
     /// The seed of the terrain and cloud textures.

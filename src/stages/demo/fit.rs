@@ -24,7 +24,7 @@ impl JsonArtifact for FitMetrics {
 }
 
 /// Params of `demo.fit`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Fit {
     /// Width of each of the two hidden layers.

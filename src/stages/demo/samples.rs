@@ -13,7 +13,7 @@ use crate::engine::{ParamIssue, Run, Stage, StageContext};
 use crate::stages::params;
 
 /// Params of `demo.samples`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Samples {
     /// How many points.

@@ -12,7 +12,7 @@ use crate::stages::demo::fit::FitMetrics;
 use crate::stages::json_file::JsonArtifact as _;
 
 /// Params of `demo.summary` (none).
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Summary {}
 

@@ -30,7 +30,7 @@ fn default_rule() -> WeightRule {
 }
 
 /// Params of `pendulum.dataset`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Dataset {
     /// States in the set.
@@ -46,7 +46,7 @@ pub struct Dataset {
 }
 
 /// Params of `pendulum.risk_dataset`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RiskDataset {
     /// CVaR level of the weight w_α.

@@ -18,7 +18,7 @@ fn default_max_steps() -> usize {
 }
 
 /// Params of `pendulum.evaluate`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Evaluate {
     /// Episodes (100 in the paper).

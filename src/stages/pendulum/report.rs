@@ -26,7 +26,7 @@ fn default_example_noise() -> f64 {
 }
 
 /// Params of `pendulum.report`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Report {
     /// σ of the noisy example observation.

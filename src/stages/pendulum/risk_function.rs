@@ -14,7 +14,7 @@ use crate::stages::pendulum::artifacts::{RiskSource, RiskTermInfo};
 use crate::systems::pendulum::risk_function::PendulumRisk;
 
 /// Params of `pendulum.risk_function`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RiskFunction {
     /// CVaR level in [−1, 1].
@@ -78,7 +78,7 @@ fn default_lr() -> f64 {
 }
 
 /// Params of `pendulum.risk_surrogate`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RiskSurrogate {
     /// Passes over the table (200 in the paper).

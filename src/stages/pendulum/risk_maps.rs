@@ -22,7 +22,7 @@ fn default_resolution() -> usize {
 }
 
 /// Params of `pendulum.risk_maps`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RiskMaps {
     /// CVaR level in [−1, 1] (0 = expectation).

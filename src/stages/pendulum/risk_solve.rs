@@ -28,7 +28,7 @@ fn default_half_points() -> usize {
 }
 
 /// Params of `pendulum.risk_solve`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RiskSolve {
     /// `default` (11 × 21 errors) or `nominal` (17 × 17).
@@ -75,6 +75,10 @@ impl RiskSolve {
 
 impl Stage for RiskSolve {
     const KIND: &'static str = "pendulum.risk_solve";
+    const RESOURCES: Resources = Resources {
+        threads: 2,
+        ..Resources::DEFAULT
+    };
     const VERSION: u32 = 1;
     const DOC: &'static str =
         "solves the pendulum's risk MDP for cost distributions (tables.f64, expected_cost)";
@@ -91,13 +95,6 @@ impl Stage for RiskSolve {
                 .as_deref()
                 .and_then(|p| params::increasing("omega_errors", p)),
         ])
-    }
-
-    fn resources(&self) -> Resources {
-        Resources {
-            threads: 2,
-            ..Resources::default()
-        }
     }
 }
 

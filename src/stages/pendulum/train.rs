@@ -17,7 +17,7 @@ fn default_lambda() -> f64 {
 }
 
 /// Params of `pendulum.train`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Train {
     /// Passes over the data.

@@ -17,7 +17,9 @@ use crate::systems::daa::mdp::ACTIONS;
 use crate::systems::daa::risk_mdp::DaaRiskMdp;
 
 /// How the latent (ḣ, a_prev) enter a label.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Latent {
     /// One draw per image from the latent weights (the authors' code).

@@ -12,7 +12,7 @@ use crate::systems::daa::camera::{PixelRay, pixel_rays};
 
 /// The knobs of the world and its camera: the prototype's defaults, with the intruder's side
 /// shade calibrated once on the baseline (README, "Calibration").
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct WorldParams {
     /// Rendered width, pixels (full resolution is 1920).

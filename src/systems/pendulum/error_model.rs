@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::risk::grid::{GridError, RectangleGrid, linspace};
 
 /// Which discretisation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ErrorGrid {
     /// 11 × 21 (θ ±0.04..0.4 in 5, ω ±0.1..1.0 in 10): the risk-data experiment and figures.

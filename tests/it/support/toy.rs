@@ -30,7 +30,7 @@ pub(crate) fn ran_in(dir: &std::path::Path) -> Vec<Ran> {
 }
 
 /// `toy.mix`: `v` = blake3 of its params and the `v` of every input, in input order.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct Mix {
     #[serde(default)]
