@@ -12,7 +12,12 @@ use crate::cli::out;
 use crate::cli::project::open;
 use serde::Serialize;
 
-use crate::engine::{Pipeline, Plan, PlanStatus, RunOptions, wall_estimate};
+use crate::cli::err_line;
+use crate::cli::project::Project;
+use crate::engine::remote::remote_record;
+use crate::engine::{
+    Pipeline, Plan, PlanStatus, RunOptions, Store as _, estimate_from, walk_keys, wall_estimate,
+};
 
 #[derive(Debug, Args)]
 pub(crate) struct PlanArgs {
@@ -30,6 +35,13 @@ pub(crate) struct PlanArgs {
     /// The thread slots of the run to estimate the wall time for (default: the cores).
     #[arg(long, short)]
     jobs: Option<usize>,
+    /// The shared cache whose records estimate what this cache has no history for
+    /// (default: `cache.remote` of `pipe.toml`, or $PIPE_REMOTE).
+    #[arg(long, value_name = "NAME")]
+    remote: Option<String>,
+    /// Never touch a remote.
+    #[arg(long, conflicts_with = "remote")]
+    offline: bool,
 }
 
 /// One row of the stage table.
@@ -62,7 +74,12 @@ struct Totals {
 
 pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError> {
     let project = open(&args.pipeline, cache, &args.sets)?;
-    let p = project.plan()?;
+    let mut p = project.plan()?;
+    let from_remote = if args.offline {
+        None
+    } else {
+        remote_estimates(&project, &mut p, args.remote.as_deref())?
+    };
     let jobs = args.jobs.unwrap_or(RunOptions::default().jobs).max(1);
     let rows = stage_rows(&project.pipeline, &p);
     let (stage_s, unestimated) = p.cost();
@@ -113,8 +130,65 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
             ),
         };
     }
+    if let Some((name, n)) = from_remote.filter(|(_, n)| *n > 0) {
+        let _ = writeln!(
+            text,
+            "({n} of the estimates from the durations the remote `{name}` recorded)"
+        );
+    }
     out(&text);
     Ok(())
+}
+
+/// Estimates for what this cache has no history of, from the records of the project's
+/// remote (another machine's runs): the keys are walked through local results and the
+/// remote's records, so the instances a colleague's results feed are keyed too. Only when
+/// something lacks an estimate; a remote that cannot be read is one warning. Returns the
+/// remote's name and how many estimates it gave.
+fn remote_estimates(
+    project: &Project,
+    p: &mut Plan,
+    remote: Option<&str>,
+) -> Result<Option<(String, usize)>, CliError> {
+    let lacking = p
+        .entries
+        .iter()
+        .any(|e| e.status != PlanStatus::Cached && e.estimate_s.is_none());
+    if !lacking {
+        return Ok(None);
+    }
+    let start = project.pipeline.file.parent().unwrap_or(Path::new("."));
+    let Some(chosen) = crate::cli::remotes::choose(start, remote)? else {
+        return Ok(None);
+    };
+    let name = chosen.remote.describe();
+    let mut recorded = Vec::new();
+    let mut failed = None;
+    walk_keys(&project.pipeline, |i, fp| {
+        if let Ok(Some(r)) = project.store.record(fp) {
+            return Some(r.outputs);
+        }
+        if failed.is_some() {
+            return None;
+        }
+        match remote_record(chosen.remote.as_ref(), fp) {
+            Ok(Some(r)) => {
+                recorded.push((i, r.duration_s));
+                Some(r.outputs)
+            }
+            Ok(None) => None,
+            Err(e) => {
+                failed = Some(e.to_string());
+                None
+            }
+        }
+    });
+    if let Some(e) = failed {
+        err_line(&format!(
+            "warning: the remote {name} could not be read for estimates: {e}"
+        ));
+    }
+    Ok(Some((name, estimate_from(p, &project.pipeline, &recorded))))
 }
 
 /// Per stage: its kind and how many of its instances are cached, would run, would wait.

@@ -35,7 +35,9 @@ pub use pipeline::{
     Binding, DEFAULT_MAX_INSTANCES, Instance, LoadOptions, Override, Pipeline, PipelineError,
     StageDef, load, load_with,
 };
-pub use plan::{FileChange, Plan, PlanEntry, PlanStatus, Reason, plan, wall_estimate};
+pub use plan::{
+    FileChange, Plan, PlanEntry, PlanStatus, Reason, estimate_from, plan, wall_estimate,
+};
 pub use publish::{folder_name, publish};
 pub use recompute::{Recomputed, cached_instances, recompute};
 pub use registry::{Body, DynStage, KindInfo, ParamsError, StageRegistry};

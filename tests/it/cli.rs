@@ -307,3 +307,41 @@ fn plan_estimates_what_will_run_from_earlier_runs() {
     assert!((wall - sum).abs() < 1e-9, "{}", one["totals"]);
     assert!(text.contains("will run  gen[vars.n=3]  (~"), "{text}");
 }
+
+#[test]
+fn a_fresh_clone_plans_with_estimates_from_the_remote_records() {
+    let remote = tempfile::tempdir().unwrap();
+    let toml = format!(
+        "[cache]\nremote = \"team\"\n\n[remotes.team]\nkind = \"dir\"\npath = \"{}\"\n",
+        remote.path().display()
+    );
+    let first = TestProject::new();
+    first.pipeline("t", &two_stage());
+    std::fs::write(first.path().join("pipe.toml"), &toml).unwrap();
+    first.run("t", &["--push"]).success();
+    // A colleague's clone: no journal, no local results.
+    let second = TestProject::new();
+    second.pipeline("t", &two_stage());
+    std::fs::write(second.path().join("pipe.toml"), &toml).unwrap();
+    let offline = second
+        .pipe(&["plan", "pipelines/t.yaml", "--offline"])
+        .success()
+        .stdout;
+    assert!(
+        offline.contains("no earlier run of these stages"),
+        "{offline}"
+    );
+    let plan = second
+        .pipe(&["plan", "pipelines/t.yaml", "--json"])
+        .success();
+    let v: serde_json::Value = serde_json::from_str(&plan.stdout).unwrap();
+    for e in v["entries"].as_array().unwrap() {
+        assert!(e["estimate_s"].as_f64().is_some(), "no estimate: {e}");
+    }
+    assert_eq!(v["totals"]["unestimated"], 0, "{}", v["totals"]);
+    let text = second.pipe(&["plan", "pipelines/t.yaml"]).success().stdout;
+    assert!(
+        text.contains("4 of the estimates from the durations the remote"),
+        "{text}"
+    );
+}

@@ -21,6 +21,19 @@ fn stage_of(name: &str) -> &str {
 }
 
 impl History {
+    /// Counts one recorded duration of instance `name` (of `kind`).
+    pub(super) fn add(&mut self, name: &str, kind: &str, secs: f64) {
+        self.by_instance.insert(name.to_string(), secs);
+        for (map, key) in [
+            (&mut self.by_stage, stage_of(name).to_string()),
+            (&mut self.by_kind, kind.to_string()),
+        ] {
+            let slot = map.entry(key).or_insert((0.0, 0));
+            slot.0 += secs;
+            slot.1 += 1;
+        }
+    }
+
     /// The durations recorded for the instances of `last` that `store` still holds;
     /// `seen` holds (duration, kind) of the records the plan already read, by fingerprint,
     /// so only the others are read here.
@@ -37,15 +50,7 @@ impl History {
                 Some((r.duration_s, r.key.kind))
             });
             let Some((secs, kind)) = known else { continue };
-            h.by_instance.insert(e.name.clone(), secs);
-            for (map, key) in [
-                (&mut h.by_stage, stage_of(&e.name).to_string()),
-                (&mut h.by_kind, kind),
-            ] {
-                let slot = map.entry(key).or_insert((0.0, 0));
-                slot.0 += secs;
-                slot.1 += 1;
-            }
+            h.add(&e.name, &kind, secs);
         }
         h
     }

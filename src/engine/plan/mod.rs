@@ -79,6 +79,25 @@ impl Plan {
     }
 }
 
+/// Fills the estimates `plan` lacks from durations recorded elsewhere — another machine's
+/// results on a shared cache — given as (instance index, seconds): the same instance, else
+/// its stage's mean, else its kind's. Returns how many estimates it filled.
+pub fn estimate_from(plan: &mut Plan, pipeline: &Pipeline, recorded: &[(usize, f64)]) -> usize {
+    let mut history = History::default();
+    for &(i, secs) in recorded {
+        let inst = &pipeline.instances[i];
+        history.add(&inst.name, &inst.kind, secs);
+    }
+    let mut filled = 0;
+    for (e, inst) in plan.entries.iter_mut().zip(&pipeline.instances) {
+        if e.status != PlanStatus::Cached && e.estimate_s.is_none() {
+            e.estimate_s = history.estimate(&e.name, &e.stage, &inst.kind);
+            filled += usize::from(e.estimate_s.is_some());
+        }
+    }
+    filled
+}
+
 /// Plans a run of `pipeline` against `store`; `last` is the pipeline's latest run.
 pub fn plan(
     pipeline: &Pipeline,
