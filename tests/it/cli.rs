@@ -1,6 +1,6 @@
 //! Commands and exit codes as a user meets them.
 
-use crate::support::{TestProject, sh};
+use crate::support::{TestProject, dir_remote_toml, sh};
 
 fn two_stage() -> String {
     format!(
@@ -311,10 +311,7 @@ fn plan_estimates_what_will_run_from_earlier_runs() {
 #[test]
 fn a_fresh_clone_plans_with_estimates_from_the_remote_records() {
     let remote = tempfile::tempdir().unwrap();
-    let toml = format!(
-        "[cache]\nremote = \"team\"\n\n[remotes.team]\nkind = \"dir\"\npath = \"{}\"\n",
-        remote.path().display()
-    );
+    let toml = dir_remote_toml(remote.path());
     let first = TestProject::new();
     first.pipeline("t", &two_stage());
     std::fs::write(first.path().join("pipe.toml"), &toml).unwrap();

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use crate::support::{TestProject, mkfifo};
+use crate::support::{TestProject, dir_remote_toml, mkfifo};
 
 /// `a` copies its script's output, `b` reads `a`, `c` hashes a folder; `d` is independent.
 const PIPELINE: &str = r#"version: 1
@@ -213,10 +213,7 @@ fn clone_into(from: &Path, to: &Path) {
 #[test]
 fn two_clones_at_different_paths_share_results_through_a_remote() {
     let remote = tempfile::tempdir().unwrap();
-    let toml = format!(
-        "[cache]\nremote = \"team\"\n\n[remotes.team]\nkind = \"dir\"\npath = \"{}\"\n",
-        remote.path().display()
-    );
+    let toml = dir_remote_toml(remote.path());
     let first = project();
     // A stage that names its folder: it joins the key relative to the project.
     let text = PIPELINE.to_string()

@@ -210,6 +210,14 @@ pub(crate) fn writable(path: &Path) {
     std::fs::set_permissions(path, perms).unwrap();
 }
 
+/// A `pipe.toml` whose remote `team` (the default) is the folder `path`.
+pub(crate) fn dir_remote_toml(path: &Path) -> String {
+    format!(
+        "[cache]\nremote = \"team\"\n\n[remotes.team]\nkind = \"dir\"\npath = \"{}\"\n",
+        path.display()
+    )
+}
+
 /// `pipelines/pendulum-quick.yaml` as committed.
 pub(crate) fn pendulum_quick() -> String {
     std::fs::read_to_string(concat!(
