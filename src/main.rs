@@ -1,12 +1,12 @@
 //! The `pipe` binary: parse arguments, set up logging, run, map the result to an exit code.
-//! (`pipe __watchdog` is the watchdog of its stage processes: `engine::watchdog`.)
+//! (`pipe __watchdog` is the watchdog of its stage processes: `process::watchdog`.)
 
 use std::process::ExitCode;
 
 use clap::Parser as _;
 
 fn main() -> ExitCode {
-    use pipe::engine::watchdog;
+    use pipe::process::watchdog;
     if std::env::args_os()
         .nth(1)
         .is_some_and(|a| a == watchdog::ARG)

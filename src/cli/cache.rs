@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 
 use clap::Subcommand;
 
+use crate::backends::{Recomputed, cached_instances, recompute};
 use crate::cli::error::CliError;
 use crate::cli::out;
 use crate::cli::project::open_store;
 use crate::engine::store::Artifact;
-use crate::engine::{Recomputed, cached_instances, recompute};
 
 #[derive(Debug, Subcommand)]
 pub(crate) enum CacheCommand {
@@ -159,7 +159,7 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
             unreachable!("handled above")
         }
         CacheCommand::Gc { dry_run, .. } => {
-            let r = store.gc(*dry_run)?;
+            let r = store.gc(*dry_run, &crate::backends::slurm::live_runs)?;
             if !r.unreadable_journals.is_empty() {
                 crate::cli::err_line(&format!(
                     "warning: {} unreadable, so gc cannot tell which results its pipeline uses: every record was kept\nhint: rerun that pipeline (its journal is rewritten), or delete the file if the pipeline is gone",
@@ -207,7 +207,7 @@ fn recompute_some(
         all.len(),
         file.display()
     ));
-    let worker = crate::engine::worker::program();
+    let worker = crate::backends::worker::program();
     let (mut differ, mut failed) = (Vec::new(), Vec::new());
     for i in chosen {
         let name = &project.pipeline.instances[i].name;

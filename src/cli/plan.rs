@@ -12,11 +12,12 @@ use crate::cli::out;
 use crate::cli::project::open;
 use serde::Serialize;
 
+use crate::backends::RunOptions;
+use crate::backends::remote::remote_record;
 use crate::cli::err_line;
 use crate::cli::project::Project;
-use crate::engine::remote::remote_record;
 use crate::engine::{
-    Pipeline, Plan, PlanStatus, RunOptions, Store as _, estimate_from, walk_keys, wall_estimate,
+    Pipeline, Plan, PlanStatus, Store as _, estimate_from, walk_keys, wall_estimate,
 };
 
 #[derive(Debug, Args)]

@@ -75,7 +75,7 @@ pub(crate) fn open_with(
     strict_deps: bool,
 ) -> Result<Project, CliError> {
     // The pin joins the keys of libtorch kinds: every command computes them alike.
-    crate::engine::worker::numerics::requested().map_err(CliError::Usage)?;
+    crate::engine::isa_pin::requested().map_err(CliError::Usage)?;
     let overrides = sets
         .iter()
         .map(|s| Override::parse(s).map_err(CliError::Usage))

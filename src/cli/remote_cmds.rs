@@ -5,11 +5,11 @@ use std::fmt::Write as _;
 use std::io::IsTerminal as _;
 use std::path::Path;
 
+use crate::backends::remote::{Pulled, pull, push, remote_record};
 use crate::cli::error::CliError;
 use crate::cli::project::{open, open_store};
 use crate::cli::remotes::{Chosen, choose};
 use crate::cli::{err_line, out};
-use crate::engine::remote::{Pulled, pull, push, remote_record};
 use crate::engine::store::{Check, LocalStore};
 use crate::engine::{Fingerprint, Store as _, walk_keys};
 
@@ -247,7 +247,7 @@ pub(crate) fn gc_cmd(remote: Option<&str>, min_age: &str, dry_run: bool) -> Resu
         ))
     })?;
     let chosen = remote_for(Path::new("."), remote)?;
-    let r = crate::engine::remote::gc(chosen.remote.as_ref(), min_age_s, dry_run)
+    let r = crate::backends::remote::gc(chosen.remote.as_ref(), min_age_s, dry_run)
         .map_err(|e| CliError::Remote(e.to_string()))?;
     let verb = if dry_run { "would remove" } else { "removed" };
     let mut text = String::new();

@@ -34,12 +34,12 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::backends::remote::Remote;
+use crate::backends::remote::dir::DirRemote;
+use crate::backends::remote::http::{HttpRemote, env_name};
+use crate::backends::remote::s3::{DEFAULT_PART_SIZE, S3Location, S3Remote};
 use crate::cli::aws;
 use crate::cli::error::CliError;
-use crate::engine::remote::Remote;
-use crate::engine::remote::dir::DirRemote;
-use crate::engine::remote::http::{HttpRemote, env_name};
-use crate::engine::remote::s3::{DEFAULT_PART_SIZE, S3Location, S3Remote};
 
 /// The file's name.
 pub(crate) const FILE: &str = "pipe.toml";

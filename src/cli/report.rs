@@ -6,11 +6,12 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use crate::backends::RunOptions;
 use crate::cli::err_line;
 use crate::cli::error::CliError;
 use crate::cli::project::open;
 use crate::cli::run::{execute, print_summary, stop_on_signals};
-use crate::engine::{PlanStatus, RunOptions};
+use crate::engine::PlanStatus;
 
 #[derive(Debug, Args)]
 pub(crate) struct ReportArgs {
@@ -65,7 +66,7 @@ pub(crate) fn run(args: &ReportArgs, cache: Option<&Path>) -> Result<(), CliErro
     stop_on_signals()?;
     let summary = execute(&project, RunOptions::default(), args.verbose)?;
     print_summary(&summary);
-    if let Some(sig) = crate::engine::interrupt::requested() {
+    if let Some(sig) = crate::process::interrupt::requested() {
         return Err(CliError::Interrupted(sig));
     }
     if !summary.ok {

@@ -6,15 +6,15 @@ use std::time::Duration;
 
 use clap::Args;
 
+use crate::backends::remote::RemoteSettings;
+use crate::backends::slurm::SlurmOptions;
+use crate::backends::{ExecutorChoice, RunOptions, run as run_pipeline};
 use crate::cli::error::CliError;
 use crate::cli::progress::{Bars, Lines};
 use crate::cli::project::{Project, open_with};
 use crate::cli::{err_line, out};
-use crate::engine::remote::RemoteSettings;
-use crate::engine::slurm::SlurmOptions;
-use crate::engine::{
-    ExecutorChoice, Observer, RunOptions, RunSummary, interrupt, run as run_pipeline,
-};
+use crate::engine::{Observer, RunSummary};
+use crate::process::interrupt;
 
 #[derive(Debug, Args)]
 pub(crate) struct RunArgs {

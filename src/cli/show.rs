@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use crate::backends::slurm;
 use crate::cli::error::CliError;
 use crate::cli::out;
 use crate::cli::project::open;
-use crate::engine::slurm;
 use crate::engine::{PlanStatus, ReadOnly, Store, store::Manifest};
 
 #[derive(Debug, Args)]

@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use crate::backends::slurm::{self, InstanceState, JobEnd};
 use crate::cli::error::CliError;
 use crate::cli::progress::Lines;
 use crate::cli::project::open;
 use crate::cli::{err_line, out};
-use crate::engine::slurm::{self, InstanceState, JobEnd};
 use crate::stages::registry;
 
 #[derive(Debug, Args)]
@@ -88,7 +88,7 @@ pub(crate) fn slurm_job(args: &SlurmJobArgs, cache: Option<&Path>) -> Result<(),
     let Some(cache) = cache else {
         return Err(CliError::Usage("`__slurm-job` needs `--cache`".to_string()));
     };
-    let worker = crate::engine::worker::program();
+    let worker = crate::backends::worker::program();
     let lines = Lines { verbose: true };
     let report = slurm::run_job(&registry(), cache, &args.spec, args.index, &worker, &lines)
         .map_err(CliError::StageFailed)?;

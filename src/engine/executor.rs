@@ -1,9 +1,10 @@
 //! One instance: reserve its key → run the stage → commit its outputs. Errors and panics
 //! become an [`Outcome`]; nothing a stage does can leave a partial entry in the store.
 //!
-//! [`Executor`] is the seam between the scheduler and where an instance runs: [`Local`]
-//! runs it on the scheduler's thread ([`execute`]) or hands it to a `pipe-worker` process
-//! ([`WorkerPool`]), which runs the same [`execute`] against the same store.
+//! [`Executor`] is the seam between the scheduler and where an instance runs: on the
+//! scheduler's thread ([`execute`], [`InProcess`]), or in a backend (`src/backends/`: a
+//! `pipe-worker` process, a Slurm job), which runs the same [`execute`] against the same
+//! store.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -16,10 +17,8 @@ use crate::engine::deps::DepRun;
 use crate::engine::events::{Event, Observer};
 use crate::engine::fingerprint::{Fingerprint, KeyComponents};
 use crate::engine::registry::DynStage;
-use crate::engine::remote::RemoteUse;
 use crate::engine::stage::{InputArtifact, RunsIn, StageContext};
 use crate::engine::store::{Artifact, Lookup, Manifest, RecordDraft, Reservation, Store};
-use crate::engine::worker::WorkerPool;
 
 /// How executing one instance ended.
 pub(crate) enum Outcome {
@@ -84,7 +83,7 @@ fn log_tail(reservation: &Reservation) -> Option<String> {
 /// A failure of the stage itself: its log is kept, and its tail joins the message.
 fn stage_failed(store: &dyn Store, reservation: &Reservation, error: String) -> Outcome {
     store.keep_failed_log(reservation);
-    let message = if crate::engine::interrupt::requested().is_some() {
+    let message = if crate::process::interrupt::requested().is_some() {
         format!("interrupted: {error}")
     } else {
         error
@@ -125,45 +124,22 @@ pub(crate) trait Executor: Sync {
     fn execute(&self, job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome;
 }
 
-/// This machine: in-process kinds on the calling thread, worker kinds in `pipe-worker`
-/// processes kept for the run (one per concurrently running worker instance).
-pub(crate) struct Local {
-    pub(crate) workers: Option<WorkerPool>,
-    /// A shared cache: pulled from before computing, pushed to after.
-    pub(crate) remote: Option<RemoteUse>,
-}
+/// This process, for every kind: the executor of runs against a store other than a
+/// cache folder (kinds that need a worker fail).
+pub(crate) struct InProcess;
 
-impl Executor for Local {
+impl Executor for InProcess {
     fn execute(&self, job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
-        let fp = job.fingerprint;
-        if let Some(r) = &self.remote
-            && let Some(pulled) = r.pull(job.name, &fp, observer)
-        {
-            return pulled;
+        match job.stage.runs_in() {
+            RunsIn::Process => execute(job, store, observer),
+            RunsIn::Worker => Outcome::Failed(NO_WORKER.to_string()),
         }
-        let outcome = self.compute(job, store, observer);
-        if let (Some(r), Outcome::Ran(..)) = (&self.remote, &outcome)
-            && let Some(failed) = r.push(&fp, observer)
-        {
-            return failed;
-        }
-        outcome
     }
 }
 
-impl Local {
-    fn compute(&self, job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
-        match (job.stage.runs_in(), &self.workers) {
-            (RunsIn::Process, _) => execute(job, store, observer),
-            (RunsIn::Worker, Some(pool)) => pool.execute(job, store, observer),
-            (RunsIn::Worker, None) => Outcome::Failed(
-                "this stage needs libtorch, which runs in `pipe-worker`, and this run has no worker \
-                 (it runs against a store other than a local cache folder)"
-                    .to_string(),
-            ),
-        }
-    }
-}
+/// Why a kind that needs libtorch cannot run here.
+const NO_WORKER: &str = "this stage needs libtorch, which runs in `pipe-worker`, and this run has no worker \
+     (it runs against a store other than a local cache folder)";
 
 /// Runs `job` in this process: reserve, lay out inputs, run, check, commit.
 pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
@@ -243,6 +219,7 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
         instance: name.to_string(),
         started_unix,
         duration_s,
+        numerics: crate::engine::isa_pin::facts(),
     };
     match store.commit(reservation, draft) {
         Ok(a) => Outcome::Ran(a, duration_s),

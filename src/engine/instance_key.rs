@@ -8,9 +8,9 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::fingerprint::{DepKey, Digest, GatheredKey, InputKey, KeyComponents};
+use crate::engine::isa_pin as numerics;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::stage::{ContextValue, RunsIn};
-use crate::engine::worker::numerics;
 
 /// An instance's key before its inputs have results.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]

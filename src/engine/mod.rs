@@ -2,31 +2,28 @@
 //! [`Fingerprint`] → [`Store`] → scheduler → [`Event`]s and a [`RunSummary`].
 //!
 //! It never names a pendulum: kinds come in through a [`StageRegistry`], and the engine
-//! never prints (the CLI renders [`Event`]s).
+//! never prints (the CLI renders [`Event`]s). Where instances execute beyond this process —
+//! `pipe-worker` processes, Slurm jobs — and shared caches are the backends beside it
+//! (`src/backends/`), which use the engine and which it never names.
 #![warn(missing_docs)]
 
 pub mod deps;
-mod events;
-mod executor;
+mod did_you_mean;
+pub(crate) mod events;
+pub(crate) mod executor;
 mod field_names;
-mod fingerprint;
-mod instance_key;
-pub mod interrupt;
+pub(crate) mod fingerprint;
+pub(crate) mod instance_key;
+pub mod isa_pin;
+pub(crate) mod ledger;
 pub mod pipeline;
 mod plan;
-mod publish;
-mod recompute;
-mod registry;
+pub(crate) mod registry;
 mod regular_file;
-pub mod remote;
-mod run;
-mod scheduler;
-pub mod slurm;
-mod stage;
+pub(crate) mod scheduler;
+pub(crate) mod stage;
 pub mod store;
-mod summary;
-pub mod watchdog;
-pub mod worker;
+pub(crate) mod summary;
 
 pub use events::{Event, Observer, Silent};
 pub use fingerprint::{DepKey, Digest, Fingerprint, GatheredKey, InputKey, KeyComponents};
@@ -38,11 +35,7 @@ pub use pipeline::{
 pub use plan::{
     FileChange, Plan, PlanEntry, PlanStatus, Reason, estimate_from, plan, wall_estimate,
 };
-pub use publish::{folder_name, publish};
-pub use recompute::{Recomputed, cached_instances, recompute};
 pub use registry::{Body, DynStage, KindInfo, ParamsError, StageRegistry};
-pub use run::{run, run_in};
-pub use scheduler::{ExecutorChoice, RunOptions};
 pub use stage::{
     ContextValue, InputArtifact, InputDecl, Mention, Mentioned, ParamIssue, Resources, Run, RunsIn,
     Stage, StageContext,

@@ -225,7 +225,7 @@ fn field_issues(schema: &serde_json::Value, given: &[String]) -> Vec<ParamIssue>
             .iter()
             .filter(|g| !known.contains(&g.as_str()))
             .map(|g| {
-                let guess = crate::engine::pipeline::did_you_mean(g, known.iter().copied())
+                let guess = crate::engine::did_you_mean::did_you_mean(g, known.iter().copied())
                     .map_or_else(String::new, |d| format!(" ({d})"));
                 ParamIssue::new(
                     g.clone(),

@@ -12,56 +12,16 @@
 //! `--jobs 1` takes the same path as any other count.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::PathBuf;
 use std::sync::mpsc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use crate::engine::deps::DepRun;
 use crate::engine::events::{Event, Observer};
 use crate::engine::executor::{Executor, InputSource, Job, Outcome};
-use crate::engine::fingerprint::{Digest, Fingerprint, KeyComponents};
-use crate::engine::instance_key::instance_key;
+use crate::engine::ledger::{Executed, Found, Ledger};
 use crate::engine::pipeline::Pipeline;
-use crate::engine::store::{Artifact, Check, Store};
-use crate::engine::summary::{InstanceResult, RunSummary, Status};
-
-/// How to run.
-#[derive(Clone, Debug)]
-pub struct RunOptions {
-    /// Thread slots (`--jobs`).
-    pub jobs: usize,
-    /// Keep starting independent instances after a failure.
-    pub keep_going: bool,
-    /// The `pipe-worker` program that runs the kinds needing libtorch
-    /// ([`worker::program`](crate::engine::worker::program) by default).
-    pub worker: PathBuf,
-    /// Where instances execute.
-    pub executor: ExecutorChoice,
-    /// A shared cache to pull from (and push to), for local runs.
-    pub remote: Option<std::sync::Arc<crate::engine::remote::RemoteSettings>>,
-}
-
-/// Where a run's instances execute.
-#[derive(Clone, Debug, Default)]
-pub enum ExecutorChoice {
-    /// On this machine, `jobs` thread slots at a time.
-    #[default]
-    Local,
-    /// As Slurm jobs (the cache must be on a filesystem the nodes share).
-    Slurm(crate::engine::slurm::SlurmOptions),
-}
-
-impl Default for RunOptions {
-    fn default() -> Self {
-        RunOptions {
-            jobs: std::thread::available_parallelism().map_or(1, usize::from),
-            keep_going: false,
-            worker: crate::engine::worker::program(),
-            executor: ExecutorChoice::Local,
-            remote: None,
-        }
-    }
-}
+use crate::engine::store::{Artifact, Store};
+use crate::engine::summary::Status;
 
 enum State {
     Waiting(usize),
@@ -69,46 +29,28 @@ enum State {
     Running,
     Done,
     Failed,
-    Skipped(usize),
+    Skipped,
     NotRun,
 }
 
-/// What a run leaves besides its summary: each instance's key, for the journal.
-pub(crate) struct Executed {
-    pub(crate) summary: RunSummary,
-    pub(crate) keys: Vec<Option<KeyComponents>>,
-    pub(crate) artifacts: Vec<Option<Artifact>>,
-}
-
 struct Run<'a> {
-    pipeline: &'a Pipeline,
+    ledger: Ledger<'a>,
     store: &'a dyn Store,
-    observer: &'a dyn Observer,
     state: Vec<State>,
     consumers: Vec<Vec<usize>>,
-    keys: Vec<Option<KeyComponents>>,
-    fingerprints: Vec<Option<Fingerprint>>,
-    outputs: Vec<Option<Digest>>,
-    artifacts: Vec<Option<Artifact>>,
-    results: Vec<InstanceResult>,
     queue: BTreeSet<usize>,
     stopping: bool,
 }
 
 impl Run<'_> {
-    fn result(&mut self, i: usize) -> &mut InstanceResult {
-        &mut self.results[i]
-    }
-
     /// `i` has a result: record it and wake its consumers.
     fn complete(&mut self, i: usize, artifact: Artifact, status: Status, duration: Option<f64>) {
+        self.ledger.complete(i, artifact, status, duration);
+        self.completed(i);
+    }
+
+    fn completed(&mut self, i: usize) {
         self.state[i] = State::Done;
-        self.outputs[i] = Some(artifact.record.outputs);
-        let r = self.result(i);
-        r.status = status;
-        r.outputs = Some(artifact.record.outputs);
-        r.duration_s = duration;
-        self.artifacts[i] = Some(artifact);
         let mut ready = Vec::new();
         for &c in &self.consumers[i] {
             if let State::Waiting(n) = &mut self.state[c] {
@@ -129,67 +71,41 @@ impl Run<'_> {
             self.state[i] = State::NotRun;
             return;
         }
-        let key = instance_key(self.pipeline, i, &self.outputs).expect("inputs are done");
-        let fp = key.fingerprint();
-        self.keys[i] = Some(key);
-        self.fingerprints[i] = Some(fp);
-        self.results[i].fingerprint = Some(fp);
-        let name = &self.pipeline.instances[i].name;
-        match self.store.check(&fp) {
-            Ok(Check::Hit(a)) => {
-                self.observer.on_event(&Event::Cached { instance: name });
-                self.complete(i, *a, Status::Cached, None);
-            }
-            Ok(Check::Miss) => {
+        self.ledger.key(i).expect("inputs are done");
+        match self.ledger.look_up(i, self.store) {
+            Found::Cached => self.completed(i),
+            Found::Missing => {
                 self.state[i] = State::Queued;
                 self.queue.insert(i);
             }
-            Ok(Check::Corrupt(why)) => {
-                let message =
-                    format!("cached result of `{name}` is corrupt ({why}); recomputing it");
-                self.observer
-                    .on_event(&Event::Warning { message: &message });
-                self.state[i] = State::Queued;
-                self.queue.insert(i);
-            }
-            Err(e) => self.fail(i, &format!("failed to read the cache: {e}")),
+            Found::Unreadable(e) => self.fail(i, &e),
         }
     }
 
     fn fail(&mut self, i: usize, error: &str) {
         self.state[i] = State::Failed;
-        let name = self.pipeline.instances[i].name.clone();
-        self.observer.on_event(&Event::Failed {
-            instance: &name,
-            error,
-        });
-        let r = self.result(i);
-        r.status = Status::Failed;
-        r.error = Some(error.to_string());
-        for d in self.pipeline.descendants(i) {
+        self.ledger.fail(i, error);
+        for d in self.ledger.pipeline.descendants(i) {
             if matches!(self.state[d], State::Waiting(_) | State::Queued) {
                 self.queue.remove(&d);
-                self.state[d] = State::Skipped(i);
-                let dn = &self.pipeline.instances[d].name;
-                self.observer.on_event(&Event::Skipped {
-                    instance: dn,
-                    because: &name,
-                });
+                self.state[d] = State::Skipped;
+                self.ledger.skip(d, i);
             }
         }
     }
 
     /// The verified results bound to `i`'s inputs (laid out privately once it runs).
     fn inputs_of(&self, i: usize) -> BTreeMap<String, Vec<InputSource>> {
-        let inst = &self.pipeline.instances[i];
+        let pipeline = self.ledger.pipeline;
+        let inst = &pipeline.instances[i];
         let mut inputs = BTreeMap::new();
         for (name, binding) in &inst.inputs {
             let mut list = Vec::with_capacity(binding.instances.len());
             for &u in &binding.instances {
-                let a = self.artifacts[u].as_ref().expect("input done");
+                let a = self.ledger.artifacts[u].as_ref().expect("input done");
                 list.push(InputSource {
-                    instance: self.pipeline.instances[u].name.clone(),
-                    axes: self.pipeline.instances[u].axes.clone(),
+                    instance: pipeline.instances[u].name.clone(),
+                    axes: pipeline.instances[u].axes.clone(),
                     fingerprint: a.record.fingerprint,
                     manifest: a.manifest.clone(),
                 });
@@ -206,11 +122,11 @@ pub(crate) fn execute_pipeline(
     executor: &dyn Executor,
     store: &dyn Store,
     observer: &dyn Observer,
-    options: RunOptions,
+    jobs: usize,
+    keep_going: bool,
 ) -> Executed {
-    let clock = Instant::now();
     let n = pipeline.instances.len();
-    let jobs = options.jobs.max(1);
+    let jobs = jobs.max(1);
     let mut consumers = vec![Vec::new(); n];
     let mut state = Vec::with_capacity(n);
     for (i, inst) in pipeline.instances.iter().enumerate() {
@@ -220,22 +136,14 @@ pub(crate) fn execute_pipeline(
         }
         state.push(State::Waiting(deps.len()));
     }
-    let results = InstanceResult::not_run(pipeline);
     let mut run = Run {
-        pipeline,
+        ledger: Ledger::new(pipeline, observer),
         store,
-        observer,
         state,
         consumers,
-        keys: vec![None; n],
-        fingerprints: vec![None; n],
-        outputs: vec![None; n],
-        artifacts: vec![None; n],
-        results,
         queue: BTreeSet::new(),
         stopping: false,
     };
-    observer.on_event(&Event::Planned { total: n });
     for i in 0..n {
         if matches!(run.state[i], State::Waiting(0)) {
             run.make_ready(i);
@@ -250,7 +158,7 @@ pub(crate) fn execute_pipeline(
 
     std::thread::scope(|scope| {
         loop {
-            if crate::engine::interrupt::requested().is_some() {
+            if crate::process::interrupt::requested().is_some() {
                 run.stopping = true;
             }
             // Start what fits, in dependency order. Every instance needs a slot, so the scan
@@ -278,12 +186,13 @@ pub(crate) fn execute_pipeline(
                 running += 1;
                 run.state[i] = State::Running;
                 let inst = &pipeline.instances[i];
+                let key = run.ledger.keys[i].as_ref().expect("keyed when ready");
                 let job = Job {
                     name: &inst.name,
                     axes: &inst.axes,
                     stage: inst.stage_impl.as_ref(),
-                    key: run.keys[i].clone().expect("keyed when ready"),
-                    fingerprint: run.fingerprints[i].expect("keyed when ready"),
+                    key: key.clone(),
+                    fingerprint: key.fingerprint(),
                     inputs,
                     threads: need,
                     pipeline_dir: &pipeline.dir,
@@ -323,7 +232,7 @@ pub(crate) fn execute_pipeline(
                 }
                 Outcome::Failed(e) => {
                     run.fail(i, &e);
-                    if !options.keep_going {
+                    if !keep_going {
                         run.stopping = true;
                     }
                 }
@@ -331,25 +240,12 @@ pub(crate) fn execute_pipeline(
         }
     });
 
-    for i in 0..n {
-        match run.state[i] {
-            State::Skipped(because) => {
-                run.results[i].status = Status::Skipped;
-                run.results[i].skipped_because = Some(pipeline.instances[because].name.clone());
-            }
-            State::Waiting(_) | State::Queued | State::NotRun => {
-                run.results[i].status = Status::NotRun;
-            }
-            State::Running | State::Done | State::Failed => {}
-        }
-    }
-    Executed {
-        summary: RunSummary::new(
-            pipeline.file.display().to_string(),
-            run.results,
-            clock.elapsed().as_secs_f64(),
-        ),
-        keys: run.keys,
-        artifacts: run.artifacts,
-    }
+    let not_run = (0..n).filter(|&i| {
+        matches!(
+            run.state[i],
+            State::Waiting(_) | State::Queued | State::NotRun
+        )
+    });
+    let not_run: Vec<_> = not_run.map(|i| (i, Status::NotRun)).collect();
+    run.ledger.finish(not_run)
 }

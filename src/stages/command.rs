@@ -35,8 +35,8 @@ use std::process::Stdio;
 use anyhow::{Context as _, bail};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::interrupt::run_stage_process;
 use crate::engine::{ContextValue, Mention, Mentioned, ParamIssue, Run, Stage, StageContext};
+use crate::process::interrupt::run_stage_process;
 
 /// Params of `command`.
 #[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]

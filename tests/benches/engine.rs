@@ -15,9 +15,9 @@ use std::time::Instant;
 mod clock;
 use clock::cpu_seconds;
 
+use pipe::backends::{RunOptions, run};
 use pipe::engine::{
-    InputDecl, LocalStore, Run, RunOptions, Silent, Stage, StageContext, StageRegistry, load, plan,
-    run,
+    InputDecl, LocalStore, Run, Silent, Stage, StageContext, StageRegistry, load, plan,
 };
 use serde::{Deserialize, Serialize};
 

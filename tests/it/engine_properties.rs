@@ -6,7 +6,8 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-use pipe::engine::{MemoryStore, RunOptions, RunSummary, Silent, Status, load, run_in};
+use pipe::backends::{RunOptions, run_in};
+use pipe::engine::{MemoryStore, RunSummary, Silent, Status, load};
 use proptest::prelude::*;
 
 use crate::support::toy;

@@ -8,9 +8,8 @@ use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
-use pipe::engine::{
-    InputDecl, LocalStore, Run, RunOptions, Silent, Stage, StageContext, StageRegistry, load, run,
-};
+use pipe::backends::{RunOptions, run};
+use pipe::engine::{InputDecl, LocalStore, Run, Silent, Stage, StageContext, StageRegistry, load};
 use serde::{Deserialize, Serialize};
 
 thread_local! {

@@ -7,7 +7,7 @@
 //! | [`kinds`] | the runs of the stage kinds `pipe` declares as worker kinds |
 //!
 //! The `pipe-worker` binary serves [`registry`]'s kinds to a planning `pipe`
-//! ([`pipe::engine::worker`]).
+//! ([`pipe::backends::worker`]).
 
 pub mod allocator;
 pub mod kinds;

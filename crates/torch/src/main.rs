@@ -1,5 +1,5 @@
 //! `pipe-worker serve --cache DIR`: runs the instances a planning `pipe` hands it, one at a
-//! time, until its stdin closes (see `pipe::engine::worker`). Not meant to be started by
+//! time, until its stdin closes (see `pipe::backends::worker`). Not meant to be started by
 //! hand.
 
 use std::io::Write as _;
@@ -8,7 +8,7 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     pipe_torch::allocator::tune();
-    pipe::engine::worker::numerics::declare(pipe::engine::worker::numerics::observed(env!(
+    pipe::engine::isa_pin::declare(pipe::engine::isa_pin::observed(env!(
         "PIPE_LIBTORCH_VERSION"
     )));
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -23,7 +23,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match pipe::engine::worker::serve(&pipe_torch::registry(), &cache) {
+    match pipe::backends::worker::serve(&pipe_torch::registry(), &cache) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             let _ = writeln!(std::io::stderr(), "pipe-worker: {e:#}");

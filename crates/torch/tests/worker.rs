@@ -6,8 +6,9 @@ use std::io::{BufRead as _, BufReader, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use pipe::engine::worker::{Reply, Request};
-use pipe::engine::{LocalStore, RunOptions, RunSummary, Silent, StageRegistry, Status, load, run};
+use pipe::backends::worker::{Reply, Request};
+use pipe::backends::{RunOptions, run};
+use pipe::engine::{LocalStore, RunSummary, Silent, StageRegistry, Status, load};
 
 const DEMO: &str = "version: 1
 stages:

@@ -3,7 +3,8 @@
 
 use std::collections::BTreeMap;
 
-use crate::engine::pipeline::problem::{Problem, did_you_mean};
+use crate::engine::did_you_mean::did_you_mean;
+use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::yaml::{Key, Loc, Node, Value};
 
 /// The entries of `node`, or a problem "`subject` must be a mapping, found …" (with `hint`).

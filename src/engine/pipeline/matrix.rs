@@ -15,8 +15,9 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use crate::engine::did_you_mean::did_you_mean;
 use crate::engine::pipeline::fields::mapping;
-use crate::engine::pipeline::problem::{Problem, did_you_mean};
+use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::yaml::{Loc, Node, Value};
 
 /// One row: axis name → value.

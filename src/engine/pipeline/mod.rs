@@ -27,7 +27,7 @@ pub use problem::Problem;
 pub use raw::Override;
 pub use yaml::Loc;
 
-pub(crate) use problem::{Problems, did_you_mean};
+pub(crate) use problem::Problems;
 
 use crate::engine::registry::DynStage;
 use crate::engine::stage::Resources;

@@ -3,11 +3,12 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use crate::engine::did_you_mean::did_you_mean;
 use crate::engine::pipeline::cluster::{parse_memory, parse_time, read_cluster_options};
 use crate::engine::pipeline::deps::read_deps;
 use crate::engine::pipeline::fields::{duplicate, duplicate_keys, fields, mapping, quoted};
 use crate::engine::pipeline::matrix::parse_matrix;
-use crate::engine::pipeline::problem::{Problem, did_you_mean};
+use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::raw::{Bind, Override, RawInput, RawStage, ResourcesOverride};
 use crate::engine::pipeline::yaml::{Key, Loc, Node, Value};
 use crate::engine::registry::StageRegistry;

@@ -4,8 +4,9 @@
 
 use std::path::Path;
 
+use crate::engine::did_you_mean::did_you_mean;
 use crate::engine::pipeline::expand::param_loc;
-use crate::engine::pipeline::problem::{Problem, did_you_mean};
+use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::raw::RawStage;
 use crate::engine::pipeline::{Instance, StageDef};
 use crate::engine::stage::Mentioned;

@@ -199,8 +199,13 @@ impl LocalStore {
 
     /// Removes everything the latest run of each pipeline does not use, and stale staging.
     /// Fails if a run is in progress. While any journal is unreadable no record is removed
-    /// (what it used cannot be told), and the report names the journal.
-    pub fn gc(&self, dry_run: bool) -> Result<GcReport, StoreError> {
+    /// (what it used cannot be told), and the report names the journal. Under `slurm/`, each
+    /// submission's folder is kept when `live_runs` (asked while the cache is held) names it.
+    pub fn gc(
+        &self,
+        dry_run: bool,
+        live_runs: &dyn Fn(&LocalStore) -> BTreeSet<String>,
+    ) -> Result<GcReport, StoreError> {
         let _guard = self.exclusive()?;
         let journals = self.journals()?;
         let mut keep_records = BTreeSet::new();
@@ -255,7 +260,7 @@ impl LocalStore {
             }
         }
         // Slurm submissions: each pipeline's latest and those its jobs came from.
-        let live_runs = crate::engine::slurm::live_runs(self);
+        let live_runs = live_runs(self);
         for sub in ["views", "tmp", "locks", "failed", "stamps", "slurm"] {
             let dir = self.root.join(sub);
             for entry in fs::read_dir(&dir).map_err(io_err("list", &dir))? {

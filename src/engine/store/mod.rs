@@ -56,7 +56,7 @@ pub struct Record {
     /// Which `pipe` ran it.
     pub pipe_version: String,
     /// What decided its bytes besides its key, for results computed with libtorch: the
-    /// libtorch version and the instruction-set pin (`engine::worker::numerics`).
+    /// libtorch version and the instruction-set pin (`engine::isa_pin`).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub numerics: BTreeMap<String, String>,
 }
@@ -183,6 +183,8 @@ pub struct RecordDraft {
     pub started_unix: u64,
     /// Run time.
     pub duration_s: f64,
+    /// What decided the bytes (the libtorch version and pin of the process that computed it).
+    pub numerics: BTreeMap<String, String>,
 }
 
 impl RecordDraft {
@@ -199,7 +201,7 @@ impl RecordDraft {
             duration_s: self.duration_s,
             host: self::outputs::hostname(),
             pipe_version: env!("CARGO_PKG_VERSION").to_string(),
-            numerics: crate::engine::worker::numerics::facts(),
+            numerics: self.numerics,
         }
     }
 }

@@ -12,14 +12,15 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
 
+use crate::backends::local::Local;
+use crate::backends::worker::WorkerPool;
 use crate::engine::deps::DepRun;
 use crate::engine::events::Silent;
-use crate::engine::executor::{Executor as _, InputSource, Job, Local, Outcome};
+use crate::engine::executor::{Executor as _, InputSource, Job, Outcome};
 use crate::engine::fingerprint::{Digest, Fingerprint};
 use crate::engine::instance_key::walk_keys;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::store::{Artifact, Check, LocalStore, Store, StoreError, local::unique};
-use crate::engine::worker::WorkerPool;
 
 /// What recomputing one cached result found.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -143,7 +144,7 @@ pub fn recompute(
             deps: DepRun::of(&inst.file_deps),
         };
         let local = Local {
-            workers: Some(WorkerPool::new(worker.to_path_buf(), scratch.cache_dir())),
+            workers: WorkerPool::new(worker.to_path_buf(), scratch.cache_dir()),
             remote: None,
         };
         Ok(match local.execute(job, &scratch, &Silent) {

@@ -11,11 +11,11 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::str::FromStr as _;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use crate::engine::fingerprint::Digest;
-use crate::engine::remote::transfer::{
+use crate::backends::remote::transfer::{
     BLOBS, MAX_METADATA_BYTES, RECORDS, RemoteRecord, blob_name, read_record,
 };
-use crate::engine::remote::{Listed, Remote, RemoteError};
+use crate::backends::remote::{Listed, Remote, RemoteError};
+use crate::engine::fingerprint::Digest;
 use crate::engine::store::{Manifest, blobs_of};
 
 /// What a remote gc found and did.

@@ -15,8 +15,8 @@ use sha2::{Digest as _, Sha256};
 use ureq::SendBody;
 use ureq::http::{Request, Response};
 
-use crate::engine::remote::sigv4::{self, Credentials, EMPTY_SHA256};
-use crate::engine::remote::{Listed, Remote, RemoteError, dates, xml};
+use crate::backends::remote::sigv4::{self, Credentials, EMPTY_SHA256};
+use crate::backends::remote::{Listed, Remote, RemoteError, dates, xml};
 
 /// Where a bucket is and how it is addressed.
 #[derive(Debug, Clone)]

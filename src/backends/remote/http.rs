@@ -8,7 +8,7 @@ use std::fs::File;
 use std::io::Write;
 use std::path::Path;
 
-use crate::engine::remote::{Listed, Remote, RemoteError, dates, xml};
+use crate::backends::remote::{Listed, Remote, RemoteError, dates, xml};
 
 /// An HTTP cache at a base URL.
 pub struct HttpRemote {

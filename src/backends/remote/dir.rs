@@ -5,7 +5,7 @@ use std::fs::{self, File};
 use std::io::{ErrorKind, Write};
 use std::path::{Path, PathBuf};
 
-use crate::engine::remote::{Listed, Remote, RemoteError};
+use crate::backends::remote::{Listed, Remote, RemoteError};
 use crate::engine::store::local::unique;
 
 /// A folder holding `cas/`, `ac/` and `tmp/`.

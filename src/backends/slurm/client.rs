@@ -9,18 +9,18 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::PathBuf;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+use crate::backends::slurm::queue::{self, JobId, JobState, shell_quote};
+use crate::backends::slurm::spec::{Spec, SpecInstance, SpecKey};
+use crate::backends::slurm::state::{self, RunDir, Submitted, template_digest};
 use crate::engine::events::{Event, Observer};
-use crate::engine::fingerprint::{Digest, KeyComponents};
-use crate::engine::instance_key::{KeyTemplate, instance_key};
+use crate::engine::fingerprint::KeyComponents;
+use crate::engine::instance_key::KeyTemplate;
+use crate::engine::ledger::{Executed, Found, Ledger};
 use crate::engine::pipeline::Pipeline;
-use crate::engine::scheduler::Executed;
-use crate::engine::slurm::queue::{self, JobId, JobState, shell_quote};
-use crate::engine::slurm::spec::{Spec, SpecInstance, SpecKey};
-use crate::engine::slurm::state::{self, RunDir, Submitted, template_digest};
 use crate::engine::store::{Artifact, Check, LocalStore, Store};
-use crate::engine::summary::{InstanceResult, RunSummary, Status};
+use crate::engine::summary::Status;
 
 /// How to hand a run to Slurm.
 #[derive(Clone, Debug)]
@@ -48,14 +48,11 @@ enum St {
 }
 
 struct Client<'a> {
+    ledger: Ledger<'a>,
     pipeline: &'a Pipeline,
     store: &'a LocalStore,
     observer: &'a dyn Observer,
     st: Vec<St>,
-    outputs: Vec<Option<Digest>>,
-    keys: Vec<Option<KeyComponents>>,
-    artifacts: Vec<Option<Artifact>>,
-    results: Vec<InstanceResult>,
     jobs: BTreeMap<usize, Submitted>,
     started: BTreeSet<usize>,
     submitted_unix: u64,
@@ -95,36 +92,20 @@ impl Client<'_> {
     }
 
     fn key(&mut self, i: usize) -> Option<KeyComponents> {
-        let key = instance_key(self.pipeline, i, &self.outputs).ok()?;
-        let fp = key.fingerprint();
-        self.keys[i] = Some(key.clone());
-        self.results[i].fingerprint = Some(fp);
-        Some(key)
+        self.ledger.key(i)
     }
 
     fn complete(&mut self, i: usize, a: Artifact, status: Status) {
         self.st[i] = St::Done;
-        self.outputs[i] = Some(a.record.outputs);
-        let r = &mut self.results[i];
-        r.status = status;
-        r.outputs = Some(a.record.outputs);
-        if status == Status::Ran {
-            r.duration_s = Some(a.record.duration_s);
-        }
-        self.artifacts[i] = Some(a);
+        let duration = (status == Status::Ran).then_some(a.record.duration_s);
+        self.ledger.complete(i, a, status, duration);
     }
 
     /// Fails `i` and cancels (or never submits) everything downstream of it.
     fn fail(&mut self, i: usize, error: &str) {
         self.st[i] = St::Failed;
         self.jobs.remove(&i);
-        let name = self.name(i).to_string();
-        self.observer.on_event(&Event::Failed {
-            instance: &name,
-            error,
-        });
-        self.results[i].status = Status::Failed;
-        self.results[i].error = Some(error.to_string());
+        self.ledger.fail(i, error);
         let mut cancel = Vec::new();
         for d in self.pipeline.descendants(i) {
             if matches!(self.st[d], St::Queued | St::ToRun) {
@@ -139,13 +120,7 @@ impl Client<'_> {
 
     fn skip(&mut self, d: usize, because: usize) {
         self.st[d] = St::Skipped(because);
-        self.results[d].status = Status::Skipped;
-        self.results[d].skipped_because = Some(self.name(because).to_string());
-        let (dn, bn) = (self.name(d).to_string(), self.name(because).to_string());
-        self.observer.on_event(&Event::Skipped {
-            instance: &dn,
-            because: &bn,
-        });
+        self.ledger.skip(d, because);
     }
 
     fn cancel(&self, jobs: &[JobId]) {
@@ -295,68 +270,45 @@ pub(crate) fn execute_pipeline(
     worker: &std::path::Path,
     slurm: &SlurmOptions,
 ) -> Executed {
-    let clock = Instant::now();
     let n = pipeline.instances.len();
-    let results = InstanceResult::not_run(pipeline);
     let mut c = Client {
+        ledger: Ledger::new(pipeline, observer),
         pipeline,
         store,
         observer,
         st: vec![St::ToRun; n],
-        outputs: vec![None; n],
-        keys: vec![None; n],
-        artifacts: vec![None; n],
-        results,
         jobs: BTreeMap::new(),
         started: BTreeSet::new(),
         submitted_unix: now_unix(),
     };
-    observer.on_event(&Event::Planned { total: n });
     // What the cache already holds.
     for i in 0..n {
-        let Some(key) = c.key(i) else { continue };
-        match store.check(&key.fingerprint()) {
-            Ok(Check::Hit(a)) => {
-                observer.on_event(&Event::Cached {
-                    instance: &pipeline.instances[i].name,
-                });
-                c.complete(i, *a, Status::Cached);
-            }
-            Ok(Check::Corrupt(why)) => observer.on_event(&Event::Warning {
-                message: &format!(
-                    "cached result of `{}` is corrupt ({why}); recomputing it",
-                    pipeline.instances[i].name
-                ),
-            }),
-            Ok(Check::Miss) => {}
-            Err(e) => c.fail(i, &format!("failed to read the cache: {e}")),
+        if c.key(i).is_none() {
+            continue;
+        }
+        match c.ledger.look_up(i, store) {
+            Found::Cached => c.st[i] = St::Done,
+            Found::Missing => {}
+            Found::Unreadable(e) => c.fail(i, &e),
         }
     }
     let to_run: Vec<usize> = (0..n).filter(|&i| c.st[i] == St::ToRun).collect();
     if !to_run.is_empty() {
         submit(&mut c, &to_run, keep_going, worker, slurm);
-        if !slurm.detach || crate::engine::interrupt::requested().is_some() {
+        if !slurm.detach || crate::process::interrupt::requested().is_some() {
             poll(&mut c, keep_going, slurm.poll);
         }
     }
-    for i in 0..n {
-        if c.st[i] == St::Queued {
-            c.results[i].status = if slurm.detach {
-                Status::Submitted
-            } else {
-                Status::NotRun
-            };
-        }
-    }
-    Executed {
-        summary: RunSummary::new(
-            pipeline.file.display().to_string(),
-            c.results,
-            clock.elapsed().as_secs_f64(),
-        ),
-        keys: c.keys,
-        artifacts: c.artifacts,
-    }
+    let status = if slurm.detach {
+        Status::Submitted
+    } else {
+        Status::NotRun
+    };
+    let queued: Vec<_> = (0..n)
+        .filter(|&i| c.st[i] == St::Queued)
+        .map(|i| (i, status))
+        .collect();
+    c.ledger.finish(queued)
 }
 
 fn submit(
@@ -389,7 +341,10 @@ fn submit(
             },
         );
         for u in inst.deps() {
-            if let Some(fp) = c.results[u].fingerprint.filter(|_| c.st[u] == St::Done) {
+            if let Some(fp) = c.ledger.results[u]
+                .fingerprint
+                .filter(|_| c.st[u] == St::Done)
+            {
                 spec.instances.entry(u).or_insert_with(|| SpecInstance {
                     name: pipeline.instances[u].name.clone(),
                     axes: pipeline.instances[u].axes.clone(),
@@ -430,7 +385,7 @@ fn submit(
     let worker_env = worker.display().to_string();
     let mut adopted = BTreeSet::new();
     for &i in to_run {
-        if crate::engine::interrupt::requested().is_some() {
+        if crate::process::interrupt::requested().is_some() {
             // What was submitted is cancelled by the poll that follows; the rest never is.
             break;
         }
@@ -460,14 +415,14 @@ fn submit(
                 "exec {} --cache {} {} {} {}",
                 shell_quote(&program),
                 shell_quote(&cache),
-                crate::engine::slurm::node::ARG,
+                crate::backends::slurm::node::ARG,
                 shell_quote(&state::spec_path(c.store, &run.id).display().to_string()),
                 i
             );
             match queue::submit(
                 &args,
                 &command,
-                &[(crate::engine::worker::PROGRAM_ENV, &worker_env)],
+                &[(crate::backends::worker::PROGRAM_ENV, &worker_env)],
             ) {
                 Ok(job) => Submitted {
                     index: i,
@@ -506,7 +461,7 @@ fn poll(c: &mut Client<'_>, keep_going: bool, every: Duration) {
     let mut failures = 0u32;
     let mut stopped = false;
     while !c.jobs.is_empty() {
-        if crate::engine::interrupt::requested().is_some() {
+        if crate::process::interrupt::requested().is_some() {
             let all: Vec<JobId> = c.jobs.values().map(|s| s.job.clone()).collect();
             c.cancel(&all);
             for i in c.jobs.keys().copied().collect::<Vec<_>>() {

@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::sync::Mutex;
 
+use crate::backends::worker::protocol::{InputRef, Reply, Request};
 use crate::engine::events::{Event, Observer};
 use crate::engine::executor::{Job, Outcome};
-use crate::engine::interrupt;
 use crate::engine::store::{Check, Store};
-use crate::engine::worker::protocol::{InputRef, Reply, Request};
+use crate::process::interrupt;
 
 /// Workers started for one run, idle ones kept for the next instance.
 pub(crate) struct WorkerPool {
@@ -145,9 +145,9 @@ impl WorkerPool {
                 super::PROGRAM_ENV
             ));
         }
-        let isa = super::numerics::requested()?;
+        let isa = crate::engine::isa_pin::requested()?;
         let mut cmd = Command::new(&self.program);
-        super::numerics::pin(&mut cmd, isa);
+        crate::engine::isa_pin::pin(&mut cmd, isa);
         cmd.arg("serve")
             .arg("--cache")
             .arg(&self.cache)

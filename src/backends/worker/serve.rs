@@ -8,11 +8,11 @@ use std::sync::Mutex;
 
 use anyhow::Context as _;
 
+use crate::backends::worker::protocol::{Reply, Request};
 use crate::engine::events::{Event, Observer};
 use crate::engine::executor::{InputSource, Job, Outcome, execute};
 use crate::engine::registry::StageRegistry;
 use crate::engine::store::{Check, LocalStore, Store};
-use crate::engine::worker::protocol::{Reply, Request};
 
 /// Serves requests from stdin until it closes, executing each instance against the cache at
 /// `cache_dir` with the kinds of `registry` (which must give every worker kind its body).

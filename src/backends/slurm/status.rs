@@ -5,11 +5,11 @@ use std::collections::HashMap;
 
 use serde::Serialize;
 
+use crate::backends::slurm::queue::{self, JobState, SlurmError};
+use crate::backends::slurm::state;
 use crate::engine::fingerprint::Digest;
 use crate::engine::instance_key::instance_key;
 use crate::engine::pipeline::Pipeline;
-use crate::engine::slurm::queue::{self, JobState, SlurmError};
-use crate::engine::slurm::state;
 use crate::engine::store::{Check, LocalStore, Store};
 
 /// Where one instance stands.

@@ -1,21 +1,61 @@
 //! A whole run against the local store: hold the cache for the run, execute, record the
 //! run's journal (for `pipe why` and gc), and publish report stages under `reports/`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::{SystemTime, UNIX_EPOCH};
 
+use crate::backends::local::Local;
+use crate::backends::publish::{folder_name, publish};
+use crate::backends::remote::{RemoteSettings, RemoteUse};
+use crate::backends::slurm::{self, SlurmOptions};
+use crate::backends::worker::{self, WorkerPool};
 use crate::engine::events::{Event, Observer};
-use crate::engine::executor::Local;
+use crate::engine::executor::InProcess;
 use crate::engine::pipeline::Pipeline;
-use crate::engine::publish::{folder_name, publish};
-use crate::engine::remote::RemoteUse;
-use crate::engine::scheduler::{ExecutorChoice, RunOptions, execute_pipeline};
-use crate::engine::slurm;
+use crate::engine::scheduler::execute_pipeline;
 use crate::engine::store::{Journal, JournalEntry, LocalStore, Store, StoreError};
 use crate::engine::summary::RunSummary;
-use crate::engine::worker::WorkerPool;
 
-/// Runs `pipeline` against any store (a [`MemoryStore`](crate::engine::store::MemoryStore)
+/// How to run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Thread slots (`--jobs`).
+    pub jobs: usize,
+    /// Keep starting independent instances after a failure.
+    pub keep_going: bool,
+    /// The `pipe-worker` program that runs the kinds needing libtorch
+    /// ([`worker::program`] by default).
+    pub worker: PathBuf,
+    /// Where instances execute.
+    pub executor: ExecutorChoice,
+    /// A shared cache to pull from (and push to), for local runs.
+    pub remote: Option<Arc<RemoteSettings>>,
+}
+
+/// Where a run's instances execute.
+#[derive(Clone, Debug, Default)]
+pub enum ExecutorChoice {
+    /// On this machine, `jobs` thread slots at a time.
+    #[default]
+    Local,
+    /// As Slurm jobs (the cache must be on a filesystem the nodes share).
+    Slurm(SlurmOptions),
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            jobs: std::thread::available_parallelism().map_or(1, usize::from),
+            keep_going: false,
+            worker: worker::program(),
+            executor: ExecutorChoice::Local,
+            remote: None,
+        }
+    }
+}
+
+/// Runs `pipeline` against any store (a [`MemoryStore`](crate::engine::MemoryStore)
 /// in tests), without a journal or reports. Kinds that run in a worker fail: a worker needs
 /// a cache folder to share with this process.
 pub fn run_in(
@@ -26,13 +66,11 @@ pub fn run_in(
 ) -> RunSummary {
     execute_pipeline(
         pipeline,
-        &Local {
-            workers: None,
-            remote: None,
-        },
+        &InProcess,
         store,
         observer,
-        options,
+        options.jobs,
+        options.keep_going,
     )
     .summary
 }
@@ -51,13 +89,20 @@ pub fn run(
     let executed = match &options.executor {
         ExecutorChoice::Local => {
             let executor = Local {
-                workers: Some(WorkerPool::new(options.worker.clone(), store.cache_dir())),
+                workers: WorkerPool::new(options.worker.clone(), store.cache_dir()),
                 remote: options
                     .remote
                     .clone()
                     .map(|settings| RemoteUse::new(settings, store.clone())),
             };
-            execute_pipeline(pipeline, &executor, store, observer, options)
+            execute_pipeline(
+                pipeline,
+                &executor,
+                store,
+                observer,
+                options.jobs,
+                options.keep_going,
+            )
         }
         ExecutorChoice::Slurm(slurm) => {
             let executed = slurm::execute_pipeline(

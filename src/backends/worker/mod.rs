@@ -13,7 +13,6 @@
 //! worker instance and reuses it for the rest of the run, so a pipeline of many small
 //! trainings pays libtorch's start-up once per thread slot, not once per instance.
 
-pub mod numerics;
 mod pool;
 mod protocol;
 mod serve;

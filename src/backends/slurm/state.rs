@@ -18,10 +18,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::backends::slurm::queue::JobId;
+use crate::backends::slurm::spec::Spec;
 use crate::engine::fingerprint::{Digest, canonical_json};
 use crate::engine::instance_key::KeyTemplate;
-use crate::engine::slurm::queue::JobId;
-use crate::engine::slurm::spec::Spec;
 use crate::engine::store::{LocalStore, pipeline_tag};
 
 /// One job a submission waits on.
@@ -147,7 +147,7 @@ fn valid_run_id(id: &str) -> bool {
 
 /// The submissions gc keeps: each pipeline's latest, and those its jobs came from (adopted
 /// jobs keep their spec and log in the submission that submitted them).
-pub(crate) fn live_runs(store: &LocalStore) -> BTreeSet<String> {
+pub fn live_runs(store: &LocalStore) -> BTreeSet<String> {
     let mut live = BTreeSet::new();
     let Ok(pointers) = fs::read_dir(slurm_dir(store).join("latest")) else {
         return live;

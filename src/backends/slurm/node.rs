@@ -4,12 +4,13 @@
 
 use std::path::Path;
 
+use crate::backends::local::Local;
+use crate::backends::slurm::spec::{Spec, SpecKey};
+use crate::backends::worker::WorkerPool;
 use crate::engine::events::Observer;
-use crate::engine::executor::{Executor as _, Job, Local, Outcome};
+use crate::engine::executor::{Executor as _, Job, Outcome};
 use crate::engine::registry::StageRegistry;
-use crate::engine::slurm::spec::{Spec, SpecKey};
 use crate::engine::store::LocalStore;
-use crate::engine::worker::WorkerPool;
 
 /// The name of the hidden subcommand.
 pub const ARG: &str = "__slurm-job";
@@ -89,7 +90,7 @@ pub fn run_job(
     };
     let fingerprint = job.fingerprint.to_hex();
     let local = Local {
-        workers: Some(WorkerPool::new(worker.to_path_buf(), store.cache_dir())),
+        workers: WorkerPool::new(worker.to_path_buf(), store.cache_dir()),
         remote: None,
     };
     let end = match local.execute(job, &store, observer) {

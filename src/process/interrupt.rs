@@ -5,7 +5,7 @@
 //! grace period; the scheduler records what finished, the reservations of what did not are
 //! dropped (their locks released, their staging removed), the summary is printed and `pipe`
 //! exits with 130 or 143. A second signal exits at once. Stage processes are registered
-//! with the [`watchdog`](crate::engine::watchdog) (or started with `PR_SET_PDEATHSIG`), so
+//! with the [`watchdog`](crate::process::watchdog) (or started with `PR_SET_PDEATHSIG`), so
 //! even a SIGKILLed `pipe` takes them with it.
 
 use std::collections::BTreeSet;
@@ -18,7 +18,7 @@ use std::time::Duration;
 
 use rustix::process::{Pid, Signal, kill_process_group};
 
-use crate::engine::watchdog;
+use crate::process::watchdog;
 
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 static GROUPS: Mutex<BTreeSet<i32>> = Mutex::new(BTreeSet::new());

@@ -5,8 +5,8 @@ use std::io::{self, Write};
 use std::os::unix::fs::PermissionsExt as _;
 use std::path::{Path, PathBuf};
 
+use crate::backends::remote::{Remote, RemoteError};
 use crate::engine::fingerprint::{Digest, Fingerprint};
-use crate::engine::remote::{Remote, RemoteError};
 use crate::engine::store::{
     Artifact, Check, LocalStore, Lookup, Manifest, RECORD_SCHEMA, Record, Store,
 };

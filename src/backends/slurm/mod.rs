@@ -21,5 +21,5 @@ pub use client::SlurmOptions;
 pub(crate) use client::execute_pipeline;
 pub use node::{ARG, JobEnd, JobReport, run_job};
 pub use queue::SlurmError;
-pub(crate) use state::live_runs;
+pub use state::live_runs;
 pub use status::{InstanceState, StatusLine, job_log, status};
