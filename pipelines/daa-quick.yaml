@@ -37,7 +37,7 @@ stages:
 
   world:
     kind: daa.world
-    params: { seed: 1, params: { width: 160, height: 96 } }
+    params: { seed: 1, scene: { width: 160, height: 96 } }
   validation:
     kind: daa.dataset
     inputs: { world: world }

@@ -197,13 +197,13 @@ mod tests {
         let schema = serde_json::json!({
             "properties": {
                 "epochs": { "type": "integer", "format": "uint", "minimum": 0, "default": 5, "description": "Passes." },
-                "device": { "$ref": "#/$defs/Where", "default": "cpu" },
+                "device": { "$ref": "#/$defs/Device", "default": "cpu" },
                 "band": { "type": "array", "items": { "type": "number" }, "minItems": 2, "maxItems": 2 },
                 "seed": { "type": "integer", "format": "uint64", "minimum": 0 },
                 "note": { "type": ["string", "null"] }
             },
             "required": ["seed"],
-            "$defs": { "Where": { "type": "string", "enum": ["cpu", "cuda"] } }
+            "$defs": { "Device": { "type": "string", "enum": ["cpu", "cuda"] } }
         });
         let w = describe(&schema, &["epochs", "device", "band", "seed", "note"]);
         assert_eq!(w[0].kind, "integer ≥ 0");

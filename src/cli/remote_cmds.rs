@@ -239,7 +239,7 @@ pub(crate) fn status_cmd(
 /// `pipe cache gc --remote [NAME] [--min-age AGE] [--dry-run]`.
 pub(crate) fn gc_cmd(remote: Option<&str>, min_age: &str, dry_run: bool) -> Result<(), CliError> {
     // Slurm's duration forms (`30m`, `24h`, `7d`, `1-12:00:00`), or plain seconds.
-    let min_age_s = crate::engine::pipeline::cluster::duration_secs(min_age)
+    let min_age_s = crate::engine::pipeline::slurm_block::duration_secs(min_age)
         .or_else(|| min_age.trim().parse().ok())
         .ok_or_else(|| {
         CliError::Usage(format!(

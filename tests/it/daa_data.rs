@@ -62,7 +62,7 @@ fn data_sets_store_geometries_labels_and_a_mosaic() {
 
     assert!(p.run("data", &[]).success().ran().is_empty());
     let world = p
-        .run("data", &["--set", "world.params.shade_side=0.45"])
+        .run("data", &["--set", "world.scene.shade_side=0.45"])
         .success();
     assert_eq!(world.ran(), ["fov", "state", "world"]);
 }
@@ -76,7 +76,7 @@ fn bad_world_and_data_params_are_refused_by_name() {
 stages:
   world:
     kind: daa.world
-    params: { seed: 1, params: { width: 0, sigma: -0.5 } }
+    params: { seed: 1, scene: { width: 0 }, sensor: { sigma: -0.5 } }
   empty:
     kind: daa.dataset
     inputs: { world: world }
@@ -89,7 +89,7 @@ stages:
     );
     let r = p.pipe(&["plan", "pipelines/bad.yaml"]);
     assert_eq!(r.code, 3, "{}", r.stderr);
-    for needle in ["params.width", "params.sigma", "`size`", "sideways"] {
+    for needle in ["scene.width", "sensor.sigma", "`size`", "sideways"] {
         assert!(r.stderr.contains(needle), "{needle}: {}", r.stderr);
     }
     for stage in ["world", "empty", "odd"] {

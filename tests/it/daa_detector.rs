@@ -8,7 +8,7 @@ const PIPELINE: &str = r#"version: 1
 stages:
   world:
     kind: daa.world
-    params: { seed: 1, params: { width: 160, height: 96 } }
+    params: { seed: 1, scene: { width: 160, height: 96 } }
   data:
     kind: daa.dataset
     inputs: { world: world }

@@ -17,7 +17,7 @@ mod kind_versions; // every kind run once: output bytes held against VERSION
 mod matrix; // sweeps: expansion, fan-out, gathering, adding values
 mod nesting; // instances never run inside one another
 mod pendulum; // pipelines/pendulum-quick.yaml end to end, pipe report
-mod remote; // shared caches on a dir remote: team, poison, unusable remotes, killed pushes
+mod remote; // shared caches, one file per kind of remote (dir, http, s3): team, poison, killed pushes, gc
 mod reproducibility; // PIPE_ISA=baseline on a narrower machine; verify --recompute
 mod risk; // the distributional DP against Monte Carlo
 mod risk_tables; // pipelines/risk-tables.yaml end to end

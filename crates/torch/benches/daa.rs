@@ -25,7 +25,8 @@ use pipe::stages::daa::model_perception::ModelPerception;
 use pipe::systems::daa::closed_loop::{Bernoulli, simulate};
 use pipe::systems::daa::controller::Policy;
 use pipe::systems::daa::encounter::sample_encounters;
-use pipe::systems::daa::render::{Intruder, View, render, with_noise};
+use pipe::systems::daa::render::{Intruder, View, render};
+use pipe::systems::daa::sensor::Noise;
 use pipe::systems::daa::world::{World, WorldParams};
 use pipe_torch::learn::detector::{Detector, FORWARD_CHUNK, TrainOptions, TrainingSet};
 use pipe_torch::learn::threads::use_threads;
@@ -91,11 +92,15 @@ fn main() {
         clean
             .iter()
             .enumerate()
-            .map(|(k, c)| with_noise(c, world.params.sigma, 1, k as u64))
+            .map(|(k, c)| world.sensor.expose(c, Noise::image(1, k)))
             .collect::<Vec<_>>()
     });
     let noisy: Vec<Vec<f32>> = (0..256)
-        .map(|k| with_noise(&clean[k % clean.len()], world.params.sigma, 1, k as u64))
+        .map(|k| {
+            world
+                .sensor
+                .expose(&clean[k % clean.len()], Noise::image(1, k))
+        })
         .collect();
     let model = Detector::new(1, tch::Device::Cpu);
     for threads in [1, 2] {
@@ -135,7 +140,7 @@ fn main() {
                     height: 176,
                     width: 320,
                     targets: &targets,
-                    risks: None,
+                    risk: None,
                 },
                 &TrainOptions {
                     epochs: 1,
@@ -143,8 +148,7 @@ fn main() {
                     max_lr: 2e-3,
                     shuffle_seed: 1,
                     noise_seed: 2,
-                    sigma: 0.01,
-                    lambda: 0.0,
+                    sensor: world.sensor,
                 },
                 |_, _| {},
             )

@@ -248,7 +248,7 @@ impl Client<'_> {
         if !deps.is_empty() {
             args.push(format!("--dependency=afterok:{}", deps.join(":")));
         }
-        args.extend(self.pipeline.stages[inst.stage].cluster.sbatch_args());
+        args.extend(self.pipeline.stages[inst.stage].slurm.sbatch_args());
         args.extend(slurm.sbatch.iter().cloned());
         args
     }

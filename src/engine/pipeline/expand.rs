@@ -188,7 +188,7 @@ impl<'n> Expander<'_, 'n, '_> {
             publish: stage.publish,
             loc: stage.loc,
             instances: mine.clone(),
-            cluster: stage.cluster.clone(),
+            slurm: stage.slurm.clone(),
         });
         self.done.insert(
             stage.id.as_str(),

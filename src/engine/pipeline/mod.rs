@@ -4,7 +4,6 @@
 //! matrices: every problem reported at once); after it nothing re-checks. Sweeps are
 //! expanded here, so the graph, the scheduler and the store only ever see plain instances.
 
-pub(crate) mod cluster;
 pub(crate) mod deps;
 mod expand;
 mod fields;
@@ -15,16 +14,17 @@ mod problem;
 mod raw;
 mod read;
 mod references;
+pub(crate) mod slurm_block;
 mod yaml;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-pub use cluster::ClusterOptions;
 pub use load::{DEFAULT_MAX_INSTANCES, LoadOptions, MAX_FILE_BYTES, load, load_with};
 pub use problem::Problem;
 pub use raw::Override;
+pub use slurm_block::SlurmBlock;
 pub use yaml::Loc;
 
 pub(crate) use problem::Problems;
@@ -67,7 +67,7 @@ pub struct StageDef {
     /// Indices of its instances in [`Pipeline::instances`].
     pub instances: Vec<usize>,
     /// What a cluster scheduler is told for its instances (its `slurm:` over the file's).
-    pub cluster: ClusterOptions,
+    pub slurm: SlurmBlock,
 }
 
 /// One schedulable unit: a stage with one set of matrix values.

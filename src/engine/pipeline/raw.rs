@@ -1,9 +1,9 @@
 //! The pipeline file as read, before expansion: stages, their input bindings, `resources:`
 //! overrides and `--set` overrides. `read.rs` builds them, `expand.rs` consumes them.
 
-use crate::engine::pipeline::cluster::ClusterOptions;
 use crate::engine::pipeline::deps::RawDep;
 use crate::engine::pipeline::matrix::Matrix;
+use crate::engine::pipeline::slurm_block::SlurmBlock;
 use crate::engine::pipeline::yaml::{self, Loc, Node};
 use crate::engine::stage::Resources;
 
@@ -19,7 +19,7 @@ pub(crate) struct RawStage<'n> {
     pub(crate) publish: bool,
     pub(crate) overrides: Vec<Override>,
     /// Its `slurm:` block over the file's.
-    pub(crate) cluster: ClusterOptions,
+    pub(crate) slurm: SlurmBlock,
     /// Its `deps:` entries.
     pub(crate) deps: Vec<RawDep>,
 }

@@ -4,12 +4,12 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use crate::engine::did_you_mean::did_you_mean;
-use crate::engine::pipeline::cluster::{parse_memory, parse_time, read_cluster_options};
 use crate::engine::pipeline::deps::read_deps;
 use crate::engine::pipeline::fields::{duplicate, duplicate_keys, fields, mapping, quoted};
 use crate::engine::pipeline::matrix::parse_matrix;
 use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::raw::{Bind, Override, RawInput, RawStage, ResourcesOverride};
+use crate::engine::pipeline::slurm_block::{parse_memory, parse_time, read_slurm_block};
 use crate::engine::pipeline::yaml::{Key, Loc, Node, Value};
 use crate::engine::registry::StageRegistry;
 
@@ -44,9 +44,9 @@ pub(super) fn read_stages<'n>(
     let top = fields(top, TOP_FIELDS, "a pipeline file", problems);
     let version = top.get("version");
     let stages_node = top.get("stages");
-    let file_cluster = top
+    let file_slurm = top
         .get("slurm")
-        .and_then(|n| read_cluster_options(n, "`slurm`", problems))
+        .and_then(|n| read_slurm_block(n, "`slurm`", problems))
         .unwrap_or_default();
     match version {
         None => problems.push(
@@ -88,7 +88,7 @@ pub(super) fn read_stages<'n>(
             );
         }
         if let Some(mut stage) = read_stage(key, body, registry, &ids, problems) {
-            stage.cluster = std::mem::take(&mut stage.cluster).over(&file_cluster);
+            stage.slurm = std::mem::take(&mut stage.slurm).over(&file_slurm);
             stages.push(stage);
         }
     }
@@ -268,11 +268,9 @@ fn read_stage<'n>(
     }
     let matrix = matrix.and_then(|m| parse_matrix(m, &info.fields, info.kind, problems));
     let resources = resources.and_then(|r| read_resources(r, problems));
-    let cluster = given
+    let slurm = given
         .get("slurm")
-        .and_then(|n| {
-            read_cluster_options(n, &format!("`slurm` of stage `{}`", key.name), problems)
-        })
+        .and_then(|n| read_slurm_block(n, &format!("`slurm` of stage `{}`", key.name), problems))
         .unwrap_or_default();
     let publish = publish.and_then(|p| match p.value {
         Value::Bool(b) => Some(b),
@@ -299,7 +297,7 @@ fn read_stage<'n>(
         resources,
         publish: publish.unwrap_or(info.publish),
         overrides: Vec::new(),
-        cluster,
+        slurm,
     })
 }
 

@@ -132,7 +132,7 @@ impl JsonArtifact for Scores {
 /// What looked at the encounters.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
-pub(crate) enum Looker {
+pub(crate) enum PerceptionRef {
     /// A reference perception.
     Reference { reference: Reference },
     /// A trained detector.
@@ -142,7 +142,7 @@ pub(crate) enum Looker {
 /// `summary.json` of `daa.simulate`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct LoopSummary {
-    pub(crate) perception: Looker,
+    pub(crate) perception: PerceptionRef,
     pub(crate) encounters: usize,
     /// The number of the first encounter flown (its block's offset).
     pub(crate) first_encounter: usize,
@@ -170,8 +170,8 @@ impl LoopSummary {
     /// Who flew, as a comparable key (a model's fingerprint, or the reference and its seed).
     pub(crate) fn flyer(&self) -> String {
         match &self.perception {
-            Looker::Model(m) => m.fingerprint.clone(),
-            Looker::Reference { reference } => format!("{reference:?}/{}", self.detect_seed),
+            PerceptionRef::Model(m) => m.fingerprint.clone(),
+            PerceptionRef::Reference { reference } => format!("{reference:?}/{}", self.detect_seed),
         }
     }
 

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use crate::stages::daa::train::Where;
+use crate::stages::daa::train::Device;
 
 /// A trained detector's forward pass.
 pub trait OutputMaps {
@@ -25,7 +25,7 @@ pub trait Models: Sync {
     fn load(
         &self,
         file: &Path,
-        device: Where,
+        device: Device,
         threads: usize,
     ) -> anyhow::Result<Box<dyn OutputMaps>>;
 }

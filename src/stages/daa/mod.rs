@@ -3,8 +3,8 @@
 //! `risk_weights.rs` (`daa.risk_weights`), `encounters.rs` (`daa.encounters`),
 //! `simulate.rs` (`daa.simulate`), `world.rs` (`daa.world`), `dataset.rs` (`daa.dataset`), `train.rs` (`daa.train`),
 //! `risk_labels.rs` (`daa.risk_labels`), `error_model.rs` (`daa.error_model`),
-//! `precision_recall.rs` (`daa.precision_recall`), `report.rs` (`daa.report`, its text in
-//! `report_document.rs`); `artifacts.rs` holds the files they hand each other,
+//! `precision_recall.rs` (`daa.precision_recall`), `report/` (`daa.report`: its model,
+//! reading, tables, figures and document); `artifacts.rs` holds the files they hand each other,
 //! `design_risk.rs` the design tables the risk-driven stages share and `inference.rs` the
 //! detector's forward pass as the stages that run it see it. The kinds that need libtorch
 //! (`daa.train`, `daa.error_model`, `daa.precision_recall`, `daa.simulate`, `daa.report`)
@@ -21,7 +21,6 @@ pub mod inference;
 pub mod model_perception;
 pub mod precision_recall;
 pub mod report;
-mod report_document;
 pub mod risk_labels;
 pub mod risk_solve;
 pub mod risk_weights;

@@ -15,7 +15,8 @@ use crate::systems::daa::camera;
 use crate::systems::daa::closed_loop::{Frame, Perception};
 use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, STRIDE, accepted, decode};
 use crate::systems::daa::encounter::{Aircraft, STEPS};
-use crate::systems::daa::render::{Intruder, View, render, with_noise};
+use crate::systems::daa::render::{Intruder, View};
+use crate::systems::daa::sensor::Noise;
 use crate::systems::daa::world::World;
 
 /// A detector looking through the world's camera.
@@ -60,9 +61,8 @@ impl Perception for ModelPerception<'_> {
             frames
                 .par_iter()
                 .map(|f| {
-                    let clean = render(world, &view(world, seed, f));
-                    let stream = (f.encounter * STEPS + f.step) as u64;
-                    with_noise(&clean, p.sigma, seed.wrapping_add(1), stream)
+                    let noise = Noise::loop_step(seed, f.encounter, f.step, STEPS);
+                    world.frame(&view(world, seed, f), noise)
                 })
                 .collect()
         });

@@ -15,11 +15,11 @@ use crate::report::table::write_table;
 use crate::stages::daa::artifacts::{MODEL_FILE, ModelRef, Scores};
 use crate::stages::daa::dataset::ImageSet;
 use crate::stages::daa::inference::Models;
-use crate::stages::daa::train::Where;
+use crate::stages::daa::train::Device;
 use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::JsonArtifact as _;
 use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, STRIDE, accepted, decode};
-use crate::systems::daa::render::{render, with_noise};
+use crate::systems::daa::sensor::Noise;
 
 /// Params of `daa.precision_recall`.
 #[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
@@ -30,7 +30,7 @@ pub struct PrecisionRecall {
     pub noise_seed: u64,
     /// `cpu` or `cuda`.
     #[serde(default)]
-    pub device: Where,
+    pub device: Device,
 }
 
 fn one() -> u64 {
@@ -64,19 +64,11 @@ impl PrecisionRecall {
             ctx.threads(),
         )?;
         let (w, h) = (world.params.width, world.params.height);
-        let sigma = world.params.sigma;
         let frames: Vec<Vec<f32>> = ctx.parallel(|| {
             set.images
                 .par_iter()
                 .enumerate()
-                .map(|(i, im)| {
-                    with_noise(
-                        &render(&world, &im.view()),
-                        sigma,
-                        self.noise_seed,
-                        i as u64,
-                    )
-                })
+                .map(|(i, im)| world.frame(&im.view(), Noise::image(self.noise_seed, i)))
                 .collect()
         })?;
         let grid = OutputGrid::of_frame(w, h, STRIDE as usize);

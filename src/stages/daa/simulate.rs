@@ -14,11 +14,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, Stage, StageContext};
 use crate::report::table::write_table;
-use crate::stages::daa::artifacts::{Looker, LoopSummary, MODEL_FILE, ModelRef};
+use crate::stages::daa::artifacts::{LoopSummary, MODEL_FILE, ModelRef, PerceptionRef};
 use crate::stages::daa::encounters::EncounterSet;
 use crate::stages::daa::inference::Models;
 use crate::stages::daa::model_perception::ModelPerception;
-use crate::stages::daa::train::Where;
+use crate::stages::daa::train::Device;
 use crate::stages::daa::world::WorldStage;
 use crate::stages::daa::{load_policy, load_tables};
 use crate::stages::json_file::JsonArtifact as _;
@@ -115,7 +115,7 @@ impl Simulate {
                     .optional_input(WORLD.name)?
                     .context("input `world` must be bound with `model`")?;
                 let world = WorldStage::build(world_dir)?;
-                let model = models.load(&m.dir.join(MODEL_FILE), Where::Cpu, ctx.threads())?;
+                let model = models.load(&m.dir.join(MODEL_FILE), Device::Cpu, ctx.threads())?;
                 let pool = ctx.pool()?;
                 let mut perception = ModelPerception {
                     world: &world,
@@ -175,8 +175,8 @@ impl Simulate {
         };
         LoopSummary {
             perception: match model {
-                Some(m) => Looker::Model(ModelRef::of(m)?),
-                None => Looker::Reference {
+                Some(m) => PerceptionRef::Model(ModelRef::of(m)?),
+                None => PerceptionRef::Reference {
                     reference: self.reference.unwrap_or(Reference::None),
                 },
             },

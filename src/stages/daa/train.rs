@@ -17,7 +17,7 @@ use crate::stages::params;
     Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema,
 )]
 #[serde(rename_all = "lowercase")]
-pub enum Where {
+pub enum Device {
     /// The CPU.
     #[default]
     Cpu,
@@ -42,7 +42,7 @@ pub struct Train {
     pub seed: u64,
     /// `cpu` or `cuda`.
     #[serde(default)]
-    pub device: Where,
+    pub device: Device,
     /// λ of the risk-sensitive loss (0: the plain loss).
     #[serde(default, skip_serializing_if = "params::is_default")]
     pub lambda: f64,

@@ -1,7 +1,7 @@
 //! Vision-based detect-and-avoid (spec §3–§5): the MDP, the controller solved by dynamic
 //! programming, the detection error model, the risk MDP, the marginal risk weights, the
-//! camera and its box labels, the synthetic world and its renderer, the encounter model
-//! the closed loop and how perception fared in it.
+//! camera and its box labels, the synthetic world, its renderer and the camera's sensor,
+//! the encounter model, the closed loop and how perception fared in it.
 
 pub mod camera;
 pub mod closed_loop;
@@ -17,5 +17,6 @@ pub mod render;
 pub mod risk_labels;
 pub mod risk_mdp;
 pub mod risk_sampler;
+pub mod sensor;
 pub mod step_risk;
 pub mod world;

@@ -1,13 +1,10 @@
 //! The synthetic DAA camera (`daa-perception.md` §2): the §4.5 pinhole at the world's
 //! resolution over a curved-earth horizon, terrain, haze, sky and clouds, with the intruder
-//! drawn as four boxes by area-conserving sub-pixel splatting; stored as 8 bits, then given
-//! fresh Gaussian sensor noise per frame. A frame is a pure function of the world, the
-//! geometry and (for the noise) a seed.
+//! drawn as four boxes by area-conserving sub-pixel splatting; stored as 8 bits (the
+//! sensor's noise is added by [`sensor`](crate::systems::daa::sensor)). A render is a pure
+//! function of the world and the geometry.
 
 use nalgebra::Vector3;
-use rand::SeedableRng as _;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution as _, Normal};
 
 use crate::systems::daa::camera::{self, HALF_HFOV_DEG};
 use crate::systems::daa::world::{World, floor};
@@ -62,23 +59,6 @@ pub fn render(world: &World, view: &View) -> Vec<u8> {
             )]
             let b = (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
             b
-        })
-        .collect()
-}
-
-/// `clean` (bytes) as [0, 1] values with i.i.d. Gaussian noise σ from stream `stream` of
-/// `seed`, clipped to [0, 1]: fresh sensor noise for one frame.
-pub fn with_noise(clean: &[u8], sigma: f64, seed: u64, stream: u64) -> Vec<f32> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    let normal = Normal::new(0.0, sigma.max(0.0)).expect("σ ≥ 0");
-    clean
-        .iter()
-        .map(|&b| {
-            let v = f64::from(b) / 255.0 + normal.sample(&mut rng);
-            #[expect(clippy::cast_possible_truncation, reason = "pixel precision")]
-            let v = v.clamp(0.0, 1.0) as f32;
-            v
         })
         .collect()
 }
@@ -283,7 +263,7 @@ mod tests {
     }
 
     #[test]
-    fn rendering_is_deterministic_and_noise_is_seeded() {
+    fn rendering_is_deterministic() {
         let w = world();
         let v = view(Some(ahead(800.0, 20.0)));
         let a = render(&w, &v);
@@ -293,10 +273,6 @@ mod tests {
             "same world, same geometry, same bytes"
         );
         assert_eq!(a.len(), 320 * 176);
-        let sigma = w.params.sigma;
-        assert_eq!(with_noise(&a, sigma, 3, 0), with_noise(&a, sigma, 3, 0));
-        assert_ne!(with_noise(&a, sigma, 3, 0), with_noise(&a, sigma, 4, 0));
-        assert_ne!(with_noise(&a, sigma, 3, 0), with_noise(&a, sigma, 3, 1));
     }
 
     #[test]

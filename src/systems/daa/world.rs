@@ -9,6 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::systems::daa::camera::{PixelRay, pixel_rays};
+use crate::systems::daa::sensor::Sensor;
 
 /// The knobs of the world and its camera: the prototype's defaults, with the intruder's side
 /// shade calibrated once on the baseline (README, "Calibration").
@@ -58,8 +59,6 @@ pub struct WorldParams {
     pub shade_side: f64,
     /// Per-image (per-encounter) jitter of each shade, ± uniform.
     pub shade_jitter: f64,
-    /// Sensor noise σ added fresh to each frame.
-    pub sigma: f64,
     /// Height of the ENU origin above the terrain, m (the camera is at this plus u).
     pub origin_height: f64,
 }
@@ -88,7 +87,6 @@ impl Default for WorldParams {
             shade_bottom: 0.22,
             shade_side: 0.40,
             shade_jitter: 0.08,
-            sigma: 0.01,
             origin_height: 1578.9,
         }
     }
@@ -118,7 +116,7 @@ impl WorldParams {
             }
         }
         let p = self;
-        let checks: [(&'static str, f64, Range); 21] = [
+        let checks: [(&'static str, f64, Range); 20] = [
             ("sky_horizon", p.sky_horizon, Range::Unit),
             ("sky_zenith", p.sky_zenith, Range::Unit),
             ("haze", p.haze, Range::Unit),
@@ -135,7 +133,6 @@ impl WorldParams {
             ("blob_contrast", p.blob_contrast, Range::NonNegative),
             ("cloud_detail", p.cloud_detail, Range::NonNegative),
             ("shade_jitter", p.shade_jitter, Range::NonNegative),
-            ("sigma", p.sigma, Range::NonNegative),
             ("haze_range", p.haze_range, Range::Positive),
             ("texel", p.texel, Range::Positive),
             ("cloud_softness", p.cloud_softness, Range::Positive),
@@ -325,6 +322,8 @@ pub struct World {
     pub cloud_detail: Vec<f32>,
     /// The camera's ray through each pixel (row-major), at the world's resolution.
     pub rays: Vec<PixelRay>,
+    /// What turns a render into the pixels a detector sees ([`World::frame`]).
+    pub sensor: Sensor,
 }
 
 impl World {
@@ -395,7 +394,14 @@ impl World {
             clouds,
             cloud_detail,
             rays: pixel_rays(p.width, p.height),
+            sensor: Sensor::default(),
         }
+    }
+
+    /// The same world seen through `sensor`.
+    pub fn with_sensor(mut self, sensor: Sensor) -> World {
+        self.sensor = sensor;
+        self
     }
 
     /// Terrain brightness at ground point (east, north) for a pixel footprint of `footprint`

@@ -12,7 +12,7 @@ use tch::{Device, Kind, Reduction, Tensor};
 
 use crate::learn::{glorot, training};
 use pipe::systems::daa::detections::MAX_OFFSET;
-use pipe::systems::daa::render::with_noise;
+use pipe::systems::daa::sensor::{Noise, Sensor};
 
 /// (in channels, out channels, kernel, stride) of each layer.
 pub const LAYERS: [(i64, i64, i64, i64); 7] = [
@@ -54,8 +54,9 @@ pub struct TrainingSet<'a> {
     pub width: i64,
     /// One target per frame.
     pub targets: &'a [Option<Target>],
-    /// Per frame, the risks (ρ(detected), ρ(missed)) of the risk-sensitive loss (§3.11).
-    pub risks: Option<&'a [[f32; 2]]>,
+    /// The risk-sensitive loss (§3.11): λ and one risk pair per frame (`None`: the plain
+    /// loss).
+    pub risk: Option<DetectorRisk<'a>>,
 }
 
 /// How to train.
@@ -71,18 +72,17 @@ pub struct TrainOptions {
     pub shuffle_seed: u64,
     /// Seed of the sensor noise, drawn fresh for every image in every epoch.
     pub noise_seed: u64,
-    /// Sensor noise σ.
-    pub sigma: f64,
-    /// λ of the risk term (0: the plain loss; needs `risks` when > 0).
-    pub lambda: f64,
+    /// The camera's sensor: its noise is drawn fresh for every image in every epoch.
+    pub sensor: Sensor,
 }
 
-/// The risk term of one batch: λ and each image's (ρ(detected), ρ(missed)).
+/// The detector's risk term: λ and each image's (ρ(detected), ρ(missed)), for a training
+/// set or one batch of it.
 #[derive(Clone, Copy, Debug)]
-pub struct RiskTerm<'a> {
+pub struct DetectorRisk<'a> {
     /// The weight of the term.
     pub lambda: f64,
-    /// One pair per image of the batch.
+    /// One pair per image.
     pub risks: &'a [[f32; 2]],
 }
 
@@ -178,10 +178,14 @@ impl Detector {
 
     /// Objectness BCE summed over cells plus smooth-L1 on (dx, dy, log w) at the positive
     /// cell, both averaged over the batch: the loss of `out` `[B, 4, R, C]` against `targets`.
-    /// With a [`RiskTerm`], λ·t·(p̂·ρ(detected) + (1 − p̂)·ρ(missed)) is added at every cell
+    /// With a [`DetectorRisk`], λ·t·(p̂·ρ(detected) + (1 − p̂)·ρ(missed)) is added at every cell
     /// (t = 1 at the positive cell, 0 elsewhere; p̂ = σ(objectness)), summed and averaged
     /// over the batch as the BCE is (§3.11 with YOLO's IoU target replaced by 1).
-    pub fn loss(out: &Tensor, targets: &[Option<Target>], risk: Option<RiskTerm<'_>>) -> Tensor {
+    pub fn loss(
+        out: &Tensor,
+        targets: &[Option<Target>],
+        risk: Option<DetectorRisk<'_>>,
+    ) -> Tensor {
         let size = out.size();
         let (b, rows, cols) = (size[0], size[2], size[3]);
         let cells = usize::try_from(rows * cols).expect("grid size");
@@ -249,13 +253,8 @@ impl Detector {
             "need one target per frame"
         );
         ensure!(
-            data.risks.is_none_or(|r| r.len() == n),
+            data.risk.is_none_or(|r| r.risks.len() == n),
             "need one risk pair per frame"
-        );
-        ensure!(
-            options.lambda == 0.0 || data.risks.is_some(),
-            "the risk term (λ = {}) needs risks for the frames",
-            options.lambda
         );
         let pixels = usize::try_from(data.height * data.width).context("frame size")?;
         ensure!(
@@ -275,13 +274,8 @@ impl Detector {
                 let idx = &order[range];
                 let mut flat = Vec::with_capacity(idx.len() * pixels);
                 for &i in idx {
-                    let stream = (epoch * n + i) as u64;
-                    flat.extend(with_noise(
-                        &data.frames[i],
-                        options.sigma,
-                        options.noise_seed,
-                        stream,
-                    ));
+                    let noise = Noise::epoch_image(options.noise_seed, epoch, n, i);
+                    flat.extend(options.sensor.expose(&data.frames[i], noise));
                 }
                 let b = i64::try_from(idx.len()).context("batch size")?;
                 let x = Tensor::from_slice(&flat)
@@ -289,12 +283,12 @@ impl Detector {
                     .to_device(self.vs.device());
                 let targets: Vec<Option<Target>> = idx.iter().map(|&i| data.targets[i]).collect();
                 opt.set_lr(training::one_cycle(options.max_lr, steps, step));
-                let risks: Vec<[f32; 2]> = data
-                    .risks
-                    .map(|r| idx.iter().map(|&i| r[i]).collect())
+                let risk = data.risk.filter(|r| r.lambda != 0.0);
+                let risks: Vec<[f32; 2]> = risk
+                    .map(|r| idx.iter().map(|&i| r.risks[i]).collect())
                     .unwrap_or_default();
-                let term = (options.lambda != 0.0).then_some(RiskTerm {
-                    lambda: options.lambda,
+                let term = risk.map(|r| DetectorRisk {
+                    lambda: r.lambda,
                     risks: &risks,
                 });
                 let loss = Detector::loss(&self.forward(&x), &targets, term);
@@ -455,7 +449,7 @@ mod tests {
             height: h as i64,
             width: w as i64,
             targets: &targets,
-            risks: None,
+            risk: None,
         };
         let options = TrainOptions {
             epochs: 12,
@@ -463,8 +457,7 @@ mod tests {
             max_lr: 5e-3,
             shuffle_seed: 1,
             noise_seed: 2,
-            sigma: 0.01,
-            lambda: 0.0,
+            sensor: Sensor::default(),
         };
         crate::learn::threads::use_threads(1);
         let mut a = Detector::new(5, Device::Cpu);
@@ -475,7 +468,11 @@ mod tests {
         assert_eq!(la, lb, "seeded training on CPU is deterministic");
         // The trained objectness peaks at the positive cell of a training image.
         let map = a
-            .output_maps(&[with_noise(&frames[0], 0.0, 0, 0)], h as i64, w as i64)
+            .output_maps(
+                &[Sensor { sigma: 0.0 }.expose(&frames[0], Noise::image(0, 0))],
+                h as i64,
+                w as i64,
+            )
             .unwrap();
         let obj = &map[0][..12];
         let best = (0..12).max_by(|&i, &j| obj[i].total_cmp(&obj[j])).unwrap();
@@ -510,7 +507,7 @@ mod tests {
         let with = Detector::loss(
             &out,
             &targets,
-            Some(RiskTerm {
+            Some(DetectorRisk {
                 lambda,
                 risks: &risks,
             }),

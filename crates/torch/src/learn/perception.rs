@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Tensor};
 
-use crate::learn::risk_term::RiskTerm;
+use crate::learn::risk_fn::RiskFn;
 use crate::learn::{glorot, training};
 
 /// Observation length (18 × 10 × 2).
@@ -37,7 +37,7 @@ pub struct TrainOptions {
 /// The risk term of the loss: `lambda`·mean ρ(θ, ω, θ̂ − θ, ω̂ − ω).
 pub struct RiskLoss<'a> {
     /// The differentiable risk function.
-    pub term: &'a dyn RiskTerm,
+    pub term: &'a dyn RiskFn,
     /// Its weight λ.
     pub lambda: f64,
 }
@@ -254,7 +254,7 @@ mod tests {
 
         // A risk term that charges positive θ errors pulls predictions of θ down.
         struct Tilt;
-        impl RiskTerm for Tilt {
+        impl RiskFn for Tilt {
             fn risk(&self, q: &Tensor) -> Tensor {
                 q.select(1, 2)
             }

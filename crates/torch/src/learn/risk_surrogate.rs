@@ -13,7 +13,7 @@ use tch::nn::{self, Module as _, OptimizerConfig as _};
 use tch::{Device, Kind, Tensor};
 
 use crate::learn::glorot;
-use crate::learn::risk_term::RiskTerm;
+use crate::learn::risk_fn::RiskFn;
 
 const HIDDEN: i64 = 64;
 
@@ -116,7 +116,7 @@ impl Surrogate {
     }
 }
 
-impl RiskTerm for Surrogate {
+impl RiskFn for Surrogate {
     fn risk(&self, queries: &Tensor) -> Tensor {
         self.forward(queries)
     }

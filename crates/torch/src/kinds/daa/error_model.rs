@@ -12,7 +12,7 @@ use pipe::stages::json_file::JsonArtifact;
 use pipe::systems::daa::detection::ErrorModel;
 use pipe::systems::daa::detections::{CONFIDENCE, OutputGrid, decode};
 use pipe::systems::daa::geometry::h_tau;
-use pipe::systems::daa::render::{render, with_noise};
+use pipe::systems::daa::sensor::Noise;
 use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -38,7 +38,7 @@ pub(crate) fn run(stage: &ErrorModelFit, ctx: &mut StageContext<'_>) -> anyhow::
         set.images
             .par_iter()
             .enumerate()
-            .map(|(i, im)| with_noise(&render(&world, &im.view()), p.sigma, seed, i as u64))
+            .map(|(i, im)| world.frame(&im.view(), Noise::image(seed, i)))
             .collect()
     })?;
     use_threads(ctx.threads());

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use pipe::stages::daa::inference::{Models, OutputMaps};
-use pipe::stages::daa::train::Where;
+use pipe::stages::daa::train::Device;
 
 use crate::kinds::daa::train::device;
 use crate::learn::detector::Detector;
@@ -16,7 +16,7 @@ impl Models for TorchModels {
     fn load(
         &self,
         file: &Path,
-        device_wanted: Where,
+        device_wanted: Device,
         threads: usize,
     ) -> anyhow::Result<Box<dyn OutputMaps>> {
         use_threads(threads);

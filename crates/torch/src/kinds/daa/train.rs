@@ -5,7 +5,7 @@ use pipe::engine::StageContext;
 use pipe::stages::daa::artifacts::{MODEL_FILE, ModelInfo};
 use pipe::stages::daa::dataset::{Image, ImageSet};
 use pipe::stages::daa::risk_labels::RiskLabelSet;
-use pipe::stages::daa::train::{DATA, RISK, Train, WORLD, Where};
+use pipe::stages::daa::train::{self, DATA, RISK, Train, WORLD};
 use pipe::stages::daa::world::WorldStage;
 use pipe::stages::json_file::JsonArtifact as _;
 use pipe::systems::daa::camera;
@@ -14,7 +14,7 @@ use pipe::systems::daa::world::World;
 use rayon::prelude::*;
 use tch::Device;
 
-use crate::learn::detector::{Detector, STRIDE, Target, TrainOptions, TrainingSet};
+use crate::learn::detector::{Detector, DetectorRisk, STRIDE, Target, TrainOptions, TrainingSet};
 use crate::learn::threads::use_threads;
 
 /// The training target of one image at the world's resolution: the cell holding the true
@@ -46,12 +46,12 @@ pub(crate) fn target(world: &World, image: &Image) -> Option<Target> {
     })
 }
 
-/// The torch device for `w`, or why it cannot be had.
-pub(crate) fn device(w: Where) -> anyhow::Result<Device> {
-    match w {
-        Where::Cpu => Ok(Device::Cpu),
-        Where::Cuda if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
-        Where::Cuda => {
+/// The torch device for the `device` param, or why it cannot be had.
+pub(crate) fn device(asked: train::Device) -> anyhow::Result<Device> {
+    match asked {
+        train::Device::Cpu => Ok(Device::Cpu),
+        train::Device::Cuda if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
+        train::Device::Cuda => {
             bail!("param `device`: `cuda` was asked for but no CUDA device is available here")
         }
     }
@@ -68,22 +68,19 @@ pub(crate) fn run(stage: &Train, ctx: &mut StageContext<'_>) -> anyhow::Result<(
             .collect()
     })?;
     let targets: Vec<Option<Target>> = set.images.iter().map(|im| target(&world, im)).collect();
-    let risk = match ctx.optional_input(RISK.name)? {
-        Some(dir) => {
-            let labels = RiskLabelSet::read(dir)?;
-            anyhow::ensure!(
-                labels.data == set.info() && labels.labels.len() == set.images.len(),
-                "input `risk` labels the data set {:?}, but input `data` is {:?}: bind the `daa.risk_labels` of this data set",
-                labels.data,
-                set.info()
-            );
-            Some(labels)
-        }
-        None if stage.lambda > 0.0 => bail!(
-            "param `lambda` is {}, but input `risk` is not bound: the risk loss needs the `daa.risk_labels` of the data set",
-            stage.lambda
-        ),
-        None => None,
+    // Validation holds that λ > 0 binds `risk` (`Train::required_inputs`); with λ = 0 a
+    // bound `risk` is not read.
+    let risk = if stage.lambda > 0.0 {
+        let labels = RiskLabelSet::read(ctx.input(RISK.name)?)?;
+        anyhow::ensure!(
+            labels.data == set.info() && labels.labels.len() == set.images.len(),
+            "input `risk` labels the data set {:?}, but input `data` is {:?}: bind the `daa.risk_labels` of this data set",
+            labels.data,
+            set.info()
+        );
+        Some(labels)
+    } else {
+        None
     };
     let pairs = risk.as_ref().map(RiskLabelSet::pairs);
     use_threads(ctx.threads());
@@ -93,7 +90,10 @@ pub(crate) fn run(stage: &Train, ctx: &mut StageContext<'_>) -> anyhow::Result<(
         height: i64::try_from(world.params.height).context("height")?,
         width: i64::try_from(world.params.width).context("width")?,
         targets: &targets,
-        risks: pairs.as_deref(),
+        risk: pairs.as_deref().map(|risks| DetectorRisk {
+            lambda: stage.lambda,
+            risks,
+        }),
     };
     let options = TrainOptions {
         epochs: stage.epochs,
@@ -101,8 +101,7 @@ pub(crate) fn run(stage: &Train, ctx: &mut StageContext<'_>) -> anyhow::Result<(
         max_lr: stage.max_lr,
         shuffle_seed: stage.seed,
         noise_seed: stage.seed.wrapping_add(1),
-        sigma: world.params.sigma,
-        lambda: stage.lambda,
+        sensor: world.sensor,
     };
     let epochs = stage.epochs as u64;
     let losses = model.train(&data, &options, |e, _| ctx.progress(e as u64, epochs))?;
@@ -111,7 +110,7 @@ pub(crate) fn run(stage: &Train, ctx: &mut StageContext<'_>) -> anyhow::Result<(
         params: stage.clone(),
         data: set.info(),
         with_target: targets.iter().filter(|t| t.is_some()).count(),
-        risk_labels: risk.filter(|_| stage.lambda > 0.0).map(|r| r.latent),
+        risk_labels: risk.map(|r| r.latent),
         parameters: model.parameters(),
         losses,
     }

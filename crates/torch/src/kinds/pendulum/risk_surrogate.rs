@@ -12,9 +12,9 @@ use pipe::stages::json_file::JsonArtifact as _;
 use pipe::stages::pendulum::artifacts::{RiskSource, RiskTermInfo};
 use pipe::stages::pendulum::risk_function::{RISK, RiskSurrogate};
 
+use crate::learn::risk_fn::RiskFn;
 use crate::learn::risk_lookup::RiskLookup;
 use crate::learn::risk_surrogate::{Surrogate, SurrogateOptions};
-use crate::learn::risk_term::RiskTerm;
 use crate::learn::threads::use_threads;
 
 pub(crate) fn run(stage: &RiskSurrogate, ctx: &mut StageContext<'_>) -> anyhow::Result<()> {
@@ -69,9 +69,9 @@ pub(crate) fn run(stage: &RiskSurrogate, ctx: &mut StageContext<'_>) -> anyhow::
 }
 
 /// The risk term a `pendulum.risk_function` or `pendulum.risk_surrogate` result holds.
-pub(crate) fn load_risk_term(dir: &Path) -> anyhow::Result<(RiskTermInfo, Box<dyn RiskTerm>)> {
+pub(crate) fn load_risk_term(dir: &Path) -> anyhow::Result<(RiskTermInfo, Box<dyn RiskFn>)> {
     let info = RiskTermInfo::read(dir)?;
-    let term: Box<dyn RiskTerm> = match info.source {
+    let term: Box<dyn RiskFn> = match info.source {
         RiskSource::Table => {
             let values = read_f64s(&dir.join("rho.f64"))?;
             Box::new(RiskLookup::new(&info.cuts, &values).context("rho.f64 does not fit its grid")?)

@@ -7,12 +7,12 @@ use tch::Tensor;
 use crate::learn::risk_lookup::RiskLookup;
 
 /// ρ_α at queries `[B, 4]` of (θ, ω, εθ, εω), differentiable in the queries; returns `[B]`.
-pub trait RiskTerm {
+pub trait RiskFn {
     /// The risk of each query.
     fn risk(&self, queries: &Tensor) -> Tensor;
 }
 
-impl RiskTerm for RiskLookup {
+impl RiskFn for RiskLookup {
     fn risk(&self, queries: &Tensor) -> Tensor {
         self.forward(queries)
     }

@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 use crate::report::bars::Bar;
 use crate::report::document::{Block, Document};
 use crate::stages::daa::error_model::FittedErrorModel;
-use crate::stages::daa::report::{
+use crate::stages::daa::report::model::{
     Design, Pairing, ReferenceRun, Trial, expected, per_1000, reference_name,
 };
 use crate::systems::daa::detection::ErrorModel;

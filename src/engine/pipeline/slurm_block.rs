@@ -14,7 +14,7 @@ const SLURM_FIELDS: &[&str] = &["partition", "account", "qos", "constraint", "op
 /// `sbatch` options from a `slurm:` block. A stage's block overrides the file's field by
 /// field; `options` add to the file's.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ClusterOptions {
+pub struct SlurmBlock {
     /// `--partition`.
     pub partition: Option<String>,
     /// `--account`.
@@ -27,11 +27,11 @@ pub struct ClusterOptions {
     pub options: Vec<String>,
 }
 
-impl ClusterOptions {
+impl SlurmBlock {
     /// `self` (a stage's block) over `base` (the file's).
-    pub(crate) fn over(self, base: &ClusterOptions) -> ClusterOptions {
+    pub(crate) fn over(self, base: &SlurmBlock) -> SlurmBlock {
         let pick = |own: Option<String>, base: &Option<String>| own.or_else(|| base.clone());
-        ClusterOptions {
+        SlurmBlock {
             partition: pick(self.partition, &base.partition),
             account: pick(self.account, &base.account),
             qos: pick(self.qos, &base.qos),
@@ -66,18 +66,18 @@ fn plain(text: &str) -> bool {
 }
 
 /// Reads a `slurm:` block (`what` names where it is, for messages).
-pub(super) fn read_cluster_options(
+pub(super) fn read_slurm_block(
     node: &Node,
     what: &str,
     problems: &mut Vec<Problem>,
-) -> Option<ClusterOptions> {
+) -> Option<SlurmBlock> {
     let entries = mapping(
         node,
         what,
         "write `slurm: { partition: gpu, account: lab, options: [\"--exclusive\"] }`",
         problems,
     )?;
-    let mut out = ClusterOptions::default();
+    let mut out = SlurmBlock::default();
     for (k, v) in fields(entries, SLURM_FIELDS, what, problems).iter() {
         let field = k.name.as_str();
         if field == "options" {
@@ -240,16 +240,16 @@ mod tests {
 
     #[test]
     fn a_stage_block_overrides_the_file_and_adds_options() {
-        let file = ClusterOptions {
+        let file = SlurmBlock {
             partition: Some("cpu".into()),
             account: Some("lab".into()),
             options: vec!["--nice=10".into()],
-            ..ClusterOptions::default()
+            ..SlurmBlock::default()
         };
-        let stage = ClusterOptions {
+        let stage = SlurmBlock {
             partition: Some("gpu".into()),
             options: vec!["--exclusive".into()],
-            ..ClusterOptions::default()
+            ..SlurmBlock::default()
         };
         assert_eq!(
             stage.over(&file).sbatch_args(),
@@ -266,8 +266,8 @@ mod tests {
     fn values_that_would_be_options_or_words_are_refused() {
         let mut problems = Vec::new();
         let n = node("{ partition: \"--wrap=rm\", options: [\"--nice 10\", \"-x\"] }");
-        let o = read_cluster_options(&n, "`slurm`", &mut problems).unwrap();
-        assert_eq!(o, ClusterOptions::default());
+        let o = read_slurm_block(&n, "`slurm`", &mut problems).unwrap();
+        assert_eq!(o, SlurmBlock::default());
         assert_eq!(problems.len(), 3, "{problems:?}");
     }
 }
