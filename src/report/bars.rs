@@ -58,8 +58,12 @@ pub struct BarFigure<'a> {
     pub y_range: (f64, f64),
     /// Decimals of the y tick labels.
     pub y_digits: usize,
-    /// Legend names of the two series.
+    /// Legend names of the two series (drawn above the panels, never over a bar).
     pub series: (&'a str, &'a str),
+    /// Decimals of the value printed above each bar (a zero-height bar still says 0).
+    pub value_digits: usize,
+    /// A horizontal line across every panel, with its label (e.g. an episode's step limit).
+    pub limit: Option<(f64, &'a str)>,
     /// The panels.
     pub panels: &'a [BarPanel<'a>],
 }
@@ -81,7 +85,20 @@ impl Figure for BarFigure<'_> {
     {
         let f = self;
         root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let areas = root.split_evenly((1, f.panels.len().max(1)));
+        let (legend, body) = root.split_vertically(30);
+        for (k, (name, color)) in [(f.series.0, OURS), (f.series.1, REFERENCE)]
+            .into_iter()
+            .enumerate()
+        {
+            let x = 70 + 330 * i32::try_from(k).unwrap_or(0);
+            legend
+                .draw(&Rectangle::new([(x, 10), (x + 14, 22)], color.filled()))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            legend
+                .draw(&Text::new(name, (x + 20, 8), ("sans-serif", 15)))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
+        let areas = body.split_evenly((1, f.panels.len().max(1)));
         for (area, p) in areas.iter().zip(f.panels) {
             #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
             let n = p.labels.len() as f64;
@@ -128,15 +145,25 @@ impl Figure for BarFigure<'_> {
                         (x, *b)
                     })
                     .collect();
+                let _ = series;
                 chart
                     .draw_series(bars.iter().map(|(x, b)| {
                         Rectangle::new([(x - 0.18, 0.0), (x + 0.18, b.mean)], color.filled())
                     }))
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?
-                    .label(series)
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled())
-                    });
+                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+                // Each bar's value above it (above its error bar).
+                let digits = f.value_digits;
+                let lift = 0.015 * (f.y_range.1 - f.y_range.0);
+                chart
+                    .draw_series(bars.iter().map(|(x, b)| {
+                        let top = b.mean + b.se.max(0.0) + lift;
+                        Text::new(
+                            format!("{:.digits$}", b.mean),
+                            (x - 0.17, top.min(f.y_range.1)),
+                            ("sans-serif", 12).into_font().color(&BLACK),
+                        )
+                    }))
+                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
                 // Error bars: a vertical stroke with caps.
                 chart
                     .draw_series(bars.iter().filter(|(_, b)| b.se > 0.0).flat_map(|(x, b)| {
@@ -149,14 +176,28 @@ impl Figure for BarFigure<'_> {
                     }))
                     .map_err(|e| anyhow::anyhow!("{e:?}"))?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 14))
-                .draw()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            if let Some((y, label)) = f.limit {
+                let dash = ShapeStyle {
+                    color: BLACK.to_rgba(),
+                    filled: false,
+                    stroke_width: 1,
+                };
+                // Dashes of 1/40 of the axis, as many gaps.
+                let dashes = (0..40).map(|k| {
+                    let x0 = -0.5 + n * f64::from(k) / 40.0;
+                    PathElement::new(vec![(x0, y), (x0 + n / 80.0, y)], dash)
+                });
+                chart
+                    .draw_series(dashes)
+                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        label.to_string(),
+                        (-0.45, y + 0.01 * (f.y_range.1 - f.y_range.0)),
+                        ("sans-serif", 12),
+                    )))
+                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            }
         }
         root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
         Ok(())

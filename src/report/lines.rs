@@ -36,8 +36,38 @@ pub struct LineFigure<'a> {
     pub y_range: (f64, f64),
     /// The series.
     pub series: &'a [Series<'a>],
-    /// The legend in the lower right corner instead of the upper right.
-    pub legend_below: bool,
+    /// Where the legend goes.
+    pub legend: Legend,
+}
+
+/// Where a chart's legend goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Legend {
+    /// Inside the plot, upper right.
+    UpperRight,
+    /// Beside the plot, in a strip to its right: for charts whose curves fill the plot.
+    Beside,
+}
+
+/// Width of the strip a [`Legend::Beside`] takes, pixels.
+const LEGEND_STRIP: u32 = 250;
+
+/// A colour of the palette: Tableau's ten, every one dark enough to read on white.
+pub(crate) fn palette(i: usize) -> RGBColor {
+    const TEN: [(u8, u8, u8); 10] = [
+        (31, 119, 180),
+        (255, 127, 14),
+        (44, 160, 44),
+        (214, 39, 40),
+        (148, 103, 189),
+        (140, 86, 75),
+        (227, 119, 194),
+        (127, 127, 127),
+        (188, 189, 34),
+        (23, 190, 207),
+    ];
+    let (r, g, b) = TEN[i % TEN.len()];
+    RGBColor(r, g, b)
 }
 
 /// Runs of consecutive points with a finite y.
@@ -56,7 +86,10 @@ fn runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
 
 impl Figure for LineFigure<'_> {
     fn size(&self) -> (u32, u32) {
-        (720, 440)
+        match self.legend {
+            Legend::UpperRight => (720, 440),
+            Legend::Beside => (720 + LEGEND_STRIP, 440),
+        }
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
@@ -66,7 +99,15 @@ impl Figure for LineFigure<'_> {
         let f = self;
         let e = |e| anyhow::anyhow!("{e:?}");
         root.fill(&WHITE).map_err(e)?;
-        let mut chart = ChartBuilder::on(root)
+        let (plot, strip) = match f.legend {
+            Legend::UpperRight => (root.clone(), None),
+            Legend::Beside => {
+                let (w, _) = root.dim_in_pixel();
+                let (plot, strip) = root.split_horizontally(w - LEGEND_STRIP);
+                (plot, Some(strip))
+            }
+        };
+        let mut chart = ChartBuilder::on(&plot)
             .caption(f.title, ("sans-serif", 20))
             .margin(14)
             .x_label_area_size(40)
@@ -83,7 +124,7 @@ impl Figure for LineFigure<'_> {
             .draw()
             .map_err(e)?;
         for (i, s) in f.series.iter().enumerate() {
-            let color = Palette99::pick(s.color.unwrap_or(i)).to_rgba();
+            let color = palette(s.color.unwrap_or(i)).to_rgba();
             // A reference is drawn thin, with crosses.
             let style = ShapeStyle {
                 color,
@@ -104,25 +145,43 @@ impl Figure for LineFigure<'_> {
                 let anno = chart
                     .draw_series(std::iter::once(PathElement::new(run, style)))
                     .map_err(e)?;
-                if first {
+                if first && strip.is_none() {
                     anno.label(s.name)
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
-                    first = false;
+                }
+                first = false;
+            }
+        }
+        match &strip {
+            None => chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .draw()
+                .map_err(e)?,
+            Some(strip) => {
+                for (i, s) in f.series.iter().enumerate() {
+                    let color = palette(s.color.unwrap_or(i)).to_rgba();
+                    let y = 60 + 24 * i32::try_from(i).unwrap_or(0);
+                    let style = ShapeStyle {
+                        color,
+                        filled: false,
+                        stroke_width: if s.reference { 1 } else { 2 },
+                    };
+                    strip
+                        .draw(&PathElement::new(vec![(8, y), (32, y)], style))
+                        .map_err(e)?;
+                    if s.reference {
+                        strip.draw(&Cross::new((20, y), 4, style)).map_err(e)?;
+                    }
+                    strip
+                        .draw(&Text::new(s.name, (40, y - 8), ("sans-serif", 14)))
+                        .map_err(e)?;
                 }
             }
         }
-        chart
-            .configure_series_labels()
-            .position(if f.legend_below {
-                SeriesLabelPosition::LowerRight
-            } else {
-                SeriesLabelPosition::UpperRight
-            })
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(e)?;
         root.present().map_err(e)?;
         Ok(())
     }

@@ -121,7 +121,7 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
             );
             assert_eq!(n, 60.0, "{d:?}");
             assert!(saved + lost <= n, "{d:?}");
-            let p_value = number(&d["sign_test_p"]);
+            let p_value = number(&d["encounter_sign_flip_p"]);
             assert!((0.0..=1.0).contains(&p_value), "{d:?}");
         }
     }
@@ -135,7 +135,11 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
     let cdf = rows(&dir.join("risk_cdf.csv"));
     let mut series: Vec<String> = cdf.iter().map(|r| r["series"].clone()).collect();
     series.dedup();
-    assert_eq!(series.len(), 4 * 2 + 2, "{series:?}");
+    assert_eq!(
+        series.len(),
+        4 + 2,
+        "one per design and reference: {series:?}"
+    );
     for s in &series {
         let f: Vec<f64> = cdf
             .iter()
@@ -167,6 +171,39 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
 
     let trials = rows(&dir.join("trials.csv"));
     assert_eq!(trials.len(), 8);
+    // A model that never detected the intruder in the loop flies the no-alerts reference
+    // exactly: the same encounters, the same vertical noise, no advisory.
+    let no_alerts = of("no alerts")[0] / 30.0 * 1000.0;
+    let silent: Vec<_> = trials
+        .iter()
+        .filter(|t| t["median_first_detection_m"] == "NaN")
+        .collect();
+    for t in &silent {
+        assert_eq!(number(&t["nmac_per_1000"]), no_alerts, "{t:?}");
+    }
+    // The i.i.d. Bernoulli reference (spec §5.9: 0.26, 0.255, 0.279 per encounter) lies in
+    // its binomial band on 30 encounters: p ± 3·√(p(1 − p)/n).
+    for n in of("i.i.d. Bernoulli p_detect") {
+        let (p, sd) = (0.265, (0.265f64 * 0.735 / 30.0).sqrt());
+        let rate = n / 30.0;
+        assert!((rate - p).abs() <= 3.0 * sd, "{n} NMACs of 30");
+    }
+    // The designs' mean ± s.e. are those of their models' rows.
+    for d in &designs {
+        let xs: Vec<f64> = trials
+            .iter()
+            .filter(|t| t["design"] == d["design"])
+            .map(|t| number(&t["nmac_per_1000"]))
+            .collect();
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (xs.len() - 1) as f64;
+        let se = (var / xs.len() as f64).sqrt();
+        assert!(
+            (number(&d["nmac_per_1000_mean"]) - mean).abs() < 1e-9,
+            "{d:?}"
+        );
+        assert!((number(&d["nmac_per_1000_se"]) - se).abs() < 1e-9, "{d:?}");
+    }
     for t in &trials {
         for k in ["precision", "recall"] {
             assert!((0.0..=1.0).contains(&number(&t[k])), "{t:?}");
@@ -188,7 +225,9 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
         "504.0 ± 9.6",
         "317.0 ± 8.3",
         "`detector[lambda=0,sampler=fov,seed=2]`",
-        "30 encounters each, in 2 blocks (encounter seed 13",
+        "30 encounters in 2 blocks (encounter seed 13",
+        "A small-budget run: 96 training images and 30 encounters per model",
+        "encounter-stratified sign-flip test",
         "Paired comparison with the baseline",
         "Risk of each perception error",
         "The error model refit to our detector",

@@ -10,7 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{InputDecl, ParamIssue, Stage};
-use crate::report::lines::{LineFigure, Series, write_lines};
+use crate::report::lines::{Legend, LineFigure, Series, write_lines};
 use crate::risk::grid::linspace;
 use crate::stages::daa::artifacts::{DataInfo, ModelRef};
 use crate::stages::json_file::JsonArtifact;
@@ -101,7 +101,7 @@ pub fn write_comparison(dir: &std::path::Path, fitted: &ErrorModel) -> anyhow::R
             x_range: (0.0, 40.0),
             y_range: (0.0, 1.0),
             series: &series,
-            legend_below: false,
+            legend: Legend::UpperRight,
         },
     )
 }
@@ -119,7 +119,7 @@ pub const WORLD: InputDecl =
 
 impl Stage for ErrorModelFit {
     const KIND: &'static str = "daa.error_model";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DOC: &'static str =
         "refits the 2-10-1 detection error model p_detect(|h|, τ) to a trained DAA detector";
     const INPUTS: &'static [InputDecl] = &[WORLD, MODEL, DATA];

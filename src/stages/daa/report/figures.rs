@@ -7,7 +7,7 @@ use crate::engine::StageContext;
 use crate::report::bars::Bar;
 use crate::report::bars::{BarFigure, BarPanel, write_bars};
 use crate::report::image::{GrayPanel, outline_box, write_gray};
-use crate::report::lines::{LineFigure, Series, write_lines};
+use crate::report::lines::{Legend, LineFigure, Series, write_lines};
 use crate::report::table::{Values, write_columns};
 use crate::stages::daa::artifacts::MODEL_FILE;
 use crate::stages::daa::dataset::{ImageSet, box_corners};
@@ -101,7 +101,7 @@ pub(super) fn write_detection_range(
             x_range: (0.0, far),
             y_range: (0.0, 1.0),
             series: &series,
-            legend_below: false,
+            legend: Legend::UpperRight,
         },
     )
 }
@@ -234,7 +234,9 @@ pub(super) fn write_outcome_figures(
             y_label: "NMACs per 1000 encounters",
             y_range: (0.0, 1000.0),
             y_digits: 0,
-            series: ("this run (mean ± s.e. over trials)", "paper"),
+            series: ("this run (mean ± s.e. over models)", "paper"),
+            value_digits: 0,
+            limit: None,
             panels: &[BarPanel {
                 title: "Near mid-air collisions",
                 labels: &labels,
@@ -252,7 +254,9 @@ pub(super) fn write_outcome_figures(
             y_label: "on the validation set",
             y_range: (0.0, 1.0),
             y_digits: 1,
-            series: ("this run", "paper"),
+            series: ("this run (mean ± s.e. over models)", "paper"),
+            value_digits: 2,
+            limit: None,
             panels: &[
                 BarPanel {
                     title: "Precision",
@@ -278,17 +282,13 @@ pub(super) fn write_risk_cdf(
     designs: &[Design],
     references: &[ReferenceRun],
 ) -> anyhow::Result<()> {
-    // (name, drawn as a reference, palette index, fractions)
+    // (name, drawn as a reference, palette index, fractions). Only the a_t ≠ 0 proxy: the
+    // detection flags the loop records equal it by construction (a frame is rendered and
+    // detected only where the true-state advisory alerts), so a second series would repeat it.
     let mut named: Vec<(String, bool, usize, Vec<f64>)> = Vec::new();
     for (k, d) in designs.iter().enumerate() {
         if let Some(c) = &d.risk_cdf {
             named.push((d.name.clone(), false, k, c.fractions(false)));
-            named.push((
-                format!("{}: detection flags", d.name),
-                true,
-                k,
-                c.fractions(true),
-            ));
         }
     }
     for r in [Reference::Perfect, Reference::None] {
@@ -299,7 +299,8 @@ pub(super) fn write_risk_cdf(
             }
         }
         if let Some(c) = pooled {
-            let k = designs.len() + named.len();
+            // Grey for no alerts, brown for perfect perception: never a design's colour.
+            let k = if r == Reference::None { 7 } else { 5 };
             named.push((reference_name(r).to_string(), true, k, c.fractions(false)));
         }
     }
@@ -350,7 +351,7 @@ pub(super) fn write_risk_cdf(
             x_range: (0.0, CDF_MAX as f64),
             y_range: (0.0, 1.0),
             series: &series,
-            legend_below: true,
+            legend: Legend::Beside,
         },
     )
 }

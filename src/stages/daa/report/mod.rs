@@ -15,7 +15,6 @@ mod read;
 mod tables;
 
 use crate::engine::{InputDecl, ParamIssue, Stage, StageContext};
-use crate::report::paired::Discordant;
 use crate::stages::daa::error_model::{FittedErrorModel, write_comparison};
 use crate::stages::daa::inference::Models;
 use crate::stages::daa::report::document::{Contents, document};
@@ -85,7 +84,7 @@ pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world` of the exa
 
 impl Stage for Report {
     const KIND: &'static str = "daa.report";
-    const VERSION: u32 = 2;
+    const VERSION: u32 = 3;
     const DOC: &'static str =
         "NMACs, precision/recall and detection by range per DAA design, with the paper's values";
     const INPUTS: &'static [InputDecl] = &[
@@ -126,10 +125,11 @@ impl Report {
         let mut designs = designs(&trials, self.persistence_band)?;
         let pairs = pairings(&trials, &designs);
         for p in &pairs {
-            designs[p.design]
+            let (pooled, test) = designs[p.design]
                 .paired
-                .get_or_insert_with(Discordant::default)
-                .add(p.discordant);
+                .get_or_insert_with(Default::default);
+            pooled.add(p.discordant);
+            test.add(&p.encounters, &p.baseline_nmac, &p.design_nmac);
         }
         let out = ctx.out_dir().to_path_buf();
         write_designs(&out, &designs)?;

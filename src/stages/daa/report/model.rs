@@ -2,7 +2,7 @@
 //! aggregated), a reference run, a pairing with the baseline; the paper's and the spec's values.
 
 use crate::report::bars::Bar;
-use crate::report::paired::Discordant;
+use crate::report::paired::{Discordant, EncounterSignFlip};
 use crate::stages::daa::artifacts::{Design as DesignKey, LoopSummary, ModelRef, Scores};
 use crate::stages::daa::simulate::Reference;
 use crate::systems::daa::detection_stats::{DetectionStats, RangeBin};
@@ -57,8 +57,10 @@ pub(crate) struct Design {
     pub(crate) detection: Option<DetectionStats>,
     pub(crate) persistence: RangeBin,
     pub(crate) paper: Option<[Bar; 3]>,
-    /// Against the baseline on the same encounters, pooled over paired trials.
-    pub(crate) paired: Option<Discordant>,
+    /// Against the baseline on the same encounters, pooled over paired trials: the
+    /// discordant pairs summed, and the encounter sign-flip test (its models share
+    /// encounters, so their pairs are not independent).
+    pub(crate) paired: Option<(Discordant, EncounterSignFlip)>,
     /// Every step's risk of its models, pooled.
     pub(crate) risk_cdf: Option<RiskCdf>,
 }
@@ -94,6 +96,11 @@ pub(crate) struct Pairing {
     pub(crate) trial: usize,
     pub(crate) baseline: usize,
     pub(crate) discordant: Discordant,
+    /// The encounters both flew, and whether each ended in an NMAC under the baseline and
+    /// under the design.
+    pub(crate) encounters: Vec<usize>,
+    pub(crate) baseline_nmac: Vec<bool>,
+    pub(crate) design_nmac: Vec<bool>,
 }
 
 /// The encounters a trial flew.

@@ -5,6 +5,7 @@ use super::model::*;
 use super::*;
 use crate::engine::StageContext;
 use crate::report::bars::Bar;
+use crate::report::grouping::{differing_setting, is_seed};
 use crate::report::paired::Discordant;
 use crate::stages::daa::artifacts::{Design as DesignKey, LoopSummary, PerceptionRef, Scores};
 use crate::stages::json_file::JsonArtifact as _;
@@ -120,6 +121,24 @@ pub(super) fn pooled<'a>(
     Ok(sum)
 }
 
+/// A design pools its models over their seeds only: any other setting of their training
+/// or data that differs (an `epochs` axis, say) would be averaged into one row unseen.
+fn refuse_hidden_axes<'a>(
+    design: &str,
+    members: impl Iterator<Item = &'a Trial>,
+) -> anyhow::Result<()> {
+    let settings: Vec<serde_json::Value> = members
+        .map(|t| serde_json::json!({ "params": t.model.info.params, "data": t.model.info.data }))
+        .collect();
+    if let Some((path, values)) = differing_setting(&settings, |p| !is_seed(p)) {
+        anyhow::bail!(
+            "the models of design `{design}` differ in `{path}` ({}): the report pools a design's models over their seeds only; give each value its own report (or its own design)",
+            values.into_iter().collect::<Vec<_>>().join(", ")
+        );
+    }
+    Ok(())
+}
+
 pub(super) fn designs(trials: &[Trial], band: [f64; 2]) -> anyhow::Result<Vec<Design>> {
     let mut names: Vec<DesignKey> = trials.iter().map(|t| t.model.info.design()).collect();
     names.sort_by_key(DesignKey::order);
@@ -130,6 +149,7 @@ pub(super) fn designs(trials: &[Trial], band: [f64; 2]) -> anyhow::Result<Vec<De
             let ids: Vec<usize> = (0..trials.len())
                 .filter(|&i| trials[i].model.info.design() == key)
                 .collect();
+            refuse_hidden_axes(&key.name(), ids.iter().map(|&i| &trials[i]))?;
             let of = |f: &dyn Fn(&Trial) -> Option<f64>| {
                 Bar::of_samples(
                     &ids.iter()
@@ -214,11 +234,15 @@ pub(super) fn pairings(trials: &[Trial], designs: &[Design]) -> Vec<Pairing> {
                     .map(|e| set.contains(e))
                     .collect::<Vec<bool>>()
             };
+            let (baseline_nmac, design_nmac) = (flags(a), flags(b));
             out.push(Pairing {
                 design: di,
                 trial: ti,
                 baseline: bi,
-                discordant: Discordant::of(&flags(a), &flags(b)),
+                discordant: Discordant::of(&baseline_nmac, &design_nmac),
+                encounters: common,
+                baseline_nmac,
+                design_nmac,
             });
         }
     }

@@ -2,7 +2,7 @@
 
 use super::model::*;
 use crate::report::bars::Bar;
-use crate::report::paired::Discordant;
+use crate::report::paired::{Discordant, EncounterSignFlip};
 use crate::report::table::{Values, write_columns};
 use crate::stages::daa::artifacts::LoopSummary;
 
@@ -74,15 +74,15 @@ pub(super) fn write_designs(out: &std::path::Path, designs: &[Design]) -> anyhow
         "detection_rate_in_band".into(),
         num(designs.iter().map(|d| d.persistence.rate())),
     ));
-    let paired = |f: fn(&Discordant) -> f64| {
+    let paired = |f: fn(&(Discordant, EncounterSignFlip)) -> f64| {
         num(designs
             .iter()
             .map(move |d| d.paired.as_ref().map_or(f64::NAN, f)))
     };
-    cols.push(("paired_encounters".into(), paired(|p| p.common as f64)));
-    cols.push(("saved_vs_baseline".into(), paired(|p| p.saved as f64)));
-    cols.push(("lost_vs_baseline".into(), paired(|p| p.lost as f64)));
-    cols.push(("sign_test_p".into(), paired(Discordant::p_value)));
+    cols.push(("paired_encounters".into(), paired(|p| p.0.common as f64)));
+    cols.push(("saved_vs_baseline".into(), paired(|p| p.0.saved as f64)));
+    cols.push(("lost_vs_baseline".into(), paired(|p| p.0.lost as f64)));
+    cols.push(("encounter_sign_flip_p".into(), paired(|p| p.1.p_value())));
     write_columns(out, "designs", cols)
 }
 
@@ -216,7 +216,8 @@ pub(super) fn write_paired(
     designs: &[Design],
     pairs: &[Pairing],
 ) -> anyhow::Result<()> {
-    let mut rows: Vec<(String, String, String, Discordant)> = pairs
+    // Per pair: its exact sign test; pooled per design: the encounter sign-flip test.
+    let mut rows: Vec<(String, String, String, Discordant, f64, &str)> = pairs
         .iter()
         .map(|p| {
             (
@@ -224,12 +225,22 @@ pub(super) fn write_paired(
                 trials[p.trial].model.instance.clone(),
                 trials[p.baseline].model.instance.clone(),
                 p.discordant,
+                p.discordant.p_value(),
+                "sign test",
             )
         })
         .collect();
     for d in designs {
-        if let Some(p) = d.paired {
-            rows.push((d.name.clone(), "all".into(), "all".into(), p));
+        if let Some((pooled, test)) = &d.paired {
+            let (name, all) = (d.name.clone(), "all".to_string());
+            rows.push((
+                name,
+                all.clone(),
+                all,
+                *pooled,
+                test.p_value(),
+                "encounter sign-flip",
+            ));
         }
     }
     write_columns(
@@ -242,7 +253,8 @@ pub(super) fn write_paired(
             ("encounters", num(rows.iter().map(|r| r.3.common as f64))),
             ("saved", num(rows.iter().map(|r| r.3.saved as f64))),
             ("lost", num(rows.iter().map(|r| r.3.lost as f64))),
-            ("sign_test_p", num(rows.iter().map(|r| r.3.p_value()))),
+            ("p", num(rows.iter().map(|r| r.4))),
+            ("test", text(rows.iter().map(|r| r.5.to_string()))),
         ],
     )
 }

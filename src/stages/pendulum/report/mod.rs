@@ -68,7 +68,7 @@ pub const RISK_LOSS_BASELINE: InputDecl = InputDecl::many(
 
 impl Stage for Report {
     const KIND: &'static str = "pendulum.report";
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DOC: &'static str = "Table 1 (mean time to failure per design) from pendulum evaluations, with the paper's values";
     const INPUTS: &'static [InputDecl] =
         &[RISK_LOSS_BASELINE, RISK_LOSS, RISK_DATA_BASELINE, RISK_DATA];
@@ -159,6 +159,8 @@ impl Run for Report {
                 reference: p,
             })
             .collect();
+        let step_limit = trials.iter().map(|t| t.eval.max_steps).max().unwrap_or(0);
+        let limit_label = format!("step limit of an episode ({step_limit})");
         write_bars(
             &out,
             "table1",
@@ -166,7 +168,9 @@ impl Run for Report {
                 y_label: "mean time to failure (steps)",
                 y_range: (0.0, 640.0),
                 y_digits: 0,
-                series: ("this run", "paper"),
+                series: ("this run (mean ± s.e. over trials)", "paper"),
+                value_digits: 0,
+                limit: (step_limit > 0).then_some((step_limit as f64, limit_label.as_str())),
                 panels: &panels,
             },
         )?;
