@@ -236,6 +236,8 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
     }
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     assert!(html.contains("<img src=\"nmacs.png\""));
+    // Laid out by a browser at 1,280 px, no table runs past the text column.
+    crate::support::browser::assert_tables_fit(&dir.join("index.html"));
 
     // The design tables solved with the refit error model differ from the authors'.
     let tables = |instance: &str| {

@@ -104,6 +104,8 @@ fn quick_pendulum_pipeline_reports_table_one() {
     assert!(readme.contains("loss_risk_eval[alpha=0.5,seed=2]"));
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     assert!(html.contains("<img src=\"table1.png\""));
+    // Laid out by a browser at 1,280 px, no table runs past the text column.
+    crate::support::browser::assert_tables_fit(&dir.join("index.html"));
 
     // Cached rerun; the report rebuilt from the cache alone.
     assert!(p.run("pendulum-quick", &[]).success().ran().is_empty());

@@ -5,6 +5,7 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 
+pub(crate) mod browser;
 pub(crate) mod toy;
 
 /// A temporary project: `pipelines/`, `cache/`, `reports/`.
