@@ -4,7 +4,7 @@ mod architecture; // which modules may name which
 mod caching; // reruns: cached, param edits, renames, early cutoff, --jobs
 mod cli; // commands, exit codes, plan/why/show/dag/stages/cache
 mod daa_data; // the DAA world and data sets
-mod daa_detector; // the detector trained and scored on a tiny budget
+mod daa_detector; // a small detector in an easy world: recall > 0.2, its detections save encounters in the loop
 mod daa_quick; // pipelines/daa-quick.yaml end to end, reruns after edits
 mod daa_references; // the closed loop's reference perceptions against the spec
 mod deps; // `deps:` files in keys: edits, folders, refusals, undeclared reads, clones
