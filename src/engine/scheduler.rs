@@ -42,7 +42,74 @@ struct Run<'a> {
     stopping: bool,
 }
 
-impl Run<'_> {
+impl<'a> Run<'a> {
+    /// A run of `pipeline` against `store`: each instance waits on its inputs, and those
+    /// with none are made ready (keyed, and completed inline when cached).
+    fn new(pipeline: &'a Pipeline, store: &'a dyn Store, observer: &'a dyn Observer) -> Self {
+        let n = pipeline.instances.len();
+        let mut consumers = vec![Vec::new(); n];
+        let mut state = Vec::with_capacity(n);
+        for (i, inst) in pipeline.instances.iter().enumerate() {
+            let deps = inst.deps();
+            for &d in &deps {
+                consumers[d].push(i);
+            }
+            state.push(State::Waiting(deps.len()));
+        }
+        let mut run = Run {
+            ledger: Ledger::new(pipeline, observer),
+            store,
+            state,
+            consumers,
+            queue: BTreeSet::new(),
+            stopping: false,
+        };
+        for i in 0..n {
+            if matches!(run.state[i], State::Waiting(0)) {
+                run.make_ready(i);
+            }
+        }
+        run
+    }
+
+    /// Running `i` ended with `outcome`.
+    fn ended(&mut self, i: usize, outcome: Outcome, keep_going: bool) {
+        let (name, observer) = (self.ledger.name(i), self.ledger.observer);
+        match outcome {
+            Outcome::Cached(a) => {
+                observer.on_event(&Event::Cached { instance: name });
+                self.complete(i, a, Status::Cached, None);
+            }
+            Outcome::Ran(a, secs) => {
+                observer.on_event(&Event::Finished {
+                    instance: name,
+                    elapsed: Duration::from_secs_f64(secs),
+                });
+                self.complete(i, a, Status::Ran, Some(secs));
+            }
+            Outcome::Failed(e) => {
+                self.fail(i, &e);
+                if !keep_going {
+                    self.stopping = true;
+                }
+            }
+        }
+    }
+
+    /// Nothing runs any more: what never started did not run.
+    fn finish(self) -> Executed {
+        let not_run: Vec<_> = (0..self.state.len())
+            .filter(|&i| {
+                matches!(
+                    self.state[i],
+                    State::Waiting(_) | State::Queued | State::NotRun
+                )
+            })
+            .map(|i| (i, Status::NotRun))
+            .collect();
+        self.ledger.finish(not_run)
+    }
+
     /// `i` has a result: record it and wake its consumers.
     fn complete(&mut self, i: usize, artifact: Artifact, status: Status, duration: Option<f64>) {
         self.ledger.complete(i, artifact, status, duration);
@@ -125,30 +192,8 @@ pub(crate) fn execute_pipeline(
     jobs: usize,
     keep_going: bool,
 ) -> Executed {
-    let n = pipeline.instances.len();
     let jobs = jobs.max(1);
-    let mut consumers = vec![Vec::new(); n];
-    let mut state = Vec::with_capacity(n);
-    for (i, inst) in pipeline.instances.iter().enumerate() {
-        let deps = inst.deps();
-        for &d in &deps {
-            consumers[d].push(i);
-        }
-        state.push(State::Waiting(deps.len()));
-    }
-    let mut run = Run {
-        ledger: Ledger::new(pipeline, observer),
-        store,
-        state,
-        consumers,
-        queue: BTreeSet::new(),
-        stopping: false,
-    };
-    for i in 0..n {
-        if matches!(run.state[i], State::Waiting(0)) {
-            run.make_ready(i);
-        }
-    }
+    let mut run = Run::new(pipeline, store, observer);
 
     let (tx, rx) = mpsc::channel::<(usize, Outcome)>();
     let mut free_slots = jobs;
@@ -217,35 +262,8 @@ pub(crate) fn execute_pipeline(
             if gpu {
                 gpu_free = true;
             }
-            let name = pipeline.instances[i].name.clone();
-            match outcome {
-                Outcome::Cached(a) => {
-                    observer.on_event(&Event::Cached { instance: &name });
-                    run.complete(i, a, Status::Cached, None);
-                }
-                Outcome::Ran(a, secs) => {
-                    observer.on_event(&Event::Finished {
-                        instance: &name,
-                        elapsed: Duration::from_secs_f64(secs),
-                    });
-                    run.complete(i, a, Status::Ran, Some(secs));
-                }
-                Outcome::Failed(e) => {
-                    run.fail(i, &e);
-                    if !keep_going {
-                        run.stopping = true;
-                    }
-                }
-            }
+            run.ended(i, outcome, keep_going);
         }
     });
-
-    let not_run = (0..n).filter(|&i| {
-        matches!(
-            run.state[i],
-            State::Waiting(_) | State::Queued | State::NotRun
-        )
-    });
-    let not_run: Vec<_> = not_run.map(|i| (i, Status::NotRun)).collect();
-    run.ledger.finish(not_run)
+    run.finish()
 }

@@ -86,6 +86,23 @@ impl Figure for BarFigure<'_> {
         let f = self;
         root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
         let (legend, body) = root.split_vertically(30);
+        f.legend(&legend)?;
+        let areas = body.split_evenly((1, f.panels.len().max(1)));
+        for (area, p) in areas.iter().zip(f.panels) {
+            f.panel(area, p)?;
+        }
+        root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        Ok(())
+    }
+}
+
+impl BarFigure<'_> {
+    /// The two series' names above the panels.
+    fn legend<DB: DrawingBackend>(&self, legend: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let f = self;
         for (k, (name, color)) in [(f.series.0, OURS), (f.series.1, REFERENCE)]
             .into_iter()
             .enumerate()
@@ -98,108 +115,117 @@ impl Figure for BarFigure<'_> {
                 .draw(&Text::new(name, (x + 20, 8), ("sans-serif", 15)))
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
-        let areas = body.split_evenly((1, f.panels.len().max(1)));
-        for (area, p) in areas.iter().zip(f.panels) {
-            #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
-            let n = p.labels.len() as f64;
-            let mut chart = ChartBuilder::on(area)
-                .caption(p.title, ("sans-serif", 20))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(56)
-                .build_cartesian_2d(-0.5..n - 0.5, f.y_range.0..f.y_range.1)
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let labels = p.labels.to_vec();
-            chart
-                .configure_mesh()
-                .disable_x_mesh()
-                .x_labels(labels.len() * 2 + 1)
-                .x_label_formatter(&move |x: &f64| {
-                    let i = x.round();
-                    if (x - i).abs() > 1e-6 || i < 0.0 {
-                        return String::new();
-                    }
-                    #[expect(
-                        clippy::cast_possible_truncation,
-                        clippy::cast_sign_loss,
-                        reason = "checked ≥ 0"
-                    )]
-                    labels.get(i as usize).cloned().unwrap_or_default()
+        Ok(())
+    }
+
+    /// One panel: its bars, their values and error bars, and the limit line.
+    fn panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        p: &BarPanel<'_>,
+    ) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let f = self;
+        #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
+        let n = p.labels.len() as f64;
+        let mut chart = ChartBuilder::on(area)
+            .caption(p.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(-0.5..n - 0.5, f.y_range.0..f.y_range.1)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let labels = p.labels.to_vec();
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(labels.len() * 2 + 1)
+            .x_label_formatter(&move |x: &f64| {
+                let i = x.round();
+                if (x - i).abs() > 1e-6 || i < 0.0 {
+                    return String::new();
+                }
+                #[expect(
+                    clippy::cast_possible_truncation,
+                    clippy::cast_sign_loss,
+                    reason = "checked ≥ 0"
+                )]
+                labels.get(i as usize).cloned().unwrap_or_default()
+            })
+            .y_desc(f.y_label)
+            .y_label_formatter(&|y: &f64| format!("{y:.digits$}", digits = f.y_digits))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        for (series, values, offset, color) in [
+            (f.series.0, p.ours, -0.2, OURS),
+            (f.series.1, p.reference, 0.2, REFERENCE),
+        ] {
+            let bars: Vec<(f64, Bar)> = values
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| b.mean.is_finite())
+                .map(|(i, b)| {
+                    #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
+                    let x = i as f64 + offset;
+                    (x, *b)
                 })
-                .y_desc(f.y_label)
-                .y_label_formatter(&|y: &f64| format!("{y:.digits$}", digits = f.y_digits))
-                .label_style(("sans-serif", 14))
-                .draw()
+                .collect();
+            let _ = series;
+            chart
+                .draw_series(bars.iter().map(|(x, b)| {
+                    Rectangle::new([(x - 0.18, 0.0), (x + 0.18, b.mean)], color.filled())
+                }))
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            for (series, values, offset, color) in [
-                (f.series.0, p.ours, -0.2, OURS),
-                (f.series.1, p.reference, 0.2, REFERENCE),
-            ] {
-                let bars: Vec<(f64, Bar)> = values
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, b)| b.mean.is_finite())
-                    .map(|(i, b)| {
-                        #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
-                        let x = i as f64 + offset;
-                        (x, *b)
-                    })
-                    .collect();
-                let _ = series;
-                chart
-                    .draw_series(bars.iter().map(|(x, b)| {
-                        Rectangle::new([(x - 0.18, 0.0), (x + 0.18, b.mean)], color.filled())
-                    }))
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-                // Each bar's value above it (above its error bar).
-                let digits = f.value_digits;
-                let lift = 0.015 * (f.y_range.1 - f.y_range.0);
-                chart
-                    .draw_series(bars.iter().map(|(x, b)| {
-                        let top = b.mean + b.se.max(0.0) + lift;
-                        Text::new(
-                            format!("{:.digits$}", b.mean),
-                            (x - 0.17, top.min(f.y_range.1)),
-                            ("sans-serif", 12).into_font().color(&BLACK),
-                        )
-                    }))
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-                // Error bars: a vertical stroke with caps.
-                chart
-                    .draw_series(bars.iter().filter(|(_, b)| b.se > 0.0).flat_map(|(x, b)| {
-                        let (lo, hi) = (b.mean - b.se, b.mean + b.se);
-                        [
-                            PathElement::new(vec![(*x, lo), (*x, hi)], BLACK),
-                            PathElement::new(vec![(x - 0.06, lo), (x + 0.06, lo)], BLACK),
-                            PathElement::new(vec![(x - 0.06, hi), (x + 0.06, hi)], BLACK),
-                        ]
-                    }))
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            }
-            if let Some((y, label)) = f.limit {
-                let dash = ShapeStyle {
-                    color: BLACK.to_rgba(),
-                    filled: false,
-                    stroke_width: 1,
-                };
-                // Dashes of 1/40 of the axis, as many gaps.
-                let dashes = (0..40).map(|k| {
-                    let x0 = -0.5 + n * f64::from(k) / 40.0;
-                    PathElement::new(vec![(x0, y), (x0 + n / 80.0, y)], dash)
-                });
-                chart
-                    .draw_series(dashes)
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        label.to_string(),
-                        (-0.45, y + 0.01 * (f.y_range.1 - f.y_range.0)),
-                        ("sans-serif", 12),
-                    )))
-                    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            }
+            // Each bar's value above it (above its error bar).
+            let digits = f.value_digits;
+            let lift = 0.015 * (f.y_range.1 - f.y_range.0);
+            chart
+                .draw_series(bars.iter().map(|(x, b)| {
+                    let top = b.mean + b.se.max(0.0) + lift;
+                    Text::new(
+                        format!("{:.digits$}", b.mean),
+                        (x - 0.17, top.min(f.y_range.1)),
+                        ("sans-serif", 12).into_font().color(&BLACK),
+                    )
+                }))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            // Error bars: a vertical stroke with caps.
+            chart
+                .draw_series(bars.iter().filter(|(_, b)| b.se > 0.0).flat_map(|(x, b)| {
+                    let (lo, hi) = (b.mean - b.se, b.mean + b.se);
+                    [
+                        PathElement::new(vec![(*x, lo), (*x, hi)], BLACK),
+                        PathElement::new(vec![(x - 0.06, lo), (x + 0.06, lo)], BLACK),
+                        PathElement::new(vec![(x - 0.06, hi), (x + 0.06, hi)], BLACK),
+                    ]
+                }))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
-        root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        if let Some((y, label)) = f.limit {
+            let dash = ShapeStyle {
+                color: BLACK.to_rgba(),
+                filled: false,
+                stroke_width: 1,
+            };
+            // Dashes of 1/40 of the axis, as many gaps.
+            let dashes = (0..40).map(|k| {
+                let x0 = -0.5 + n * f64::from(k) / 40.0;
+                PathElement::new(vec![(x0, y), (x0 + n / 80.0, y)], dash)
+            });
+            chart
+                .draw_series(dashes)
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    label.to_string(),
+                    (-0.45, y + 0.01 * (f.y_range.1 - f.y_range.0)),
+                    ("sans-serif", 12),
+                )))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
         Ok(())
     }
 }

@@ -161,28 +161,41 @@ impl Figure for LineFigure<'_> {
                 .label_font(("sans-serif", 14))
                 .draw()
                 .map_err(e)?,
-            Some(strip) => {
-                for (i, s) in f.series.iter().enumerate() {
-                    let color = palette(s.color.unwrap_or(i)).to_rgba();
-                    let y = 60 + 24 * i32::try_from(i).unwrap_or(0);
-                    let style = ShapeStyle {
-                        color,
-                        filled: false,
-                        stroke_width: if s.reference { 1 } else { 2 },
-                    };
-                    strip
-                        .draw(&PathElement::new(vec![(8, y), (32, y)], style))
-                        .map_err(e)?;
-                    if s.reference {
-                        strip.draw(&Cross::new((20, y), 4, style)).map_err(e)?;
-                    }
-                    strip
-                        .draw(&Text::new(s.name, (40, y - 8), ("sans-serif", 14)))
-                        .map_err(e)?;
-                }
-            }
+            Some(strip) => f.legend_beside(strip)?,
         }
         root.present().map_err(e)?;
+        Ok(())
+    }
+}
+
+impl LineFigure<'_> {
+    /// The legend in its strip beside the plot: each series' line (and crosses) and name.
+    fn legend_beside<DB: DrawingBackend>(
+        &self,
+        strip: &DrawingArea<DB, Shift>,
+    ) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let (f, e) = (self, |e| anyhow::anyhow!("{e:?}"));
+        for (i, s) in f.series.iter().enumerate() {
+            let color = palette(s.color.unwrap_or(i)).to_rgba();
+            let y = 60 + 24 * i32::try_from(i).unwrap_or(0);
+            let style = ShapeStyle {
+                color,
+                filled: false,
+                stroke_width: if s.reference { 1 } else { 2 },
+            };
+            strip
+                .draw(&PathElement::new(vec![(8, y), (32, y)], style))
+                .map_err(e)?;
+            if s.reference {
+                strip.draw(&Cross::new((20, y), 4, style)).map_err(e)?;
+            }
+            strip
+                .draw(&Text::new(s.name, (40, y - 8), ("sans-serif", 14)))
+                .map_err(e)?;
+        }
         Ok(())
     }
 }

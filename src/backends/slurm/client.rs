@@ -7,16 +7,15 @@
 //! says. A failure cancels the jobs downstream of it (whether or not the cluster sets
 //! `kill_invalid_depend`); without `--keep-going` it also cancels every job still pending.
 
+use crate::backends::slurm::submit::submit;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::PathBuf;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use crate::backends::slurm::queue::{self, JobId, JobState, shell_quote};
-use crate::backends::slurm::spec::{Spec, SpecInstance, SpecKey};
-use crate::backends::slurm::state::{self, RunDir, Submitted, template_digest};
+use crate::backends::slurm::queue::{self, JobId, JobState};
+use crate::backends::slurm::state::{self, Submitted};
 use crate::engine::events::{Event, Observer};
 use crate::engine::fingerprint::KeyComponents;
-use crate::engine::instance_key::KeyTemplate;
 use crate::engine::ledger::{Executed, Found, Ledger};
 use crate::engine::pipeline::Pipeline;
 use crate::engine::store::{Artifact, Check, LocalStore, Store};
@@ -36,7 +35,7 @@ pub struct SlurmOptions {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum St {
+pub(super) enum St {
     Done,
     /// Submitted (or adopted) and not yet over.
     Queued,
@@ -47,25 +46,25 @@ enum St {
     ToRun,
 }
 
-struct Client<'a> {
-    ledger: Ledger<'a>,
-    pipeline: &'a Pipeline,
-    store: &'a LocalStore,
-    observer: &'a dyn Observer,
-    st: Vec<St>,
-    jobs: BTreeMap<usize, Submitted>,
-    started: BTreeSet<usize>,
-    submitted_unix: u64,
+pub(super) struct Client<'a> {
+    pub(super) ledger: Ledger<'a>,
+    pub(super) pipeline: &'a Pipeline,
+    pub(super) store: &'a LocalStore,
+    pub(super) observer: &'a dyn Observer,
+    pub(super) st: Vec<St>,
+    pub(super) jobs: BTreeMap<usize, Submitted>,
+    pub(super) started: BTreeSet<usize>,
+    pub(super) submitted_unix: u64,
 }
 
 /// The slice of a job's log worth showing with its failure.
-fn tail(text: &str, lines: usize) -> String {
+pub(super) fn tail(text: &str, lines: usize) -> String {
     let all: Vec<&str> = text.lines().collect();
     all[all.len().saturating_sub(lines)..].join("\n")
 }
 
 /// A job name Slurm shows in `squeue`: the instance's name, with anything unusual replaced.
-fn job_name(instance: &str) -> String {
+pub(super) fn job_name(instance: &str) -> String {
     let clean: String = instance
         .chars()
         .map(|c| {
@@ -81,28 +80,28 @@ fn job_name(instance: &str) -> String {
 }
 
 /// `--time` as Slurm reads it: `D-HH:MM:SS`.
-fn slurm_time(secs: u64) -> String {
+pub(super) fn slurm_time(secs: u64) -> String {
     let (d, r) = (secs / 86_400, secs % 86_400);
     format!("{d}-{:02}:{:02}:{:02}", r / 3600, r % 3600 / 60, r % 60)
 }
 
 impl Client<'_> {
-    fn name(&self, i: usize) -> &str {
+    pub(super) fn name(&self, i: usize) -> &str {
         &self.pipeline.instances[i].name
     }
 
-    fn key(&mut self, i: usize) -> Option<KeyComponents> {
+    pub(super) fn key(&mut self, i: usize) -> Option<KeyComponents> {
         self.ledger.key(i)
     }
 
-    fn complete(&mut self, i: usize, a: Artifact, status: Status) {
+    pub(super) fn complete(&mut self, i: usize, a: Artifact, status: Status) {
         self.st[i] = St::Done;
         let duration = (status == Status::Ran).then_some(a.record.duration_s);
         self.ledger.complete(i, a, status, duration);
     }
 
     /// Fails `i` and cancels (or never submits) everything downstream of it.
-    fn fail(&mut self, i: usize, error: &str) {
+    pub(super) fn fail(&mut self, i: usize, error: &str) {
         self.st[i] = St::Failed;
         self.jobs.remove(&i);
         self.ledger.fail(i, error);
@@ -118,12 +117,12 @@ impl Client<'_> {
         self.cancel(&cancel);
     }
 
-    fn skip(&mut self, d: usize, because: usize) {
+    pub(super) fn skip(&mut self, d: usize, because: usize) {
         self.st[d] = St::Skipped(because);
         self.ledger.skip(d, because);
     }
 
-    fn cancel(&self, jobs: &[JobId]) {
+    pub(super) fn cancel(&self, jobs: &[JobId]) {
         if let Err(e) = queue::cancel(jobs) {
             self.observer.on_event(&Event::Warning {
                 message: &format!("failed to cancel jobs {}: {e}", jobs.join(",")),
@@ -133,7 +132,7 @@ impl Client<'_> {
 
     /// Stops starting anything new: cancels every job still pending (running ones finish),
     /// and submits nothing more.
-    fn stop(&mut self, states: &HashMap<JobId, JobState>) {
+    pub(super) fn stop(&mut self, states: &HashMap<JobId, JobState>) {
         let mut cancel = Vec::new();
         for i in 0..self.st.len() {
             let pending = match self.jobs.get(&i) {
@@ -151,7 +150,7 @@ impl Client<'_> {
     }
 
     /// The failed upstream that made `i`'s dependency unsatisfiable.
-    fn failed_upstream(&self, i: usize) -> Option<usize> {
+    pub(super) fn failed_upstream(&self, i: usize) -> Option<usize> {
         let mut seen = BTreeSet::new();
         let mut stack = self.pipeline.instances[i].deps();
         while let Some(u) = stack.pop() {
@@ -169,7 +168,7 @@ impl Client<'_> {
 
     /// `i`'s job left the queue (`state` as the queue or accounting last said): its result
     /// is in the cache or it failed.
-    fn ended(&mut self, i: usize, state: &str) {
+    pub(super) fn ended(&mut self, i: usize, state: &str) {
         let Some(s) = self.jobs.get(&i).cloned() else {
             return;
         };
@@ -219,7 +218,7 @@ impl Client<'_> {
         self.fail(i, &message);
     }
 
-    fn sbatch_args(
+    pub(super) fn sbatch_args(
         &self,
         i: usize,
         run: &str,
@@ -254,7 +253,7 @@ impl Client<'_> {
     }
 }
 
-fn now_unix() -> u64 {
+pub(super) fn now_unix() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.as_secs())
@@ -309,152 +308,6 @@ pub(crate) fn execute_pipeline(
         .map(|i| (i, status))
         .collect();
     c.ledger.finish(queued)
-}
-
-fn submit(
-    c: &mut Client<'_>,
-    to_run: &[usize],
-    keep_going: bool,
-    worker: &std::path::Path,
-    slurm: &SlurmOptions,
-) {
-    let pipeline = c.pipeline;
-    let templates: BTreeMap<usize, KeyTemplate> = to_run
-        .iter()
-        .map(|&i| (i, KeyTemplate::of(pipeline, i)))
-        .collect();
-    let mut spec = Spec {
-        pipeline: pipeline.file.display().to_string(),
-        pipeline_dir: pipeline.dir.clone(),
-        instances: BTreeMap::new(),
-    };
-    for (&i, t) in &templates {
-        let inst = &pipeline.instances[i];
-        spec.instances.insert(
-            i,
-            SpecInstance {
-                name: inst.name.clone(),
-                axes: inst.axes.clone(),
-                threads: inst.resources.threads.max(1),
-                key: SpecKey::Template(t.clone()),
-                deps: crate::engine::deps::DepRun::of(&inst.file_deps),
-            },
-        );
-        for u in inst.deps() {
-            if let Some(fp) = c.ledger.results[u]
-                .fingerprint
-                .filter(|_| c.st[u] == St::Done)
-            {
-                spec.instances.entry(u).or_insert_with(|| SpecInstance {
-                    name: pipeline.instances[u].name.clone(),
-                    axes: pipeline.instances[u].axes.clone(),
-                    threads: 1,
-                    key: SpecKey::Cached(fp),
-                    deps: Default::default(),
-                });
-            }
-        }
-    }
-    // Jobs of the latest submission still in the queue under the same key are adopted, not
-    // submitted twice (a client killed mid-run, then rerun).
-    let previous: HashMap<usize, Submitted> = state::latest(c.store, &pipeline.file)
-        .into_iter()
-        .filter(|s| {
-            s.index < pipeline.instances.len() && pipeline.instances[s.index].name == s.instance
-        })
-        .map(|s| (s.index, s))
-        .collect();
-    let states = if previous.is_empty() {
-        HashMap::new()
-    } else {
-        queue::states().unwrap_or_default()
-    };
-    let mut run = match RunDir::create(c.store, &pipeline.file, &spec) {
-        Ok(r) => r,
-        Err(e) => {
-            for &i in to_run {
-                if c.st[i] == St::ToRun {
-                    c.fail(i, &format!("failed to record the submission: {e}"));
-                }
-            }
-            return;
-        }
-    };
-    let program = slurm.program.display().to_string();
-    let cache = c.store.cache_dir().display().to_string();
-    let worker_env = worker.display().to_string();
-    let mut adopted = BTreeSet::new();
-    for &i in to_run {
-        if crate::process::interrupt::requested().is_some() {
-            // What was submitted is cancelled by the poll that follows; the rest never is.
-            break;
-        }
-        if c.st[i] != St::ToRun {
-            continue;
-        }
-        let digest = template_digest(&templates[&i]);
-        let upstream: Vec<usize> = pipeline.instances[i]
-            .deps()
-            .into_iter()
-            .filter(|u| c.jobs.contains_key(u))
-            .collect();
-        let adoptable = previous.get(&i).filter(|s| {
-            s.template == digest
-                && states
-                    .get(&s.job)
-                    .is_some_and(|st| st.active() && !st.never_satisfied())
-                && upstream.iter().all(|u| adopted.contains(u))
-        });
-        let submitted = if let Some(s) = adoptable {
-            adopted.insert(i);
-            s.clone()
-        } else {
-            let deps: Vec<JobId> = upstream.iter().map(|u| c.jobs[u].job.clone()).collect();
-            let args = c.sbatch_args(i, &run.id, &deps, slurm);
-            let command = format!(
-                "exec {} --cache {} {} {} {}",
-                shell_quote(&program),
-                shell_quote(&cache),
-                crate::backends::slurm::node::ARG,
-                shell_quote(&state::spec_path(c.store, &run.id).display().to_string()),
-                i
-            );
-            match queue::submit(
-                &args,
-                &command,
-                &[(crate::backends::worker::PROGRAM_ENV, &worker_env)],
-            ) {
-                Ok(job) => Submitted {
-                    index: i,
-                    instance: pipeline.instances[i].name.clone(),
-                    job,
-                    run: run.id.clone(),
-                    template: digest,
-                },
-                Err(e) => {
-                    c.fail(i, &format!("failed to submit it: {e}"));
-                    if !keep_going {
-                        c.stop(&HashMap::new());
-                        return;
-                    }
-                    continue;
-                }
-            }
-        };
-        if let Err(e) = run.record(&submitted) {
-            c.observer.on_event(&Event::Warning { message: &e });
-        }
-        c.st[i] = St::Queued;
-        c.jobs.insert(i, submitted);
-    }
-    if !adopted.is_empty() {
-        c.observer.on_event(&Event::Warning {
-            message: &format!(
-                "{} job(s) of an earlier submission were still queued under the same keys; waiting for them instead of submitting them again",
-                adopted.len()
-            ),
-        });
-    }
 }
 
 fn poll(c: &mut Client<'_>, keep_going: bool, every: Duration) {

@@ -16,6 +16,7 @@ mod queue;
 mod spec;
 mod state;
 mod status;
+mod submit;
 
 pub use client::SlurmOptions;
 pub(crate) use client::execute_pipeline;

@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::engine::deps::{self, Dep, DepStamps};
-use crate::engine::pipeline::expand::get_path;
 use crate::engine::pipeline::fields::duplicate;
+use crate::engine::pipeline::param_paths::get_path;
 use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::yaml::{Loc, Node, Value};
 

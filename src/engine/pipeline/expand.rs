@@ -5,13 +5,15 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
+use crate::engine::pipeline::candidates::candidates;
 use crate::engine::pipeline::deps::DepResolver;
 use crate::engine::pipeline::matrix::{Matrix, Row};
+use crate::engine::pipeline::param_paths::{get_path, param_loc, params_problems, set_path};
 use crate::engine::pipeline::problem::Problem;
-use crate::engine::pipeline::raw::{Bind, RawInput, RawStage};
-use crate::engine::pipeline::yaml::{Loc, Node, Value};
+use crate::engine::pipeline::raw::{Bind, RawStage};
+use crate::engine::pipeline::yaml::{Loc, Node};
 use crate::engine::pipeline::{Binding, Instance, StageDef};
-use crate::engine::registry::{ParamsError, StageRegistry};
+use crate::engine::registry::StageRegistry;
 
 /// Canonical text of `row` restricted to `keys`: the join key.
 fn project(row: &Row, keys: &BTreeSet<String>) -> String {
@@ -21,7 +23,7 @@ fn project(row: &Row, keys: &BTreeSet<String>) -> String {
 }
 
 /// Whether two axis values are equal (numbers by value: `0` and `0.0` are the same).
-fn same_value(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+pub(super) fn same_value(a: &serde_json::Value, b: &serde_json::Value) -> bool {
     match (a.as_f64(), b.as_f64()) {
         (Some(x), Some(y)) => x == y,
         _ => a == b,
@@ -69,9 +71,9 @@ pub(crate) fn instance_name(id: &str, axes: &Row) -> String {
 type UpstreamIndex = HashMap<String, Vec<usize>>;
 
 /// A stage that expanded: the axes its instances carry and the instances.
-struct Expanded {
-    keys: BTreeSet<String>,
-    instances: Vec<usize>,
+pub(super) struct Expanded {
+    pub(super) keys: BTreeSet<String>,
+    pub(super) instances: Vec<usize>,
 }
 
 /// How one input joins: the upstream axes it keeps and its upstream instances by their
@@ -443,98 +445,6 @@ impl<'n> Expander<'_, 'n, '_> {
     }
 }
 
-/// The upstream instances an input may bind and the upstream axes it keeps (what a
-/// `pick` pins and a `gather` gathers over are not kept); `false` when a `where` or
-/// `over` is wrong.
-fn candidates(
-    instances: &[Instance],
-    problems: &mut Vec<Problem>,
-    input: &RawInput,
-    up: &Expanded,
-) -> (Vec<usize>, BTreeSet<String>, bool) {
-    let mut ok = true;
-    let mut candidates: Vec<usize> = up.instances.clone();
-    let kept: BTreeSet<String> = match &input.bind {
-        Bind::One => up.keys.clone(),
-        Bind::Pick { with } => {
-            for (axis, _, loc) in with {
-                if !up.keys.contains(axis) {
-                    problems.push(Problem::new(
-                        *loc,
-                        format!(
-                            "`where` names `{axis}`, which is not an axis of stage `{}`",
-                            input.upstream
-                        ),
-                    ));
-                    ok = false;
-                }
-            }
-            candidates.retain(|&u| {
-                with.iter().all(|(axis, v, _)| {
-                    instances[u]
-                        .axes
-                        .get(axis)
-                        .is_some_and(|a| same_value(a, v))
-                })
-            });
-            if ok && candidates.is_empty() {
-                let values: Vec<String> = with
-                    .iter()
-                    .map(|(axis, _, _)| {
-                        let mut seen: Vec<String> = up
-                            .instances
-                            .iter()
-                            .filter_map(|&u| instances[u].axes.get(axis).map(ToString::to_string))
-                            .collect();
-                        seen.sort();
-                        seen.dedup();
-                        format!("`{axis}` has {}", seen.join(", "))
-                    })
-                    .collect();
-                problems.push(
-                    Problem::new(
-                        input.loc,
-                        format!(
-                            "`where` of input `{}` matches no instance of stage `{}`",
-                            input.name, input.upstream
-                        ),
-                    )
-                    .hint(format!(
-                        "in stage `{}`, {}",
-                        input.upstream,
-                        values.join("; ")
-                    )),
-                );
-                ok = false;
-            }
-            let pinned: BTreeSet<String> = with.iter().map(|(a, _, _)| a.clone()).collect();
-            up.keys.difference(&pinned).cloned().collect()
-        }
-        Bind::Gather { over } => {
-            let over: BTreeSet<String> = match over {
-                None => up.keys.clone(),
-                Some(list) => {
-                    for (axis, loc) in list {
-                        if !up.keys.contains(axis) {
-                            problems.push(Problem::new(
-                                *loc,
-                                format!(
-                                    "`over` names `{axis}`, which is not an axis of stage `{}`",
-                                    input.upstream
-                                ),
-                            ));
-                            ok = false;
-                        }
-                    }
-                    list.iter().map(|(a, _)| a.clone()).collect()
-                }
-            };
-            up.keys.difference(&over).cloned().collect()
-        }
-    };
-    (candidates, kept, ok)
-}
-
 /// A stage's own matrix rows (one empty row without a matrix).
 fn own_rows(stage: &RawStage<'_>) -> Vec<Row> {
     stage
@@ -553,154 +463,6 @@ fn too_many(stage: &RawStage<'_>, count: Option<usize>, max: usize) -> Problem {
         ),
     )
     .hint("split the sweep, or raise the limit with `PIPE_MAX_INSTANCES` if you mean it")
-}
-
-fn params_problems(
-    stage: &RawStage<'_>,
-    own: &BTreeSet<String>,
-    instance: &str,
-    error: ParamsError,
-) -> Vec<Problem> {
-    let issues = match error {
-        ParamsError::Shape { path, message } => vec![(path, message)],
-        ParamsError::Values(issues) => issues.into_iter().map(|i| (i.path, i.message)).collect(),
-    };
-    issues
-        .into_iter()
-        .map(|(path, message)| {
-            // serde's "missing field `seed`", in the words of a pipeline file.
-            let message = match message.strip_prefix("missing field ") {
-                Some(rest) => format!("missing required param {rest}"),
-                None => message,
-            };
-            let from_matrix = own
-                .iter()
-                .any(|a| path == *a || path.starts_with(&format!("{a}.")));
-            let overridden = stage.overrides.iter().find(|o| path.starts_with(&o.path));
-            let subject = if path.is_empty() {
-                format!("params of stage `{}`", stage.id)
-            } else {
-                format!("param `{path}` of stage `{}`", stage.id)
-            };
-            let mut text = format!("{subject}: {message}");
-            if from_matrix {
-                text = format!("{text} (in instance `{instance}`)");
-            }
-            let loc = if from_matrix {
-                stage.matrix.as_ref().map_or(stage.loc, |m| m.loc)
-            } else if overridden.is_some() {
-                Loc::default()
-            } else {
-                param_loc(stage, &path)
-            };
-            let hint = if overridden.is_some() {
-                format!("the value came from `--set {}.{path}`", stage.id)
-            } else {
-                format!("run `pipe stages {}` to see its params", stage.kind)
-            };
-            Problem::new(loc, text).hint(hint)
-        })
-        .collect()
-}
-
-/// The location of `params.<path>`, or the closest enclosing node that exists.
-pub(super) fn param_loc(stage: &RawStage<'_>, path: &str) -> Loc {
-    let Some(mut node) = stage.params else {
-        return stage.loc;
-    };
-    let mut loc = node.loc;
-    for seg in path_segments(path) {
-        let next = match (&node.value, seg) {
-            (Value::Map(entries), Seg::Key(k)) => entries
-                .iter()
-                .rev()
-                .find(|(key, _)| key.name == k)
-                .map(|(key, v)| (key.loc, v)),
-            (Value::Seq(items), Seg::Index(i)) => items.get(i).map(|v| (v.loc, v)),
-            _ => None,
-        };
-        match next {
-            Some((l, n)) => {
-                loc = l;
-                node = n;
-            }
-            None => break,
-        }
-    }
-    loc
-}
-
-enum Seg<'a> {
-    Key(&'a str),
-    Index(usize),
-}
-
-/// `grid.theta` → [grid, theta]; `items[2].x` → [items, 2, x] (serde_path_to_error's form).
-fn path_segments(path: &str) -> Vec<Seg<'_>> {
-    let mut out = Vec::new();
-    for part in path.split('.').filter(|p| !p.is_empty()) {
-        let (head, rest) = part.split_once('[').unwrap_or((part, ""));
-        if !head.is_empty() {
-            out.push(Seg::Key(head));
-        }
-        for idx in rest.split('[') {
-            if let Ok(i) = idx.trim_end_matches(']').parse() {
-                out.push(Seg::Index(i));
-            }
-        }
-    }
-    out
-}
-
-/// The value at dotted `path` (`grid.theta`) of a params object.
-pub(super) fn get_path<'v>(
-    value: &'v serde_json::Value,
-    path: &str,
-) -> Option<&'v serde_json::Value> {
-    path.split('.').try_fold(value, |v, seg| v.get(seg))
-}
-
-/// Sets `value` at dotted `path`, creating missing mappings on the way. A value on the way
-/// that is not a mapping is never replaced: the error names the part of the path it is at.
-fn set_path(
-    target: &mut serde_json::Value,
-    path: &str,
-    value: serde_json::Value,
-) -> Result<(), String> {
-    let mut cur = target;
-    let segs: Vec<&str> = path.split('.').collect();
-    for (i, seg) in segs.iter().enumerate() {
-        if cur.is_null() {
-            *cur = serde_json::Value::Object(serde_json::Map::new());
-        }
-        if !cur.is_object() {
-            return Err(format!(
-                "`{}` is {}, not a mapping",
-                segs[..i].join("."),
-                describe_json(cur)
-            ));
-        }
-        let map = cur.as_object_mut().expect("an object");
-        if i + 1 == segs.len() {
-            map.insert((*seg).to_string(), value);
-            return Ok(());
-        }
-        cur = map
-            .entry((*seg).to_string())
-            .or_insert_with(|| serde_json::Value::Object(serde_json::Map::new()));
-    }
-    Ok(())
-}
-
-fn describe_json(v: &serde_json::Value) -> &'static str {
-    match v {
-        serde_json::Value::Null => "null",
-        serde_json::Value::Bool(_) => "a boolean",
-        serde_json::Value::Number(_) => "a number",
-        serde_json::Value::String(_) => "a string",
-        serde_json::Value::Array(_) => "a sequence",
-        serde_json::Value::Object(_) => "a mapping",
-    }
 }
 
 #[cfg(test)]

@@ -4,15 +4,18 @@
 //! matrices: every problem reported at once); after it nothing re-checks. Sweeps are
 //! expanded here, so the graph, the scheduler and the store only ever see plain instances.
 
+mod candidates;
 pub(crate) mod deps;
 mod expand;
 mod fields;
 mod graph;
 mod load;
 mod matrix;
+mod param_paths;
 mod problem;
 mod raw;
 mod read;
+mod read_inputs;
 mod references;
 pub(crate) mod slurm_block;
 mod yaml;

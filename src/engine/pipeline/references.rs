@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use crate::engine::did_you_mean::did_you_mean;
-use crate::engine::pipeline::expand::param_loc;
+use crate::engine::pipeline::param_paths::param_loc;
 use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::raw::RawStage;
 use crate::engine::pipeline::{Instance, StageDef};

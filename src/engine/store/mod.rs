@@ -12,6 +12,7 @@
 
 pub(crate) mod layout;
 pub(crate) mod local;
+mod local_objects;
 mod maintenance;
 mod memory;
 mod outputs;

@@ -2,11 +2,11 @@
 //! produced (data, training, validation, encounters, seeds) and which cache entries hold it,
 //! one function per section. Designs appear in one order everywhere (the designs table's).
 
+use super::provenance::provenance_section;
 use std::collections::BTreeSet;
 
 use crate::report::bars::Bar;
 use crate::report::document::{Block, Document, Table};
-use crate::report::provenance::{Provenance, Setting};
 use crate::stages::daa::error_model::FittedErrorModel;
 use crate::stages::daa::report::model::{
     Design, Pairing, ReferenceRun, Trial, expected, per_1000, reference_name,
@@ -51,7 +51,7 @@ fn prob(p: f64) -> String {
     }
 }
 
-fn seeds(xs: impl Iterator<Item = u64>) -> String {
+pub(super) fn seeds(xs: impl Iterator<Item = u64>) -> String {
     xs.collect::<BTreeSet<_>>()
         .iter()
         .map(ToString::to_string)
@@ -360,110 +360,6 @@ fn references_section(c: &Contents<'_>) -> Vec<Block> {
         ),
         Block::Table(Table::new(header, rows)),
     ]
-}
-
-/// How each design's models were made and measured: what they share said once, what
-/// differs in a table.
-fn provenance_section(c: &Contents<'_>) -> Vec<Block> {
-    let firsts: Vec<&Trial> = c
-        .designs
-        .iter()
-        .filter_map(|d| d.trials.first().map(|&i| &c.trials[i]))
-        .collect();
-    let per = |f: &dyn Fn(&Trial) -> String| firsts.iter().map(|t| f(t)).collect::<Vec<_>>();
-    let across = |f: &dyn Fn(&Trial) -> u64| {
-        c.designs
-            .iter()
-            .map(|d| seeds(d.trials.iter().map(|&i| f(&c.trials[i]))))
-            .collect::<Vec<_>>()
-    };
-    let loss = |t: &Trial| {
-        let m = &t.model.info;
-        if m.params.lambda > 0.0 {
-            let latent = match m.risk_labels {
-                Some(crate::systems::daa::risk_labels::Latent::Marginal) => "marginal over",
-                _ => "one draw of",
-            };
-            format!(
-                "risk-sensitive, λ = {} (risk labels {latent} (ḣ, a_prev), hmax 300 tables)",
-                m.params.lambda
-            )
-        } else {
-            "plain".into()
-        }
-    };
-    let scoring = |t: &Trial| {
-        t.scores.as_ref().map_or("–".into(), |(_, sc)| {
-            format!(
-                "{} validation images (`{}` sampler, seed {}, {} with the intruder's centre in view), sensor-noise seed {}, confidence {}, a box counting when its top-left corner is within 100 full-resolution px of the true centre",
-                sc.images, sc.data.sampler.name(), sc.data.seed, sc.images_with_target, sc.noise_seed, sc.confidence
-            )
-        })
-    };
-    let flying = |t: &Trial| {
-        t.closed_loop.as_ref().map_or("–".into(), |(blocks, l)| {
-            format!(
-                "{} encounters in {} blocks (encounter seed {}, vertical-noise seed {}) under the hmax = 500 controller, frames rendered and detected only where the controller, given the true state, would alert",
-                l.encounters, blocks.len(), l.encounter_seed, l.noise_seed
-            )
-        })
-    };
-    let settings = vec![
-        Setting::new(
-            "models",
-            c.designs
-                .iter()
-                .map(|d| d.trials.len().to_string())
-                .collect(),
-        ),
-        Setting::new(
-            "training images",
-            per(&|t| t.model.info.data.size.to_string()),
-        ),
-        Setting::new(
-            "sampler",
-            per(&|t| format!("`{}`", t.model.info.data.sampler.name())),
-        ),
-        Setting::new("data seeds", across(&|t| t.model.info.data.seed)),
-        Setting::new("loss", per(&loss)),
-        Setting::new("epochs", per(&|t| t.model.info.params.epochs.to_string())),
-        Setting::new(
-            "batch",
-            per(&|t| t.model.info.params.batch_size.to_string()),
-        ),
-        Setting::new(
-            "peak learning rate (Adam, one-cycle)",
-            per(&|t| t.model.info.params.max_lr.to_string()),
-        ),
-        Setting::new("init seeds", across(&|t| t.model.info.params.seed)),
-        Setting::new("parameters", per(&|t| t.model.info.parameters.to_string())),
-        Setting::new("scored on", per(&scoring)),
-        Setting::new("flown on", per(&flying)),
-        Setting::new(
-            "detector seeds",
-            c.designs
-                .iter()
-                .map(|d| {
-                    seeds(d.trials.iter().filter_map(|&i| {
-                        c.trials[i].closed_loop.as_ref().map(|(_, l)| l.detect_seed)
-                    }))
-                })
-                .collect(),
-        ),
-    ];
-    Provenance {
-        row: "Design",
-        rows: c.designs.iter().map(|d| d.name.clone()).collect(),
-        settings,
-        instance: "model",
-        files: vec![
-            ("the models", "trials"),
-            ("the designs", "designs"),
-            ("the references", "references"),
-            ("the pairs", "paired"),
-        ],
-    }
-    .blocks()
 }
 
 fn models_section(c: &Contents<'_>) -> Vec<Block> {

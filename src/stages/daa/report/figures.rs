@@ -171,7 +171,8 @@ impl Report {
                 }
             }
             titles.push(if boxes.is_some() {
-                format!("{:.0} m, {found} box(es)", l.range)
+                let noun = if found == 1 { "box" } else { "boxes" };
+                format!("{:.0} m, {found} {noun}", l.range)
             } else {
                 format!("{:.0} m", l.range)
             });
@@ -196,12 +197,19 @@ impl Report {
             p.width,
             p.height,
             world.sensor.sigma,
-            match model {
-                Some(m) => format!(
-                    ", the boxes of model `{}` at confidence {CONFIDENCE} in black",
+            match (
+                model,
+                boxes.as_ref().map_or(0, |b| b.iter().map(Vec::len).sum())
+            ) {
+                (Some(m), 0) => format!(
+                    "; model `{}` finds no box at confidence {CONFIDENCE} in these frames",
                     m.instance
                 ),
-                None => String::new(),
+                (Some(m), n) => format!(
+                    ", the {n} boxes of model `{}` at confidence {CONFIDENCE} in black",
+                    m.instance
+                ),
+                (None, _) => String::new(),
             }
         )))
     }

@@ -11,6 +11,7 @@
 mod document;
 mod figures;
 mod model;
+mod provenance;
 mod read;
 mod tables;
 

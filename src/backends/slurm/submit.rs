@@ -1,0 +1,157 @@
+//! Handing a run's uncached instances to Slurm: one job each in dependency order, adopting the
+//! jobs of an earlier submission still queued for the same keys, with their upstream jobs as
+//! `afterok` dependencies.
+
+use crate::backends::slurm::client::*;
+use crate::backends::slurm::queue::{self, JobId, shell_quote};
+use crate::backends::slurm::spec::{Spec, SpecInstance, SpecKey};
+use crate::backends::slurm::state::{self, RunDir, Submitted, template_digest};
+use crate::engine::events::Event;
+use crate::engine::instance_key::KeyTemplate;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+pub(super) fn submit(
+    c: &mut Client<'_>,
+    to_run: &[usize],
+    keep_going: bool,
+    worker: &std::path::Path,
+    slurm: &SlurmOptions,
+) {
+    let pipeline = c.pipeline;
+    let templates: BTreeMap<usize, KeyTemplate> = to_run
+        .iter()
+        .map(|&i| (i, KeyTemplate::of(pipeline, i)))
+        .collect();
+    let mut spec = Spec {
+        pipeline: pipeline.file.display().to_string(),
+        pipeline_dir: pipeline.dir.clone(),
+        instances: BTreeMap::new(),
+    };
+    for (&i, t) in &templates {
+        let inst = &pipeline.instances[i];
+        spec.instances.insert(
+            i,
+            SpecInstance {
+                name: inst.name.clone(),
+                axes: inst.axes.clone(),
+                threads: inst.resources.threads.max(1),
+                key: SpecKey::Template(t.clone()),
+                deps: crate::engine::deps::DepRun::of(&inst.file_deps),
+            },
+        );
+        for u in inst.deps() {
+            if let Some(fp) = c.ledger.results[u]
+                .fingerprint
+                .filter(|_| c.st[u] == St::Done)
+            {
+                spec.instances.entry(u).or_insert_with(|| SpecInstance {
+                    name: pipeline.instances[u].name.clone(),
+                    axes: pipeline.instances[u].axes.clone(),
+                    threads: 1,
+                    key: SpecKey::Cached(fp),
+                    deps: Default::default(),
+                });
+            }
+        }
+    }
+    // Jobs of the latest submission still in the queue under the same key are adopted, not
+    // submitted twice (a client killed mid-run, then rerun).
+    let previous: HashMap<usize, Submitted> = state::latest(c.store, &pipeline.file)
+        .into_iter()
+        .filter(|s| {
+            s.index < pipeline.instances.len() && pipeline.instances[s.index].name == s.instance
+        })
+        .map(|s| (s.index, s))
+        .collect();
+    let states = if previous.is_empty() {
+        HashMap::new()
+    } else {
+        queue::states().unwrap_or_default()
+    };
+    let mut run = match RunDir::create(c.store, &pipeline.file, &spec) {
+        Ok(r) => r,
+        Err(e) => {
+            for &i in to_run {
+                if c.st[i] == St::ToRun {
+                    c.fail(i, &format!("failed to record the submission: {e}"));
+                }
+            }
+            return;
+        }
+    };
+    let program = slurm.program.display().to_string();
+    let cache = c.store.cache_dir().display().to_string();
+    let worker_env = worker.display().to_string();
+    let mut adopted = BTreeSet::new();
+    for &i in to_run {
+        if crate::process::interrupt::requested().is_some() {
+            // What was submitted is cancelled by the poll that follows; the rest never is.
+            break;
+        }
+        if c.st[i] != St::ToRun {
+            continue;
+        }
+        let digest = template_digest(&templates[&i]);
+        let upstream: Vec<usize> = pipeline.instances[i]
+            .deps()
+            .into_iter()
+            .filter(|u| c.jobs.contains_key(u))
+            .collect();
+        let adoptable = previous.get(&i).filter(|s| {
+            s.template == digest
+                && states
+                    .get(&s.job)
+                    .is_some_and(|st| st.active() && !st.never_satisfied())
+                && upstream.iter().all(|u| adopted.contains(u))
+        });
+        let submitted = if let Some(s) = adoptable {
+            adopted.insert(i);
+            s.clone()
+        } else {
+            let deps: Vec<JobId> = upstream.iter().map(|u| c.jobs[u].job.clone()).collect();
+            let args = c.sbatch_args(i, &run.id, &deps, slurm);
+            let command = format!(
+                "exec {} --cache {} {} {} {}",
+                shell_quote(&program),
+                shell_quote(&cache),
+                crate::backends::slurm::node::ARG,
+                shell_quote(&state::spec_path(c.store, &run.id).display().to_string()),
+                i
+            );
+            match queue::submit(
+                &args,
+                &command,
+                &[(crate::backends::worker::PROGRAM_ENV, &worker_env)],
+            ) {
+                Ok(job) => Submitted {
+                    index: i,
+                    instance: pipeline.instances[i].name.clone(),
+                    job,
+                    run: run.id.clone(),
+                    template: digest,
+                },
+                Err(e) => {
+                    c.fail(i, &format!("failed to submit it: {e}"));
+                    if !keep_going {
+                        c.stop(&HashMap::new());
+                        return;
+                    }
+                    continue;
+                }
+            }
+        };
+        if let Err(e) = run.record(&submitted) {
+            c.observer.on_event(&Event::Warning { message: &e });
+        }
+        c.st[i] = St::Queued;
+        c.jobs.insert(i, submitted);
+    }
+    if !adopted.is_empty() {
+        c.observer.on_event(&Event::Warning {
+            message: &format!(
+                "{} job(s) of an earlier submission were still queued under the same keys; waiting for them instead of submitting them again",
+                adopted.len()
+            ),
+        });
+    }
+}
