@@ -3,10 +3,11 @@
 //! `afterok` dependencies.
 
 use crate::backends::slurm::client::*;
-use crate::backends::slurm::queue::{self, JobId, shell_quote};
+use crate::backends::slurm::queue::{self, JobId, JobState, shell_quote};
 use crate::backends::slurm::spec::{Spec, SpecInstance, SpecKey};
 use crate::backends::slurm::state::{self, RunDir, Submitted, template_digest};
 use crate::engine::events::Event;
+use crate::engine::fingerprint::Digest;
 use crate::engine::instance_key::KeyTemplate;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
@@ -22,52 +23,8 @@ pub(super) fn submit(
         .iter()
         .map(|&i| (i, KeyTemplate::of(pipeline, i)))
         .collect();
-    let mut spec = Spec {
-        pipeline: pipeline.file.display().to_string(),
-        pipeline_dir: pipeline.dir.clone(),
-        instances: BTreeMap::new(),
-    };
-    for (&i, t) in &templates {
-        let inst = &pipeline.instances[i];
-        spec.instances.insert(
-            i,
-            SpecInstance {
-                name: inst.name.clone(),
-                axes: inst.axes.clone(),
-                threads: inst.resources.threads.max(1),
-                key: SpecKey::Template(t.clone()),
-                deps: crate::engine::deps::DepRun::of(&inst.file_deps),
-            },
-        );
-        for u in inst.deps() {
-            if let Some(fp) = c.ledger.results[u]
-                .fingerprint
-                .filter(|_| c.st[u] == St::Done)
-            {
-                spec.instances.entry(u).or_insert_with(|| SpecInstance {
-                    name: pipeline.instances[u].name.clone(),
-                    axes: pipeline.instances[u].axes.clone(),
-                    threads: 1,
-                    key: SpecKey::Cached(fp),
-                    deps: Default::default(),
-                });
-            }
-        }
-    }
-    // Jobs of the latest submission still in the queue under the same key are adopted, not
-    // submitted twice (a client killed mid-run, then rerun).
-    let previous: HashMap<usize, Submitted> = state::latest(c.store, &pipeline.file)
-        .into_iter()
-        .filter(|s| {
-            s.index < pipeline.instances.len() && pipeline.instances[s.index].name == s.instance
-        })
-        .map(|s| (s.index, s))
-        .collect();
-    let states = if previous.is_empty() {
-        HashMap::new()
-    } else {
-        queue::states().unwrap_or_default()
-    };
+    let spec = spec_of(c, &templates);
+    let (previous, states) = still_queued(c);
     let mut run = match RunDir::create(c.store, &pipeline.file, &spec) {
         Ok(r) => r,
         Err(e) => {
@@ -79,9 +36,6 @@ pub(super) fn submit(
             return;
         }
     };
-    let program = slurm.program.display().to_string();
-    let cache = c.store.cache_dir().display().to_string();
-    let worker_env = worker.display().to_string();
     let mut adopted = BTreeSet::new();
     for &i in to_run {
         if crate::process::interrupt::requested().is_some() {
@@ -108,28 +62,8 @@ pub(super) fn submit(
             adopted.insert(i);
             s.clone()
         } else {
-            let deps: Vec<JobId> = upstream.iter().map(|u| c.jobs[u].job.clone()).collect();
-            let args = c.sbatch_args(i, &run.id, &deps, slurm);
-            let command = format!(
-                "exec {} --cache {} {} {} {}",
-                shell_quote(&program),
-                shell_quote(&cache),
-                crate::backends::slurm::node::ARG,
-                shell_quote(&state::spec_path(c.store, &run.id).display().to_string()),
-                i
-            );
-            match queue::submit(
-                &args,
-                &command,
-                &[(crate::backends::worker::PROGRAM_ENV, &worker_env)],
-            ) {
-                Ok(job) => Submitted {
-                    index: i,
-                    instance: pipeline.instances[i].name.clone(),
-                    job,
-                    run: run.id.clone(),
-                    template: digest,
-                },
+            match sbatch_one(c, i, &run.id, &upstream, digest, worker, slurm) {
+                Ok(s) => s,
                 Err(e) => {
                     c.fail(i, &format!("failed to submit it: {e}"));
                     if !keep_going {
@@ -154,4 +88,98 @@ pub(super) fn submit(
             ),
         });
     }
+}
+
+/// What a submission freezes for its jobs: each instance to run with its key template, and
+/// the cached upstreams they read by fingerprint.
+fn spec_of(c: &Client<'_>, templates: &BTreeMap<usize, KeyTemplate>) -> Spec {
+    let pipeline = c.pipeline;
+    let mut spec = Spec {
+        pipeline: pipeline.file.display().to_string(),
+        pipeline_dir: pipeline.dir.clone(),
+        instances: BTreeMap::new(),
+    };
+    for (&i, t) in templates {
+        let inst = &pipeline.instances[i];
+        spec.instances.insert(
+            i,
+            SpecInstance {
+                name: inst.name.clone(),
+                axes: inst.axes.clone(),
+                threads: inst.resources.threads.max(1),
+                key: SpecKey::Template(t.clone()),
+                deps: crate::engine::deps::DepRun::of(&inst.file_deps),
+            },
+        );
+        for u in inst.deps() {
+            if let Some(fp) = c.ledger.results[u]
+                .fingerprint
+                .filter(|_| c.st[u] == St::Done)
+            {
+                spec.instances.entry(u).or_insert_with(|| SpecInstance {
+                    name: pipeline.instances[u].name.clone(),
+                    axes: pipeline.instances[u].axes.clone(),
+                    threads: 1,
+                    key: SpecKey::Cached(fp),
+                    deps: Default::default(),
+                });
+            }
+        }
+    }
+    spec
+}
+
+/// Jobs of the latest submission still in the queue under the same key are adopted, not
+/// submitted twice (a client killed mid-run, then rerun): those jobs, and the queue's states.
+fn still_queued(c: &Client<'_>) -> (HashMap<usize, Submitted>, HashMap<JobId, JobState>) {
+    let pipeline = c.pipeline;
+    let previous: HashMap<usize, Submitted> = state::latest(c.store, &pipeline.file)
+        .into_iter()
+        .filter(|s| {
+            s.index < pipeline.instances.len() && pipeline.instances[s.index].name == s.instance
+        })
+        .map(|s| (s.index, s))
+        .collect();
+    let states = if previous.is_empty() {
+        HashMap::new()
+    } else {
+        queue::states().unwrap_or_default()
+    };
+    (previous, states)
+}
+
+/// One `sbatch` of instance `i` after the jobs of `upstream`.
+fn sbatch_one(
+    c: &Client<'_>,
+    i: usize,
+    run: &str,
+    upstream: &[usize],
+    template: Digest,
+    worker: &std::path::Path,
+    slurm: &SlurmOptions,
+) -> Result<Submitted, String> {
+    let deps: Vec<JobId> = upstream.iter().map(|u| c.jobs[u].job.clone()).collect();
+    let args = c.sbatch_args(i, run, &deps, slurm);
+    let command = format!(
+        "exec {} --cache {} {} {} {}",
+        shell_quote(&slurm.program.display().to_string()),
+        shell_quote(&c.store.cache_dir().display().to_string()),
+        crate::backends::slurm::node::ARG,
+        shell_quote(&state::spec_path(c.store, run).display().to_string()),
+        i
+    );
+    let worker_env = worker.display().to_string();
+    let job = queue::submit(
+        &args,
+        &command,
+        &[(crate::backends::worker::PROGRAM_ENV, &worker_env)],
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(Submitted {
+        index: i,
+        instance: c.pipeline.instances[i].name.clone(),
+        job,
+        run: run.to_string(),
+        template,
+    })
 }

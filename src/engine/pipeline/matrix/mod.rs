@@ -185,38 +185,7 @@ pub(crate) fn parse_matrix(
         match key.name.as_str() {
             "include" => include.extend(read_rows(value, "include", problems)),
             "exclude" => exclude.extend(read_rows(value, "exclude", problems)),
-            "zip" => {
-                let Some(zip) = value.as_map() else {
-                    problems.push(Problem::new(
-                        value.loc,
-                        format!(
-                            "`zip` maps axis names to equally long lists, found {}",
-                            value.describe()
-                        ),
-                    ));
-                    continue;
-                };
-                for (k, v) in zip {
-                    // A zipped axis may repeat a value: only the tuples must be distinct.
-                    if let Some(values) =
-                        read_axis(&k.name, k.loc, v, fields, kind, Repeats::Allowed, problems)
-                    {
-                        m.zip.push((k.name.clone(), values));
-                    }
-                }
-                let lens: BTreeSet<usize> = m.zip.iter().map(|(_, v)| v.len()).collect();
-                if lens.len() > 1 {
-                    problems.push(
-                        Problem::new(value.loc, "the axes under `zip` have different lengths")
-                            .hint("zipped axes move together, so each needs the same number of values"),
-                    );
-                } else if let Some(repeat) = repeated_tuple(&m.zip) {
-                    problems.push(
-                        Problem::new(value.loc, format!("`zip` gives {repeat} twice"))
-                            .hint("zipped axes move together, so each position must differ from every other in some axis"),
-                    );
-                }
-            }
+            "zip" => read_zip(value, fields, kind, &mut m, problems),
             _ => {
                 if let Some(values) = read_axis(
                     &key.name,
@@ -232,6 +201,72 @@ pub(crate) fn parse_matrix(
             }
         }
     }
+    check_rows(node.loc, fields, kind, &m, &include, &exclude, problems);
+    m.include = include.into_iter().map(|(_, r)| r).collect();
+    m.exclude = exclude.into_iter().map(|(_, r)| r).collect();
+    if problems.len() > before {
+        return None;
+    }
+    if m.has_no_rows() {
+        problems.push(
+            Problem::new(node.loc, "the matrix has no rows")
+                .hint("`exclude` removed every combination, or the matrix has no axes"),
+        );
+        return None;
+    }
+    Some(m)
+}
+
+/// `zip:` — axes that move together: equally long, no position repeated.
+fn read_zip(
+    value: &Node,
+    fields: &[&str],
+    kind: &str,
+    m: &mut Matrix,
+    problems: &mut Vec<Problem>,
+) {
+    let Some(zip) = value.as_map() else {
+        problems.push(Problem::new(
+            value.loc,
+            format!(
+                "`zip` maps axis names to equally long lists, found {}",
+                value.describe()
+            ),
+        ));
+        return;
+    };
+    for (k, v) in zip {
+        // A zipped axis may repeat a value: only the tuples must be distinct.
+        if let Some(values) = read_axis(&k.name, k.loc, v, fields, kind, Repeats::Allowed, problems)
+        {
+            m.zip.push((k.name.clone(), values));
+        }
+    }
+    let lens: BTreeSet<usize> = m.zip.iter().map(|(_, v)| v.len()).collect();
+    if lens.len() > 1 {
+        problems.push(
+            Problem::new(value.loc, "the axes under `zip` have different lengths")
+                .hint("zipped axes move together, so each needs the same number of values"),
+        );
+    } else if let Some(repeat) = repeated_tuple(&m.zip) {
+        problems.push(
+            Problem::new(value.loc, format!("`zip` gives {repeat} twice"))
+                .hint("zipped axes move together, so each position must differ from every other in some axis"),
+        );
+    }
+}
+
+/// The axes appear once each; `exclude` names only axes; every `include` entry gives every
+/// axis (or, without axes, the same keys as the first), each binding a param.
+fn check_rows(
+    at: Loc,
+    fields: &[&str],
+    kind: &str,
+    m: &Matrix,
+    include: &[(Loc, Row)],
+    exclude: &[(Loc, Row)],
+    problems: &mut Vec<Problem>,
+) {
     let all: BTreeSet<String> = m
         .axes
         .iter()
@@ -240,11 +275,11 @@ pub(crate) fn parse_matrix(
         .collect();
     if all.len() < m.axes.len() + m.zip.len() {
         problems.push(Problem::new(
-            node.loc,
+            at,
             "an axis appears both as an axis and under `zip`",
         ));
     }
-    for (loc, row) in &exclude {
+    for (loc, row) in exclude {
         for k in row.keys() {
             if !all.contains(k) {
                 problems.push(
@@ -261,7 +296,7 @@ pub(crate) fn parse_matrix(
     } else {
         Some(all.clone())
     };
-    for (loc, row) in &include {
+    for (loc, row) in include {
         let keys: BTreeSet<String> = row.keys().cloned().collect();
         if Some(&keys) != first_keys.as_ref() {
             let want = first_keys
@@ -283,19 +318,6 @@ pub(crate) fn parse_matrix(
             }
         }
     }
-    m.include = include.into_iter().map(|(_, r)| r).collect();
-    m.exclude = exclude.into_iter().map(|(_, r)| r).collect();
-    if problems.len() > before {
-        return None;
-    }
-    if m.has_no_rows() {
-        problems.push(
-            Problem::new(node.loc, "the matrix has no rows")
-                .hint("`exclude` removed every combination, or the matrix has no axes"),
-        );
-        return None;
-    }
-    Some(m)
 }
 
 fn binds(axis: &str, fields: &[&str]) -> bool {

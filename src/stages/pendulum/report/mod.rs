@@ -11,8 +11,6 @@ mod read;
 mod tables;
 
 use crate::engine::{InputDecl, ParamIssue, Run, Stage, StageContext};
-use crate::report::bars::{Bar, BarFigure, BarPanel, write_bars};
-use crate::report::table::{Values, write_columns};
 use crate::stages::params;
 use document::*;
 use model::*;
@@ -108,72 +106,15 @@ impl Run for Report {
             })
             .collect();
 
-        // table1
-        let mut cols: Vec<(String, Values)> = vec![
-            (
-                "design".into(),
-                Values::Text(designs.iter().map(|a| design_label(*a)).collect()),
-            ),
-            (
-                "alpha".into(),
-                Values::Num(designs.iter().map(|a| a.unwrap_or(f64::NAN)).collect()),
-            ),
-        ];
-        for (x, cells) in &columns {
-            let k = x.key();
-            let num = |f: fn(&Cell) -> f64| Values::Num(cells.iter().map(f).collect());
-            #[expect(clippy::cast_precision_loss, reason = "a handful of trials")]
-            let trials = num(|c| c.trials as f64);
-            cols.push((format!("{k}_mean"), num(|c| c.ours.mean)));
-            cols.push((format!("{k}_se"), num(|c| c.ours.se)));
-            cols.push((format!("{k}_trials"), trials));
-            cols.push((format!("{k}_paper_mean"), num(|c| c.paper.mean)));
-            cols.push((format!("{k}_paper_se"), num(|c| c.paper.se)));
-        }
-        write_columns(&out, "table1", cols)?;
+        write_table1(&out, &designs, &columns)?;
         write_trials(&out, &trials)?;
 
-        // The figure.
-        let labels: Vec<String> = designs.iter().map(|a| design_label(*a)).collect();
         // Only the columns this report has trials for are drawn and described.
         let present: Vec<&(Experiment, Vec<Cell>)> = columns
             .iter()
             .filter(|(_, c)| c.iter().any(|c| c.trials > 0))
             .collect();
-        let bars: Vec<(Vec<Bar>, Vec<Bar>)> = present
-            .iter()
-            .map(|(_, cells)| {
-                (
-                    cells.iter().map(|c| c.ours).collect(),
-                    cells.iter().map(|c| c.paper).collect(),
-                )
-            })
-            .collect();
-        let panels: Vec<BarPanel<'_>> = present
-            .iter()
-            .zip(&bars)
-            .map(|((x, _), (o, p))| BarPanel {
-                title: x.title(),
-                labels: &labels,
-                ours: o,
-                reference: p,
-            })
-            .collect();
-        let step_limit = trials.iter().map(|t| t.eval.max_steps).max().unwrap_or(0);
-        let limit_label = format!("step limit of an episode ({step_limit})");
-        write_bars(
-            &out,
-            "table1",
-            &BarFigure {
-                y_label: "mean time to failure (steps)",
-                y_range: (0.0, 640.0),
-                y_digits: 0,
-                series: ("this run (mean ± s.e. over trials)", "paper"),
-                value_digits: 0,
-                limit: (step_limit > 0).then_some((step_limit as f64, limit_label.as_str())),
-                panels: &panels,
-            },
-        )?;
+        write_figure(&out, &trials, &designs, &present)?;
         write_example(&out, self.example_noise)?;
 
         let doc = document(&trials, &designs, &present, self.example_noise);
