@@ -68,6 +68,13 @@ pub struct BarFigure<'a> {
     pub panels: &'a [BarPanel<'a>],
 }
 
+/// A panel's chart: categories along x, values along y.
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
 const OURS: RGBColor = RGBColor(31, 119, 180);
 const REFERENCE: RGBColor = RGBColor(190, 190, 190);
 
@@ -159,73 +166,101 @@ impl BarFigure<'_> {
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        for (series, values, offset, color) in [
-            (f.series.0, p.ours, -0.2, OURS),
-            (f.series.1, p.reference, 0.2, REFERENCE),
-        ] {
-            let bars: Vec<(f64, Bar)> = values
-                .iter()
-                .enumerate()
-                .filter(|(_, b)| b.mean.is_finite())
-                .map(|(i, b)| {
-                    #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
-                    let x = i as f64 + offset;
-                    (x, *b)
-                })
-                .collect();
-            let _ = series;
-            chart
-                .draw_series(bars.iter().map(|(x, b)| {
-                    Rectangle::new([(x - 0.18, 0.0), (x + 0.18, b.mean)], color.filled())
-                }))
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            // Each bar's value above it (above its error bar).
-            let digits = f.value_digits;
-            let lift = 0.015 * (f.y_range.1 - f.y_range.0);
-            chart
-                .draw_series(bars.iter().map(|(x, b)| {
-                    let top = b.mean + b.se.max(0.0) + lift;
-                    Text::new(
-                        format!("{:.digits$}", b.mean),
-                        (x - 0.17, top.min(f.y_range.1)),
-                        ("sans-serif", 12).into_font().color(&BLACK),
-                    )
-                }))
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            // Error bars: a vertical stroke with caps.
-            chart
-                .draw_series(bars.iter().filter(|(_, b)| b.se > 0.0).flat_map(|(x, b)| {
-                    let (lo, hi) = (b.mean - b.se, b.mean + b.se);
-                    [
-                        PathElement::new(vec![(*x, lo), (*x, hi)], BLACK),
-                        PathElement::new(vec![(x - 0.06, lo), (x + 0.06, lo)], BLACK),
-                        PathElement::new(vec![(x - 0.06, hi), (x + 0.06, hi)], BLACK),
-                    ]
-                }))
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        for (values, offset, color) in [(p.ours, -0.2, OURS), (p.reference, 0.2, REFERENCE)] {
+            f.bars(&mut chart, values, offset, color)?;
         }
         if let Some((y, label)) = f.limit {
-            let dash = ShapeStyle {
-                color: BLACK.to_rgba(),
-                filled: false,
-                stroke_width: 1,
-            };
-            // Dashes of 1/40 of the axis, as many gaps.
-            let dashes = (0..40).map(|k| {
-                let x0 = -0.5 + n * f64::from(k) / 40.0;
-                PathElement::new(vec![(x0, y), (x0 + n / 80.0, y)], dash)
-            });
-            chart
-                .draw_series(dashes)
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    label.to_string(),
-                    (-0.45, y + 0.01 * (f.y_range.1 - f.y_range.0)),
-                    ("sans-serif", 12),
-                )))
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            f.limit_line(&mut chart, n, y, label)?;
         }
+        Ok(())
+    }
+
+    /// One series' bars at `offset` from each category, each with its value and error bar.
+    fn bars<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        values: &[Bar],
+        offset: f64,
+        color: RGBColor,
+    ) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let f = self;
+        let bars: Vec<(f64, Bar)> = values
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.mean.is_finite())
+            .map(|(i, b)| {
+                #[expect(clippy::cast_precision_loss, reason = "a handful of categories")]
+                let x = i as f64 + offset;
+                (x, *b)
+            })
+            .collect();
+        chart
+            .draw_series(bars.iter().map(|(x, b)| {
+                Rectangle::new([(x - 0.18, 0.0), (x + 0.18, b.mean)], color.filled())
+            }))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        // Each bar's value above it (above its error bar).
+        let digits = f.value_digits;
+        let lift = 0.015 * (f.y_range.1 - f.y_range.0);
+        chart
+            .draw_series(bars.iter().map(|(x, b)| {
+                let top = b.mean + b.se.max(0.0) + lift;
+                Text::new(
+                    format!("{:.digits$}", b.mean),
+                    (x - 0.17, top.min(f.y_range.1)),
+                    ("sans-serif", 12).into_font().color(&BLACK),
+                )
+            }))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        // Error bars: a vertical stroke with caps.
+        chart
+            .draw_series(bars.iter().filter(|(_, b)| b.se > 0.0).flat_map(|(x, b)| {
+                let (lo, hi) = (b.mean - b.se, b.mean + b.se);
+                [
+                    PathElement::new(vec![(*x, lo), (*x, hi)], BLACK),
+                    PathElement::new(vec![(x - 0.06, lo), (x + 0.06, lo)], BLACK),
+                    PathElement::new(vec![(x - 0.06, hi), (x + 0.06, hi)], BLACK),
+                ]
+            }))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        Ok(())
+    }
+
+    /// A dashed line across the panel at `y`, labelled at its left end.
+    fn limit_line<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        n: f64,
+        y: f64,
+        label: &str,
+    ) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let f = self;
+        let dash = ShapeStyle {
+            color: BLACK.to_rgba(),
+            filled: false,
+            stroke_width: 1,
+        };
+        // Dashes of 1/40 of the axis, as many gaps.
+        let dashes = (0..40).map(|k| {
+            let x0 = -0.5 + n * f64::from(k) / 40.0;
+            PathElement::new(vec![(x0, y), (x0 + n / 80.0, y)], dash)
+        });
+        chart
+            .draw_series(dashes)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                label.to_string(),
+                (-0.45, y + 0.01 * (f.y_range.1 - f.y_range.0)),
+                ("sans-serif", 12),
+            )))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         Ok(())
     }
 }

@@ -12,7 +12,7 @@ use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::raw::{Override, RawStage, ResourcesOverride};
 use crate::engine::pipeline::slurm_block::{parse_memory, parse_time, read_slurm_block};
 use crate::engine::pipeline::yaml::{Key, Loc, Node, Value};
-use crate::engine::registry::StageRegistry;
+use crate::engine::registry::{KindInfo, StageRegistry};
 
 const TOP_FIELDS: &[&str] = &["version", "stages", "slurm"];
 const STAGE_FIELDS: &[&str] = &[
@@ -160,28 +160,7 @@ fn read_stage<'n>(
         given.get("resources"),
         given.get("publish"),
     );
-    let Some(kind_node) = kind else {
-        problems.push(
-            Problem::new(key.loc, format!("stage `{}` has no `kind`", key.name))
-                .hint("run `pipe stages` to list the kinds"),
-        );
-        return None;
-    };
-    let Some(kind_name) = kind_node.as_str() else {
-        problems.push(Problem::new(
-            kind_node.loc,
-            format!("`kind` must be a string, found {}", kind_node.describe()),
-        ));
-        return None;
-    };
-    let Some(info) = registry.get(kind_name) else {
-        let hint = did_you_mean(kind_name, registry.kinds().map(|k| k.kind))
-            .unwrap_or_else(|| "run `pipe stages` to list the kinds".to_string());
-        problems.push(
-            Problem::new(kind_node.loc, format!("unknown stage kind `{kind_name}`")).hint(hint),
-        );
-        return None;
-    };
+    let info = read_kind(key, kind, registry, problems)?;
     for (field, node) in [
         ("params", params),
         ("matrix", matrix),
@@ -201,27 +180,7 @@ fn read_stage<'n>(
         mapping(p, "`params`", "", problems);
     }
     let bound = read_inputs(&key.name, inputs, info, ids, problems);
-    let written: BTreeSet<&str> = inputs
-        .and_then(Node::as_map)
-        .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
-        .unwrap_or_default();
-    for decl in info.inputs {
-        if !decl.optional && !written.contains(decl.name) {
-            problems.push(
-                Problem::new(
-                    inputs.map_or(key.loc, |n| n.loc),
-                    format!(
-                        "stage `{}` is missing input `{}` (kind `{}` reads it)",
-                        key.name, decl.name, info.kind
-                    ),
-                )
-                .hint(format!(
-                    "bind it under `inputs:`: `{}: <stage id>`",
-                    decl.name
-                )),
-            );
-        }
-    }
+    missing_inputs(key, inputs, info, problems);
     let matrix = matrix.and_then(|m| parse_matrix(m, &info.fields, info.kind, problems));
     let resources = resources.and_then(|r| read_resources(r, problems));
     let slurm = given
@@ -255,6 +214,63 @@ fn read_stage<'n>(
         overrides: Vec::new(),
         slurm,
     })
+}
+
+/// The stage's `kind`: given, a string, and one the registry knows.
+fn read_kind<'r>(
+    key: &Key,
+    kind: Option<&Node>,
+    registry: &'r StageRegistry,
+    problems: &mut Vec<Problem>,
+) -> Option<&'r KindInfo> {
+    let Some(kind_node) = kind else {
+        problems.push(
+            Problem::new(key.loc, format!("stage `{}` has no `kind`", key.name))
+                .hint("run `pipe stages` to list the kinds"),
+        );
+        return None;
+    };
+    let Some(kind_name) = kind_node.as_str() else {
+        problems.push(Problem::new(
+            kind_node.loc,
+            format!("`kind` must be a string, found {}", kind_node.describe()),
+        ));
+        return None;
+    };
+    let info = registry.get(kind_name);
+    if info.is_none() {
+        let hint = did_you_mean(kind_name, registry.kinds().map(|k| k.kind))
+            .unwrap_or_else(|| "run `pipe stages` to list the kinds".to_string());
+        problems.push(
+            Problem::new(kind_node.loc, format!("unknown stage kind `{kind_name}`")).hint(hint),
+        );
+    }
+    info
+}
+
+/// Each input the kind requires that `inputs:` does not bind.
+fn missing_inputs(key: &Key, inputs: Option<&Node>, info: &KindInfo, problems: &mut Vec<Problem>) {
+    let written: BTreeSet<&str> = inputs
+        .and_then(Node::as_map)
+        .map(|m| m.iter().map(|(k, _)| k.name.as_str()).collect())
+        .unwrap_or_default();
+    for decl in info.inputs {
+        if !decl.optional && !written.contains(decl.name) {
+            problems.push(
+                Problem::new(
+                    inputs.map_or(key.loc, |n| n.loc),
+                    format!(
+                        "stage `{}` is missing input `{}` (kind `{}` reads it)",
+                        key.name, decl.name, info.kind
+                    ),
+                )
+                .hint(format!(
+                    "bind it under `inputs:`: `{}: <stage id>`",
+                    decl.name
+                )),
+            );
+        }
+    }
 }
 
 fn read_resources(node: &Node, problems: &mut Vec<Problem>) -> Option<ResourcesOverride> {

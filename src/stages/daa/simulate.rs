@@ -25,6 +25,7 @@ use crate::stages::json_file::JsonArtifact as _;
 use crate::systems::daa::closed_loop::{
     Bernoulli, NoAlerts, Outcome, Perception, Perfect, simulate,
 };
+use crate::systems::daa::controller::Policy;
 use crate::systems::daa::detection_stats::{
     DetectionStats, first_detections, median_first_detection, range_at,
 };
@@ -102,77 +103,11 @@ impl Simulate {
         let set = EncounterSet::read(ctx.input(ENCOUNTERS.name)?)?;
         let policy =
             load_policy(ctx.input(CONTROLLER.name)?).context("failed to read the controller")?;
-        let encounters = set.encounters();
         let model = ctx.optional_input_artifact(MODEL.name)?;
-        let outcomes = match model {
-            Some(m) => {
-                if let Some(r) = self.reference {
-                    anyhow::bail!(
-                        "param `reference` ({r:?}) cannot be used with a bound `model`: the model is the perception"
-                    );
-                }
-                let world_dir = ctx
-                    .optional_input(WORLD.name)?
-                    .context("input `world` must be bound with `model`")?;
-                let world = WorldStage::build(world_dir)?;
-                let model = models.load(&m.dir.join(MODEL_FILE), Device::Cpu, ctx.threads())?;
-                let pool = ctx.pool()?;
-                let mut perception = ModelPerception {
-                    world: &world,
-                    model: model.as_ref(),
-                    seed: self.detect_seed,
-                    pool: &pool,
-                };
-                simulate(
-                    &encounters,
-                    set.first,
-                    &policy,
-                    &mut perception,
-                    self.noise_seed,
-                )
-            }
-            None => {
-                let reference = self.reference.context(
-                    "param `reference` is missing: name a reference perception (none | perfect | bernoulli) or bind a `model`",
-                )?;
-                let mut perception: Box<dyn Perception> = match reference {
-                    Reference::None => Box::new(NoAlerts),
-                    Reference::Perfect => Box::new(Perfect),
-                    Reference::Bernoulli => Box::new(Bernoulli {
-                        seed: self.detect_seed,
-                    }),
-                };
-                simulate(
-                    &encounters,
-                    set.first,
-                    &policy,
-                    perception.as_mut(),
-                    self.noise_seed,
-                )
-            }
-        };
+        let outcomes = self.fly(ctx, models, &set, &policy)?;
         write_outcomes(ctx.out_dir(), set.first, &outcomes)?;
         write_frames(ctx.out_dir(), set.first, &outcomes)?;
-        let risk_cdf = match ctx.optional_input(TABLES.name)? {
-            Some(dir) => {
-                let (solution, tables_hmax) =
-                    load_tables(dir).context("failed to read input `tables`")?;
-                let hmax = policy.hmax();
-                anyhow::ensure!(
-                    tables_hmax == hmax,
-                    "input `tables` was solved for hmax {tables_hmax}, but input `controller` has hmax {hmax}: bind the risk tables of the evaluation controller"
-                );
-                let risks: Vec<Vec<StepRisk>> = ctx.parallel(|| {
-                    outcomes
-                        .par_iter()
-                        .map(|o| step_risks(&solution, &policy, o))
-                        .collect()
-                })?;
-                write_steps(ctx.out_dir(), set.first, &outcomes, &risks)?;
-                Some(RiskCdf::of(&risks.concat()))
-            }
-            None => None,
-        };
+        let risk_cdf = step_risk_cdf(ctx, &policy, set.first, &outcomes)?;
         LoopSummary {
             perception: match model {
                 Some(m) => PerceptionRef::Model(ModelRef::of(m)?),
@@ -201,6 +136,65 @@ impl Simulate {
             detection: DetectionStats::of(&outcomes, RANGE_BIN),
         }
         .write(ctx.out_dir())
+    }
+
+    /// Flies the encounters of `set` with the bound model, or the reference perception.
+    fn fly(
+        &self,
+        ctx: &StageContext<'_>,
+        models: &dyn Models,
+        set: &EncounterSet,
+        policy: &Policy,
+    ) -> anyhow::Result<Vec<Outcome>> {
+        let encounters = set.encounters();
+        let model = ctx.optional_input_artifact(MODEL.name)?;
+        Ok(match model {
+            Some(m) => {
+                if let Some(r) = self.reference {
+                    anyhow::bail!(
+                        "param `reference` ({r:?}) cannot be used with a bound `model`: the model is the perception"
+                    );
+                }
+                let world_dir = ctx
+                    .optional_input(WORLD.name)?
+                    .context("input `world` must be bound with `model`")?;
+                let world = WorldStage::build(world_dir)?;
+                let model = models.load(&m.dir.join(MODEL_FILE), Device::Cpu, ctx.threads())?;
+                let pool = ctx.pool()?;
+                let mut perception = ModelPerception {
+                    world: &world,
+                    model: model.as_ref(),
+                    seed: self.detect_seed,
+                    pool: &pool,
+                };
+                simulate(
+                    &encounters,
+                    set.first,
+                    policy,
+                    &mut perception,
+                    self.noise_seed,
+                )
+            }
+            None => {
+                let reference = self.reference.context(
+                    "param `reference` is missing: name a reference perception (none | perfect | bernoulli) or bind a `model`",
+                )?;
+                let mut perception: Box<dyn Perception> = match reference {
+                    Reference::None => Box::new(NoAlerts),
+                    Reference::Perfect => Box::new(Perfect),
+                    Reference::Bernoulli => Box::new(Bernoulli {
+                        seed: self.detect_seed,
+                    }),
+                };
+                simulate(
+                    &encounters,
+                    set.first,
+                    policy,
+                    perception.as_mut(),
+                    self.noise_seed,
+                )
+            }
+        })
     }
 }
 
@@ -300,4 +294,33 @@ fn write_steps(
         "risk_detected",
     ];
     write_table(dir, "steps", names.into_iter().zip(cols).collect())
+}
+
+/// With `tables` bound, each step's risk (written as `steps.csv`), pooled into the CDF.
+fn step_risk_cdf(
+    ctx: &StageContext<'_>,
+    policy: &Policy,
+    first: usize,
+    outcomes: &[Outcome],
+) -> anyhow::Result<Option<RiskCdf>> {
+    Ok(match ctx.optional_input(TABLES.name)? {
+        Some(dir) => {
+            let (solution, tables_hmax) =
+                load_tables(dir).context("failed to read input `tables`")?;
+            let hmax = policy.hmax();
+            anyhow::ensure!(
+                tables_hmax == hmax,
+                "input `tables` was solved for hmax {tables_hmax}, but input `controller` has hmax {hmax}: bind the risk tables of the evaluation controller"
+            );
+            let risks: Vec<Vec<StepRisk>> = ctx.parallel(|| {
+                outcomes
+                    .par_iter()
+                    .map(|o| step_risks(&solution, policy, o))
+                    .collect()
+            })?;
+            write_steps(ctx.out_dir(), first, outcomes, &risks)?;
+            Some(RiskCdf::of(&risks.concat()))
+        }
+        None => None,
+    })
 }
