@@ -98,25 +98,7 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
     let store = open_store(cache)?;
     let mut text = String::new();
     match cmd {
-        CacheCommand::Ls => {
-            for (key, record) in store.records()? {
-                match record {
-                    Ok(r) => {
-                        let _ = writeln!(
-                            text,
-                            "{}  {:<20} {:>8.2}s  {}",
-                            key.short(),
-                            r.key.kind,
-                            r.duration_s,
-                            r.instance
-                        );
-                    }
-                    Err(e) => {
-                        let _ = writeln!(text, "{}  (unreadable: {e})", key.short());
-                    }
-                }
-            }
-        }
+        CacheCommand::Ls => list(&store, &mut text)?,
         CacheCommand::Du => {
             let u = store.usage()?;
             let _ = writeln!(
@@ -132,49 +114,93 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
             recompute,
             pipeline,
             seed,
-        } => {
-            let report = store.verify()?;
-            if report.problems.is_empty() {
-                let _ = writeln!(
-                    text,
-                    "ok: {} records and {} blobs verified",
-                    report.records, report.blobs
-                );
-            } else {
-                out(&text);
-                return Err(CliError::CacheCorrupt(format!(
-                    "the cache at `{}` has {} problem(s):\n  {}\n\nhint: the next `pipe run` sets corrupt entries aside and recomputes them; `pipe cache gc` removes corrupt blobs that no result uses",
-                    store.root().display(),
-                    report.problems.len(),
-                    report.problems.join("\n  ")
-                )));
-            }
-            if let (Some(n), Some(file)) = (recompute, pipeline) {
-                out(&text);
-                text.clear();
-                recompute_some(file, cache, *n, *seed)?;
-            }
-        }
+        } => verify(
+            &store,
+            cache,
+            *recompute,
+            pipeline.as_deref(),
+            *seed,
+            &mut text,
+        )?,
         CacheCommand::Push { .. } | CacheCommand::Pull { .. } | CacheCommand::Status { .. } => {
             unreachable!("handled above")
         }
-        CacheCommand::Gc { dry_run, .. } => {
-            let r = store.gc(*dry_run, &crate::backends::slurm::live_runs)?;
-            if !r.unreadable_journals.is_empty() {
-                crate::cli::err_line(&format!(
-                    "warning: {} unreadable, so gc cannot tell which results its pipeline uses: every record was kept\nhint: rerun that pipeline (its journal is rewritten), or delete the file if the pipeline is gone",
-                    r.unreadable_journals.join(", ")
-                ));
-            }
-            let verb = if *dry_run { "would remove" } else { "removed" };
-            let _ = writeln!(
-                text,
-                "{verb} {} records and {} blobs ({} bytes)",
-                r.records, r.blobs, r.bytes
-            );
-        }
+        CacheCommand::Gc { dry_run, .. } => gc(&store, *dry_run, &mut text)?,
     }
     out(&text);
+    Ok(())
+}
+
+/// `pipe cache ls`: every record, one line each.
+fn list(store: &crate::engine::LocalStore, text: &mut String) -> Result<(), CliError> {
+    for (key, record) in store.records()? {
+        match record {
+            Ok(r) => {
+                let _ = writeln!(
+                    text,
+                    "{}  {:<20} {:>8.2}s  {}",
+                    key.short(),
+                    r.key.kind,
+                    r.duration_s,
+                    r.instance
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(text, "{}  (unreadable: {e})", key.short());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `pipe cache verify [--recompute N --pipeline FILE]`.
+fn verify(
+    store: &crate::engine::LocalStore,
+    cache: Option<&Path>,
+    recompute: Option<usize>,
+    pipeline: Option<&Path>,
+    seed: Option<u64>,
+    text: &mut String,
+) -> Result<(), CliError> {
+    let report = store.verify()?;
+    if report.problems.is_empty() {
+        let _ = writeln!(
+            text,
+            "ok: {} records and {} blobs verified",
+            report.records, report.blobs
+        );
+    } else {
+        out(text);
+        return Err(CliError::CacheCorrupt(format!(
+            "the cache at `{}` has {} problem(s):\n  {}\n\nhint: the next `pipe run` sets corrupt entries aside and recomputes them; `pipe cache gc` removes corrupt blobs that no result uses",
+            store.root().display(),
+            report.problems.len(),
+            report.problems.join("\n  ")
+        )));
+    }
+    if let (Some(n), Some(file)) = (recompute, pipeline) {
+        out(text);
+        text.clear();
+        recompute_some(file, cache, n, seed)?;
+    }
+    Ok(())
+}
+
+/// `pipe cache gc [--dry-run]` on the local cache.
+fn gc(store: &crate::engine::LocalStore, dry_run: bool, text: &mut String) -> Result<(), CliError> {
+    let r = store.gc(dry_run, &crate::backends::slurm::live_runs)?;
+    if !r.unreadable_journals.is_empty() {
+        crate::cli::err_line(&format!(
+            "warning: {} unreadable, so gc cannot tell which results its pipeline uses: every record was kept\nhint: rerun that pipeline (its journal is rewritten), or delete the file if the pipeline is gone",
+            r.unreadable_journals.join(", ")
+        ));
+    }
+    let verb = if dry_run { "would remove" } else { "removed" };
+    let _ = writeln!(
+        text,
+        "{verb} {} records and {} blobs ({} bytes)",
+        r.records, r.blobs, r.bytes
+    );
     Ok(())
 }
 

@@ -17,9 +17,10 @@ use crate::stages::daa::train::Device;
 use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::JsonArtifact as _;
 use crate::systems::daa::detection_stats::{DetectionStats, RangeBin};
-use crate::systems::daa::detections::{CONFIDENCE, OutputGrid, STRIDE, decode};
+use crate::systems::daa::detections::{CONFIDENCE, Detection, OutputGrid, STRIDE, decode};
 use crate::systems::daa::sensor::Noise;
 use crate::systems::daa::step_risk::{CDF_MAX, RiskCdf};
+use crate::systems::daa::world::World;
 use rayon::prelude::*;
 
 /// The detection rate of every design (and the Bernoulli reference) per range bin.
@@ -142,16 +143,7 @@ impl Report {
             None
         };
         let boxes = match model {
-            Some(m) => {
-                let model = models.load(&m.dir.join(MODEL_FILE), Device::Cpu, ctx.threads())?;
-                let grid = OutputGrid::of_frame(p.width, p.height, STRIDE as usize);
-                let maps = model.output_maps(&frames, p.height as i64, p.width as i64)?;
-                Some(
-                    maps.iter()
-                        .map(|m| decode(m, &grid, CONFIDENCE))
-                        .collect::<Vec<_>>(),
-                )
-            }
+            Some(m) => Some(detected_boxes(ctx, models, &m.dir, &world, &frames)?),
             None => None,
         };
         let mut panels_px: Vec<Vec<f64>> = Vec::new();
@@ -362,4 +354,19 @@ pub(super) fn write_risk_cdf(
             legend: Legend::Beside,
         },
     )
+}
+
+/// The boxes the detector saved in `model_dir` finds in `frames`, at the report's confidence.
+fn detected_boxes(
+    ctx: &StageContext<'_>,
+    models: &dyn Models,
+    model_dir: &std::path::Path,
+    world: &World,
+    frames: &[Vec<f32>],
+) -> anyhow::Result<Vec<Vec<Detection>>> {
+    let p = &world.params;
+    let model = models.load(&model_dir.join(MODEL_FILE), Device::Cpu, ctx.threads())?;
+    let grid = OutputGrid::of_frame(p.width, p.height, STRIDE as usize);
+    let maps = model.output_maps(frames, p.height as i64, p.width as i64)?;
+    Ok(maps.iter().map(|m| decode(m, &grid, CONFIDENCE)).collect())
 }
