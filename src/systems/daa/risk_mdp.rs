@@ -94,13 +94,17 @@ impl RiskMdp for DaaRiskMdp<'_> {
 mod tests {
     use super::*;
     use crate::risk::atoms::CostAtoms;
+    use crate::risk::dp::Solution;
     use crate::risk::dp::{Keep, solve};
+    use crate::risk::rejection::Accepted;
     use crate::risk::tables::rho_across_layers;
     use crate::risk::weight::WeightRule;
     use crate::systems::daa::marginal::{MarginalRisk, latent_weights};
     use crate::systems::daa::mdp::ACTIONS;
     use crate::systems::daa::risk_labels::{self, Latent};
-    use crate::systems::daa::risk_sampler::{BASELINE, SCALE, Weigher, sample_risk_states};
+    use crate::systems::daa::risk_sampler::{
+        BASELINE, RiskState, SCALE, Weigher, sample_risk_states,
+    };
 
     /// Golden values of spec §3.13 (independent numpy reproduction, hmax = 300).
     #[test]
@@ -114,22 +118,7 @@ mod tests {
                 assert!((total - 1.0).abs() < 1e-9, "a distribution sums to {total}");
             }
         }
-        let errors = DaaRiskMdp::error_grid();
-        for (s, missed, detected) in [
-            ([0.0, 0.0, 0.0, 20.0], 116.4647, 114.3546),
-            ([0.0, 0.0, 0.0, 10.0], 140.9643, 134.8108),
-            ([0.0, 0.0, 0.0, 30.0], 113.5672, 112.5674),
-            ([-50.0, 0.0, 0.0, 12.0], 78.9029, 77.0669),
-            ([100.0, 0.0, 0.0, 15.0], 50.0, 50.0),
-        ] {
-            let m = rho_across_layers(&sol, &policy.grid, &errors, &s, &[0.0], 0.0);
-            let d = rho_across_layers(&sol, &policy.grid, &errors, &s, &[1.0], 0.0);
-            assert!((m - missed).abs() < 1e-4, "{s:?} missed {m}, want {missed}");
-            assert!(
-                (d - detected).abs() < 1e-4,
-                "{s:?} detected {d}, want {detected}"
-            );
-        }
+        tabled_rho(&sol, &policy);
         let latent = latent_weights(&policy, 10_000, 1);
         assert!((latent.dh[10] - 0.720).abs() < 0.02, "{:?}", latent.dh);
         assert!(
@@ -142,6 +131,34 @@ mod tests {
             policy: &policy,
             latent: &latent,
         };
+        marginal_rho_and_weights(&marginal);
+        // The labels draw on from where the sampler's stream stopped.
+        let (acc, rng) = risk_sampling(&marginal);
+        risk_labels_of(&sol, &policy, &marginal, &acc, rng);
+    }
+
+    /// ρ at states of the tables (§3.13), missed and detected.
+    fn tabled_rho(sol: &Solution, policy: &Policy) {
+        let errors = DaaRiskMdp::error_grid();
+        for (s, missed, detected) in [
+            ([0.0, 0.0, 0.0, 20.0], 116.4647, 114.3546),
+            ([0.0, 0.0, 0.0, 10.0], 140.9643, 134.8108),
+            ([0.0, 0.0, 0.0, 30.0], 113.5672, 112.5674),
+            ([-50.0, 0.0, 0.0, 12.0], 78.9029, 77.0669),
+            ([100.0, 0.0, 0.0, 15.0], 50.0, 50.0),
+        ] {
+            let m = rho_across_layers(sol, &policy.grid, &errors, &s, &[0.0], 0.0);
+            let d = rho_across_layers(sol, &policy.grid, &errors, &s, &[1.0], 0.0);
+            assert!((m - missed).abs() < 1e-4, "{s:?} missed {m}, want {missed}");
+            assert!(
+                (d - detected).abs() < 1e-4,
+                "{s:?} detected {d}, want {detected}"
+            );
+        }
+    }
+
+    /// The marginal over (ḣ, a_prev): ρ and the weight at (h, τ), and its table.
+    fn marginal_rho_and_weights(marginal: &MarginalRisk<'_>) {
         for (h, tau, missed, detected, weight) in [
             (0.0, 40.0, 110.867, 110.788, 0.078),
             (0.0, 30.0, 111.688, 110.574, 1.114),
@@ -168,13 +185,25 @@ mod tests {
         }
         // Tabulated weights agree with the direct marginal (exact at α = 0).
         let map =
-            crate::systems::daa::risk_sampler::WeightMap::new(&marginal, WeightRule::MaxMinusMin);
+            crate::systems::daa::risk_sampler::WeightMap::new(marginal, WeightRule::MaxMinusMin);
         for (h, tau) in [(0.0, 9.0), (37.5, 12.3), (-120.0, 4.5), (10.0, 55.0)] {
             let direct = marginal.weight(h, tau, 0.0, WeightRule::MaxMinusMin);
             assert!((map.weight(h, tau) - direct).abs() < 1e-9, "({h}, {tau})");
         }
+        // The spec gives 0 / 0 to three decimals.
+        assert!(marginal.weight(300.0, 10.0, 0.0, WeightRule::MaxMinusMin) < 1e-3);
+    }
+
+    /// Risk-driven acceptance favours risky states at the rate its rule says, and the exact
+    /// weigher agrees with the table at α = 0; the 500 accepted states and the stream.
+    fn risk_sampling(
+        marginal: &MarginalRisk<'_>,
+    ) -> (Accepted<RiskState>, rand_chacha::ChaCha8Rng) {
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(2);
-        let map = Weigher::Table(map);
+        let map = Weigher::Table(crate::systems::daa::risk_sampler::WeightMap::new(
+            marginal,
+            WeightRule::MaxMinusMin,
+        ));
         let acc = sample_risk_states(&mut rng, 500, &map);
         assert_eq!(acc.samples.len(), 500);
         // Acceptance favours risky states: accepted ones weigh more than proposals do.
@@ -206,7 +235,7 @@ mod tests {
         );
         // The exact path agrees with the table at α = 0 and gives a CVaR weight at α ≠ 0.
         let exact = |alpha| Weigher::Exact {
-            marginal: &marginal,
+            marginal,
             alpha,
             rule: WeightRule::MaxMinusMin,
         };
@@ -214,17 +243,24 @@ mod tests {
             assert!((exact(0.0).weight(h, tau) - map.weight(h, tau)).abs() < 1e-9);
         }
         assert!((exact(0.5).weight(0.0, 9.0) - map.weight(0.0, 9.0)).abs() > 1e-3);
-        // The spec gives 0 / 0 to three decimals.
-        assert!(marginal.weight(300.0, 10.0, 0.0, WeightRule::MaxMinusMin) < 1e-3);
+        (acc, rng)
+    }
 
-        // Risk labels (§3.10): the tables at the drawn state, rounded to 6 decimals.
-        let c = |s: [f64; 4], x| risk_labels::expected_cost(&sol, &policy, s, x);
+    /// Risk labels (§3.10): the tables at the drawn state, rounded to 6 decimals.
+    fn risk_labels_of(
+        sol: &Solution,
+        policy: &Policy,
+        marginal: &MarginalRisk<'_>,
+        acc: &Accepted<RiskState>,
+        mut rng: rand_chacha::ChaCha8Rng,
+    ) {
+        let c = |s: [f64; 4], x| risk_labels::expected_cost(sol, policy, s, x);
         assert!((c([0.0, 0.0, 0.0, 10.0], 0.0) - 140.9643).abs() < 1e-4);
         assert!((c([-50.0, 0.0, 0.0, 12.0], 1.0) - 77.0669).abs() < 1e-4);
         assert_eq!(c([0.0, 0.0, 0.0, 80.0], 1.0), c([0.0, 0.0, 0.0, 40.0], 1.0));
         let mut still = 0;
         for s in acc.samples.iter().take(200) {
-            let l = risk_labels::label(&marginal, &s.geometry, Latent::Draw, &mut rng);
+            let l = risk_labels::label(marginal, &s.geometry, Latent::Draw, &mut rng);
             assert_eq!(l.h, s.geometry.u0 - s.geometry.u1);
             assert!(l.tau <= 40.0 && l.dh.fract() == 0.0 && l.dh.abs() <= 10.0);
             assert!(ACTIONS.contains(&l.a_prev));
@@ -233,7 +269,7 @@ mod tests {
             assert!((l.missed - c(s4, 0.0)).abs() <= 5e-7);
             assert!((0.0..=150.0).contains(&l.detected) && (0.0..=150.0).contains(&l.missed));
             still += usize::from(l.dh == 0.0);
-            let m = risk_labels::label(&marginal, &s.geometry, Latent::Marginal, &mut rng);
+            let m = risk_labels::label(marginal, &s.geometry, Latent::Marginal, &mut rng);
             assert!(m.dh.is_nan());
             assert!((m.missed - marginal.rho(m.h, m.tau, 0.0, 0.0)).abs() <= 5e-7);
         }
