@@ -56,6 +56,34 @@ pub fn load(
     load_with(file, registry, overrides, &LoadOptions::default())
 }
 
+/// The pipeline file's text: a regular file of at most [`MAX_FILE_BYTES`], UTF-8 (a FIFO, a
+/// device or a huge file is refused before anything is read from it).
+fn read_text(file: &Path) -> Result<String, PipelineError> {
+    let read_error = |source| PipelineError::Read {
+        file: file.to_path_buf(),
+        source,
+    };
+    let bytes = read_regular(file, MAX_FILE_BYTES).map_err(read_error)?;
+    String::from_utf8(bytes).map_err(|e| {
+        read_error(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("is not UTF-8 text ({e})"),
+        ))
+    })
+}
+
+/// The YAML tree of `text`, or the one problem that stops every other check.
+fn parse_yaml(text: &str) -> Result<yaml::Node, Problem> {
+    yaml::parse(text).map_err(|e| {
+        let hint = if e.message.contains("budget") {
+            "the file exceeds pipe's limits on YAML size, nesting and alias expansion; write it out without alias chains"
+        } else {
+            "fix the syntax; every other check waits for a file that parses"
+        };
+        Problem::new(e.loc, format!("invalid YAML: {}", e.message)).hint(hint)
+    })
+}
+
 /// [`load`] with `options`.
 pub fn load_with(
     file: &Path,
@@ -63,33 +91,13 @@ pub fn load_with(
     overrides: &[Override],
     options: &LoadOptions<'_>,
 ) -> Result<Pipeline, PipelineError> {
-    let read_error = |source| PipelineError::Read {
-        file: file.to_path_buf(),
-        source,
-    };
-    // A FIFO, a device or a huge file is refused before anything is read from it.
-    let bytes = read_regular(file, MAX_FILE_BYTES).map_err(read_error)?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        read_error(std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!("is not UTF-8 text ({e})"),
-        ))
-    })?;
     let invalid = |problems: Vec<Problem>| PipelineError::Invalid {
         file: file.to_path_buf(),
         problems,
     };
+    let text = read_text(file)?;
     let name = pipeline_name(file).map_err(|p| invalid(vec![p]))?;
-    let root = yaml::parse(&text).map_err(|e| {
-        let hint = if e.message.contains("budget") {
-            "the file exceeds pipe's limits on YAML size, nesting and alias expansion; write it out without alias chains"
-        } else {
-            "fix the syntax; every other check waits for a file that parses"
-        };
-        invalid(vec![
-            Problem::new(e.loc, format!("invalid YAML: {}", e.message)).hint(hint),
-        ])
-    })?;
+    let root = parse_yaml(&text).map_err(|p| invalid(vec![p]))?;
 
     let dir = file
         .parent()

@@ -49,16 +49,7 @@ pub(super) fn read_stages<'n>(
         .get("slurm")
         .and_then(|n| read_slurm_block(n, "`slurm`", problems))
         .unwrap_or_default();
-    match version {
-        None => problems.push(
-            Problem::new(root.loc, "missing field `version`").hint("add `version: 1` at the top"),
-        ),
-        Some(v) if !matches!(v.value, Value::Int(1)) => problems.push(
-            Problem::new(v.loc, "unsupported pipeline `version`")
-                .hint("this pipe reads `version: 1`"),
-        ),
-        Some(_) => {}
-    }
+    check_version(root, version, problems);
     let Some(stages_node) = stages_node else {
         problems.push(
             Problem::new(root.loc, "missing field `stages`")
@@ -94,6 +85,32 @@ pub(super) fn read_stages<'n>(
         }
     }
     check_input_kinds(&stages, registry, problems);
+    apply_overrides(&mut stages, overrides, &ids, problems);
+    Some(stages)
+}
+
+/// `version: 1`, the one this pipe reads.
+fn check_version(root: &Node, version: Option<&Node>, problems: &mut Vec<Problem>) {
+    match version {
+        None => problems.push(
+            Problem::new(root.loc, "missing field `version`").hint("add `version: 1` at the top"),
+        ),
+        Some(v) if !matches!(v.value, Value::Int(1)) => problems.push(
+            Problem::new(v.loc, "unsupported pipeline `version`")
+                .hint("this pipe reads `version: 1`"),
+        ),
+        Some(_) => {}
+    }
+}
+
+/// `--set stage.path=value`: a list for a matrix axis replaces its values, anything else
+/// becomes an override of the stage's params; an unknown stage is a problem.
+fn apply_overrides(
+    stages: &mut [RawStage<'_>],
+    overrides: &[Override],
+    ids: &BTreeSet<&str>,
+    problems: &mut Vec<Problem>,
+) {
     for o in overrides {
         match stages.iter_mut().find(|s| s.id == o.stage) {
             Some(stage) => {
@@ -125,7 +142,6 @@ pub(super) fn read_stages<'n>(
             ),
         }
     }
-    Some(stages)
 }
 
 pub(super) fn valid_id(id: &str) -> bool {

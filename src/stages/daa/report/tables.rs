@@ -91,88 +91,54 @@ pub(super) fn write_trials(out: &std::path::Path, trials: &[Trial]) -> anyhow::R
     fn loop_of(t: &Trial) -> Option<&LoopSummary> {
         t.closed_loop.as_ref().map(|(_, l)| l)
     }
+    let n = |f: &dyn Fn(&Trial) -> f64| num(trials.iter().map(f));
+    let s = |f: &dyn Fn(&Trial) -> String| text(trials.iter().map(f));
     let cols: Vec<(&str, Values)> = vec![
-        (
-            "design",
-            text(trials.iter().map(|t| t.model.info.design().name())),
-        ),
-        (
-            "model",
-            text(trials.iter().map(|t| t.model.instance.clone())),
-        ),
-        (
-            "model_fingerprint",
-            text(trials.iter().map(|t| t.model.fingerprint.clone())),
-        ),
-        (
-            "data_seed",
-            num(trials.iter().map(|t| t.model.info.data.seed as f64)),
-        ),
-        (
-            "data_size",
-            num(trials.iter().map(|t| t.model.info.data.size as f64)),
-        ),
+        ("design", s(&|t| t.model.info.design().name())),
+        ("model", s(&|t| t.model.instance.clone())),
+        ("model_fingerprint", s(&|t| t.model.fingerprint.clone())),
+        ("data_seed", n(&|t| t.model.info.data.seed as f64)),
+        ("data_size", n(&|t| t.model.info.data.size as f64)),
         (
             "data_sampler",
-            text(
-                trials
-                    .iter()
-                    .map(|t| t.model.info.data.sampler.name().to_string()),
-            ),
+            s(&|t| t.model.info.data.sampler.name().to_string()),
         ),
-        (
-            "train_seed",
-            num(trials.iter().map(|t| t.model.info.params.seed as f64)),
-        ),
-        (
-            "lambda",
-            num(trials.iter().map(|t| t.model.info.params.lambda)),
-        ),
+        ("train_seed", n(&|t| t.model.info.params.seed as f64)),
+        ("lambda", n(&|t| t.model.info.params.lambda)),
         (
             "precision",
-            num(trials
-                .iter()
-                .map(|t| opt(t.scores.as_ref().map(|(_, s)| s.precision)))),
+            n(&|t| opt(t.scores.as_ref().map(|(_, s)| s.precision))),
         ),
         (
             "recall",
-            num(trials
-                .iter()
-                .map(|t| opt(t.scores.as_ref().map(|(_, s)| s.recall)))),
+            n(&|t| opt(t.scores.as_ref().map(|(_, s)| s.recall))),
         ),
-        (
-            "nmac_per_1000",
-            num(trials.iter().map(|t| opt(t.nmac_rate()))),
-        ),
+        ("nmac_per_1000", n(&|t| opt(t.nmac_rate()))),
         (
             "encounters",
-            num(trials
-                .iter()
-                .map(|t| opt(loop_of(t).map(|l| l.encounters as f64)))),
+            n(&|t| opt(loop_of(t).map(|l| l.encounters as f64))),
         ),
         (
             "median_first_detection_m",
-            num(trials
-                .iter()
-                .map(|t| opt(loop_of(t).and_then(|l| l.median_first_detection)))),
+            n(&|t| opt(loop_of(t).and_then(|l| l.median_first_detection))),
         ),
         (
             "scores_instance",
-            text(trials.iter().map(|t| {
+            s(&|t| {
                 t.scores
                     .as_ref()
                     .map(|(i, _)| i.clone())
                     .unwrap_or_default()
-            })),
+            }),
         ),
         (
             "loop_instance",
-            text(trials.iter().map(|t| {
+            s(&|t| {
                 t.closed_loop
                     .as_ref()
                     .map(|(i, _)| i.join(" "))
                     .unwrap_or_default()
-            })),
+            }),
         ),
     ];
     write_columns(out, "trials", cols)
