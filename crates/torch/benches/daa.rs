@@ -58,7 +58,28 @@ fn main() {
         World::new(&WorldParams::default(), 1)
     });
     let frames = 200;
-    let views: Vec<View> = (0..frames)
+    let views = views(frames);
+    let clean = timed(
+        "render 320×176 frame (one thread)",
+        frames as usize,
+        || views.iter().map(|v| render(&world, v)).collect::<Vec<_>>(),
+    );
+    timed("sensor noise per frame", frames as usize, || {
+        clean
+            .iter()
+            .enumerate()
+            .map(|(k, c)| world.sensor.expose(c, Noise::image(1, k)))
+            .collect::<Vec<_>>()
+    });
+    let model = Detector::new(1, tch::Device::Cpu);
+    forward(&world, &model, &clean);
+    training_epoch(&world, &clean);
+    closed_loops(&world, &model);
+}
+
+/// `frames` views of an intruder at ranges from 300 m, headings and heights varied.
+fn views(frames: u32) -> Vec<View> {
+    (0..frames)
         .map(|k| {
             let h = f64::from(k) * 1.7;
             let own = Vector3::new(
@@ -82,19 +103,11 @@ fn main() {
                 }),
             }
         })
-        .collect();
-    let clean = timed(
-        "render 320×176 frame (one thread)",
-        frames as usize,
-        || views.iter().map(|v| render(&world, v)).collect::<Vec<_>>(),
-    );
-    timed("sensor noise per frame", frames as usize, || {
-        clean
-            .iter()
-            .enumerate()
-            .map(|(k, c)| world.sensor.expose(c, Noise::image(1, k)))
-            .collect::<Vec<_>>()
-    });
+        .collect()
+}
+
+/// The forward pass on 256 noisy frames, one and two threads.
+fn forward(world: &World, model: &Detector, clean: &[Vec<u8>]) {
     let noisy: Vec<Vec<f32>> = (0..256)
         .map(|k| {
             world
@@ -102,7 +115,6 @@ fn main() {
                 .expose(&clean[k % clean.len()], Noise::image(1, k))
         })
         .collect();
-    let model = Detector::new(1, tch::Device::Cpu);
     for threads in [1, 2] {
         use_threads(threads);
         let _ = model.output_maps(&noisy, 176, 320).expect("warm-up");
@@ -127,6 +139,10 @@ fn main() {
             },
         );
     }
+}
+
+/// One training epoch of `PIPE_BENCH_EPOCH_IMAGES` images (default 10,000), two threads.
+fn training_epoch(world: &World, clean: &[Vec<u8>]) {
     let n = env_count("PIPE_BENCH_EPOCH_IMAGES", 10_000);
     let bytes: Vec<Vec<u8>> = (0..n).map(|k| clean[k % clean.len()].clone()).collect();
     let targets = vec![None; n];
@@ -154,6 +170,11 @@ fn main() {
             )
             .expect("an epoch")
     });
+}
+
+/// The closed loop: 1000 encounters with Bernoulli detections, and
+/// `PIPE_BENCH_LOOP_ENCOUNTERS` (default 100) with the detector.
+fn closed_loops(world: &World, model: &Detector) {
     let policy = Policy::solve(500.0);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
     let encounters = sample_encounters(&mut rng, 1000);
@@ -166,8 +187,8 @@ fn main() {
         .build()
         .expect("two threads");
     let mut looking = ModelPerception {
-        world: &world,
-        model: &model,
+        world,
+        model,
         seed: 1,
         pool: &pool,
     };
