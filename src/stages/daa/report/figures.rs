@@ -10,7 +10,7 @@ use crate::report::image::{GrayPanel, outline_box, write_gray};
 use crate::report::lines::{Legend, LineFigure, Series, write_lines};
 use crate::report::table::{Values, write_columns};
 use crate::stages::daa::artifacts::MODEL_FILE;
-use crate::stages::daa::dataset::{ImageSet, box_corners};
+use crate::stages::daa::dataset::{Image, ImageSet, box_corners};
 use crate::stages::daa::inference::Models;
 use crate::stages::daa::simulate::{RANGE_BIN, Reference};
 use crate::stages::daa::train::Device;
@@ -146,30 +146,7 @@ impl Report {
             Some(m) => Some(detected_boxes(ctx, models, &m.dir, &world, &frames)?),
             None => None,
         };
-        let mut panels_px: Vec<Vec<f64>> = Vec::new();
-        let mut titles = Vec::new();
-        for (i, (im, f)) in shown.iter().zip(&frames).enumerate() {
-            let mut px: Vec<f64> = f.iter().map(|&v| f64::from(v)).collect();
-            let l = im.label();
-            if l.forward > 0.0 {
-                let c = box_corners(&world, (l.xc, l.yc, l.width, l.height), 2.0);
-                outline_box(&mut px, p.width, c, 1.0);
-            }
-            let found = boxes.as_ref().map_or(0, |b| b[i].len());
-            if let Some(b) = &boxes {
-                for d in &b[i] {
-                    let c = box_corners(&world, (d.xc, d.yc, d.width, d.height), 1.0);
-                    outline_box(&mut px, p.width, c, 0.0);
-                }
-            }
-            titles.push(if boxes.is_some() {
-                let noun = if found == 1 { "box" } else { "boxes" };
-                format!("{:.0} m, {found} {noun}", l.range)
-            } else {
-                format!("{:.0} m", l.range)
-            });
-            panels_px.push(px);
-        }
+        let (panels_px, titles) = outlined(&world, &shown, &frames, boxes.as_deref());
         let panels: Vec<GrayPanel<'_>> = panels_px
             .iter()
             .zip(&titles)
@@ -369,4 +346,40 @@ fn detected_boxes(
     let grid = OutputGrid::of_frame(p.width, p.height, STRIDE as usize);
     let maps = model.output_maps(frames, p.height as i64, p.width as i64)?;
     Ok(maps.iter().map(|m| decode(m, &grid, CONFIDENCE)).collect())
+}
+
+/// Each frame as panel values with its true box outlined in white and the detected ones in
+/// black, and its title (range, and how many boxes were found).
+fn outlined(
+    world: &World,
+    shown: &[&Image],
+    frames: &[Vec<f32>],
+    boxes: Option<&[Vec<Detection>]>,
+) -> (Vec<Vec<f64>>, Vec<String>) {
+    let p = &world.params;
+    let mut panels_px: Vec<Vec<f64>> = Vec::new();
+    let mut titles = Vec::new();
+    for (i, (im, f)) in shown.iter().zip(frames).enumerate() {
+        let mut px: Vec<f64> = f.iter().map(|&v| f64::from(v)).collect();
+        let l = im.label();
+        if l.forward > 0.0 {
+            let c = box_corners(world, (l.xc, l.yc, l.width, l.height), 2.0);
+            outline_box(&mut px, p.width, c, 1.0);
+        }
+        let found = boxes.map_or(0, |b| b[i].len());
+        if let Some(b) = boxes {
+            for d in &b[i] {
+                let c = box_corners(world, (d.xc, d.yc, d.width, d.height), 1.0);
+                outline_box(&mut px, p.width, c, 0.0);
+            }
+        }
+        titles.push(if boxes.is_some() {
+            let noun = if found == 1 { "box" } else { "boxes" };
+            format!("{:.0} m, {found} {noun}", l.range)
+        } else {
+            format!("{:.0} m", l.range)
+        });
+        panels_px.push(px);
+    }
+    (panels_px, titles)
 }
