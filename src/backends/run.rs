@@ -12,6 +12,7 @@ use crate::backends::slurm::{self, SlurmOptions};
 use crate::backends::worker::{self, WorkerPool};
 use crate::engine::events::{Event, Observer};
 use crate::engine::executor::InProcess;
+use crate::engine::ledger::Executed;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::scheduler::execute_pipeline;
 use crate::engine::store::{Journal, JournalEntry, LocalStore, Store, StoreError};
@@ -120,6 +121,21 @@ pub fn run(
             executed
         }
     };
+    record_journal(pipeline, store, observer, &executed)?;
+    if let Some(root) = reports {
+        publish_reports(pipeline, store, &executed, root)?;
+    }
+    Ok(executed.summary)
+}
+
+/// The run's journal (each instance's key and outputs, for `pipe why` and gc); a cache the
+/// user may only read gets a warning instead.
+fn record_journal(
+    pipeline: &Pipeline,
+    store: &LocalStore,
+    observer: &dyn Observer,
+    executed: &Executed,
+) -> Result<(), StoreError> {
     let journal = Journal {
         pipeline: pipeline.file.display().to_string(),
         finished_unix: SystemTime::now()
@@ -145,20 +161,29 @@ pub fn run(
         }),
         Err(e) => return Err(e),
     }
-    if let Some(root) = reports {
-        for stage in pipeline.stages.iter().filter(|s| s.publish) {
-            for &i in &stage.instances {
-                let Some(a) = &executed.artifacts[i] else {
-                    continue;
-                };
-                let inst = &pipeline.instances[i];
-                let mut dest = root.join(&pipeline.name).join(&stage.id);
-                if !inst.axes.is_empty() {
-                    dest = dest.join(folder_name(&inst.name));
-                }
-                publish(store, &a.manifest, &dest)?;
+    Ok(())
+}
+
+/// Copies each publishing stage's results to `root/<pipeline>/<stage>/` (one folder per
+/// instance of a matrixed stage).
+fn publish_reports(
+    pipeline: &Pipeline,
+    store: &LocalStore,
+    executed: &Executed,
+    root: &Path,
+) -> Result<(), StoreError> {
+    for stage in pipeline.stages.iter().filter(|s| s.publish) {
+        for &i in &stage.instances {
+            let Some(a) = &executed.artifacts[i] else {
+                continue;
+            };
+            let inst = &pipeline.instances[i];
+            let mut dest = root.join(&pipeline.name).join(&stage.id);
+            if !inst.axes.is_empty() {
+                dest = dest.join(folder_name(&inst.name));
             }
+            publish(store, &a.manifest, &dest)?;
         }
     }
-    Ok(executed.summary)
+    Ok(())
 }

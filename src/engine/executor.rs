@@ -193,11 +193,7 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
         Ok(Ok(())) => {}
         Ok(Err(e)) => return stage_failed(store, &reservation, chain(&e)),
         Err(panic) => {
-            let msg = panic
-                .downcast_ref::<&str>()
-                .map(ToString::to_string)
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".to_string());
+            let msg = panic_message(panic.as_ref());
             return stage_failed(store, &reservation, format!("the stage panicked: {msg}"));
         }
     }
@@ -214,8 +210,20 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
         );
     }
     let duration_s = clock.elapsed().as_secs_f64();
+    commit(store, reservation, job.key, name, started_unix, duration_s)
+}
+
+/// Publishes a finished instance's outputs and its record.
+fn commit(
+    store: &dyn Store,
+    reservation: Reservation,
+    key: KeyComponents,
+    name: &str,
+    started_unix: u64,
+    duration_s: f64,
+) -> Outcome {
     let draft = RecordDraft {
-        key: job.key,
+        key,
         instance: name.to_string(),
         started_unix,
         duration_s,
@@ -225,4 +233,13 @@ pub(crate) fn execute(job: Job<'_>, store: &dyn Store, observer: &dyn Observer) 
         Ok(a) => Outcome::Ran(a, duration_s),
         Err(e) => Outcome::Failed(format!("failed to publish the outputs: {e}")),
     }
+}
+
+/// What a stage's panic said.
+fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    panic
+        .downcast_ref::<&str>()
+        .map(ToString::to_string)
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".to_string())
 }
