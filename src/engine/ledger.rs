@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use crate::engine::events::{Event, Observer};
-use crate::engine::fingerprint::{Digest, KeyComponents};
+use crate::engine::fingerprint::{Digest, Fingerprint, KeyComponents};
 use crate::engine::instance_key::instance_key;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::store::{Artifact, Check, Store};
@@ -61,17 +61,24 @@ impl<'a> Ledger<'a> {
         &self.pipeline.instances[i].name
     }
 
-    /// Keys `i` from its inputs' outputs (`None` while one of them is not done).
-    pub(crate) fn key(&mut self, i: usize) -> Option<KeyComponents> {
+    /// Keys `i` from its inputs' outputs (`None` while one of them is not done): its
+    /// fingerprint, hashed once and kept with its result.
+    pub(crate) fn key(&mut self, i: usize) -> Option<Fingerprint> {
         let key = instance_key(self.pipeline, i, &self.outputs).ok()?;
-        self.results[i].fingerprint = Some(key.fingerprint());
-        self.keys[i] = Some(key.clone());
-        Some(key)
+        let fp = key.fingerprint();
+        self.results[i].fingerprint = Some(fp);
+        self.keys[i] = Some(key);
+        Some(fp)
+    }
+
+    /// The fingerprint [`key`](Self::key) gave `i`.
+    pub(crate) fn fingerprint(&self, i: usize) -> Fingerprint {
+        self.results[i].fingerprint.expect("keyed first")
     }
 
     /// Looks `i` (keyed) up in `store`; a hit completes it as cached.
     pub(crate) fn look_up(&mut self, i: usize, store: &dyn Store) -> Found {
-        let fp = self.keys[i].as_ref().expect("keyed first").fingerprint();
+        let fp = self.fingerprint(i);
         let name = self.name(i);
         match store.check(&fp) {
             Ok(Check::Hit(a)) => {

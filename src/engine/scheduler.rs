@@ -237,7 +237,7 @@ pub(crate) fn execute_pipeline(
                     axes: &inst.axes,
                     stage: inst.stage_impl.as_ref(),
                     key: key.clone(),
-                    fingerprint: key.fingerprint(),
+                    fingerprint: run.ledger.fingerprint(i),
                     inputs,
                     threads: need,
                     pipeline_dir: &pipeline.dir,

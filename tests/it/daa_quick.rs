@@ -178,6 +178,9 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
         .iter()
         .filter(|t| t["median_first_detection_m"] == "NaN")
         .collect();
+    // The quick budget's detectors never detect (daa_detector.rs trains one that does), so
+    // the check has models to check.
+    assert!(!silent.is_empty(), "{trials:?}");
     for t in &silent {
         assert_eq!(number(&t["nmac_per_1000"]), no_alerts, "{t:?}");
     }

@@ -15,7 +15,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use crate::backends::slurm::queue::{self, JobId, JobState};
 use crate::backends::slurm::state::{self, Submitted};
 use crate::engine::events::{Event, Observer};
-use crate::engine::fingerprint::KeyComponents;
+use crate::engine::fingerprint::Fingerprint;
 use crate::engine::ledger::{Executed, Found, Ledger};
 use crate::engine::pipeline::Pipeline;
 use crate::engine::store::{Artifact, Check, LocalStore, Store};
@@ -90,7 +90,7 @@ impl Client<'_> {
         &self.pipeline.instances[i].name
     }
 
-    pub(super) fn key(&mut self, i: usize) -> Option<KeyComponents> {
+    pub(super) fn key(&mut self, i: usize) -> Option<Fingerprint> {
         self.ledger.key(i)
     }
 
@@ -177,8 +177,8 @@ impl Client<'_> {
             self.skip(i, b);
             return;
         }
-        if let Some(key) = self.key(i) {
-            match self.store.check(&key.fingerprint()) {
+        if let Some(fp) = self.key(i) {
+            match self.store.check(&fp) {
                 Ok(Check::Hit(a)) => {
                     self.jobs.remove(&i);
                     let ran = a.record.started_unix + 1 >= self.submitted_unix;

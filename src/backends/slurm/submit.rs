@@ -36,6 +36,7 @@ pub(super) fn submit(
             return;
         }
     };
+    let command = JobCommand::of(c, &run.id, worker, slurm);
     let mut adopted = BTreeSet::new();
     for &i in to_run {
         if crate::process::interrupt::requested().is_some() {
@@ -62,7 +63,7 @@ pub(super) fn submit(
             adopted.insert(i);
             s.clone()
         } else {
-            match sbatch_one(c, i, &run.id, &upstream, digest, worker, slurm) {
+            match sbatch_one(c, i, &run.id, &upstream, digest, &command, slurm) {
                 Ok(s) => s,
                 Err(e) => {
                     c.fail(i, &format!("failed to submit it: {e}"));
@@ -149,30 +150,43 @@ fn still_queued(c: &Client<'_>) -> (HashMap<usize, Submitted>, HashMap<JobId, Jo
 }
 
 /// One `sbatch` of instance `i` after the jobs of `upstream`.
+/// What every job of submission `run` executes, but its instance number: `pipe __slurm-job`
+/// on the frozen spec, and the worker it starts.
+struct JobCommand {
+    prefix: String,
+    worker_env: String,
+}
+
+impl JobCommand {
+    fn of(c: &Client<'_>, run: &str, worker: &std::path::Path, slurm: &SlurmOptions) -> Self {
+        JobCommand {
+            prefix: format!(
+                "exec {} --cache {} {} {}",
+                shell_quote(&slurm.program.display().to_string()),
+                shell_quote(&c.store.cache_dir().display().to_string()),
+                crate::backends::slurm::node::ARG,
+                shell_quote(&state::spec_path(c.store, run).display().to_string()),
+            ),
+            worker_env: worker.display().to_string(),
+        }
+    }
+}
+
 fn sbatch_one(
     c: &Client<'_>,
     i: usize,
     run: &str,
     upstream: &[usize],
     template: Digest,
-    worker: &std::path::Path,
+    command: &JobCommand,
     slurm: &SlurmOptions,
 ) -> Result<Submitted, String> {
     let deps: Vec<JobId> = upstream.iter().map(|u| c.jobs[u].job.clone()).collect();
     let args = c.sbatch_args(i, run, &deps, slurm);
-    let command = format!(
-        "exec {} --cache {} {} {} {}",
-        shell_quote(&slurm.program.display().to_string()),
-        shell_quote(&c.store.cache_dir().display().to_string()),
-        crate::backends::slurm::node::ARG,
-        shell_quote(&state::spec_path(c.store, run).display().to_string()),
-        i
-    );
-    let worker_env = worker.display().to_string();
     let job = queue::submit(
         &args,
-        &command,
-        &[(crate::backends::worker::PROGRAM_ENV, &worker_env)],
+        &format!("{} {i}", command.prefix),
+        &[(crate::backends::worker::PROGRAM_ENV, &command.worker_env)],
     )
     .map_err(|e| e.to_string())?;
     Ok(Submitted {

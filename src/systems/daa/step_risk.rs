@@ -101,15 +101,12 @@ impl RiskCdf {
         }
     }
 
-    /// Fractions below x of the proxy (`flags` false) or the flag risks.
-    pub fn fractions(&self, flags: bool) -> Vec<f64> {
-        let below = if flags {
-            &self.flagged_below
-        } else {
-            &self.proxy_below
-        };
+    /// Fractions of steps whose proxy risk is below x. (The flag risks, kept in
+    /// `flagged_below`, give the same curve: a frame is rendered and detected only where the
+    /// true-state advisory alerts, so no report draws them.)
+    pub fn fractions(&self) -> Vec<f64> {
         #[expect(clippy::cast_precision_loss, reason = "counts below 2^52")]
-        below
+        self.proxy_below
             .iter()
             .map(|&c| c as f64 / self.values.max(1) as f64)
             .collect()
@@ -159,13 +156,15 @@ mod tests {
         }
         let cdf = RiskCdf::of(&risks);
         assert_eq!(cdf.values, 1000);
-        let f = cdf.fractions(false);
+        let f = cdf.fractions();
         assert_eq!(f[0], 0.0);
         assert!(f.windows(2).all(|w| w[0] <= w[1]));
         assert!(f[CDF_MAX] <= 1.0);
         let mut twice = cdf.clone();
         twice.add(&cdf);
-        assert_eq!(twice.fractions(true), cdf.fractions(true));
+        assert_eq!(twice.fractions(), cdf.fractions());
+        let doubled: Vec<u64> = cdf.flagged_below.iter().map(|c| 2 * c).collect();
+        assert_eq!(twice.flagged_below, doubled);
         // Perfect perception alerts exactly where it detects, so the proxy is exact there.
         let perfect = simulate(&encs, 0, &policy, &mut Perfect, 4);
         for o in &perfect {

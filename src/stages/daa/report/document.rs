@@ -171,14 +171,15 @@ fn paired_section(c: &Contents<'_>) -> Vec<Block> {
         .pairs
         .iter()
         .map(|p| {
+            let d = p.discordant();
             vec![
                 c.designs[p.design].name.clone(),
                 format!("`{}`", c.trials[p.trial].model.instance),
                 format!("`{}`", c.trials[p.baseline].model.instance),
-                p.discordant.common.to_string(),
-                p.discordant.saved.to_string(),
-                p.discordant.lost.to_string(),
-                p_value(p.discordant.p_value()),
+                d.common.to_string(),
+                d.saved.to_string(),
+                d.lost.to_string(),
+                p_value(d.p_value()),
             ]
         })
         .collect();
@@ -219,7 +220,7 @@ fn risk_section(c: &Contents<'_>) -> Vec<Block> {
         .iter()
         .filter_map(|d| {
             d.risk_cdf.as_ref().map(|r| {
-                let f = r.fractions(false);
+                let f = r.fractions();
                 format!(
                     "{}: {} steps; fraction with risk below 10: {:.3}, below 50: {:.3}, below 100: {:.3}.",
                     d.name, r.values, f[10], f[50], f[100]

@@ -265,7 +265,7 @@ pub(super) fn write_risk_cdf(
     let mut named: Vec<(String, bool, usize, Vec<f64>)> = Vec::new();
     for (k, d) in designs.iter().enumerate() {
         if let Some(c) = &d.risk_cdf {
-            named.push((d.name.clone(), false, k, c.fractions(false)));
+            named.push((d.name.clone(), false, k, c.fractions()));
         }
     }
     for r in [Reference::Perfect, Reference::None] {
@@ -278,7 +278,7 @@ pub(super) fn write_risk_cdf(
         if let Some(c) = pooled {
             // Grey for no alerts, brown for perfect perception: never a design's colour.
             let k = if r == Reference::None { 7 } else { 5 };
-            named.push((reference_name(r).to_string(), true, k, c.fractions(false)));
+            named.push((reference_name(r).to_string(), true, k, c.fractions()));
         }
     }
     if named.is_empty() {

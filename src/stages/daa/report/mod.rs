@@ -129,7 +129,7 @@ impl Report {
             let (pooled, test) = designs[p.design]
                 .paired
                 .get_or_insert_with(Default::default);
-            pooled.add(p.discordant);
+            pooled.add(p.discordant());
             test.add(&p.encounters, &p.baseline_nmac, &p.design_nmac);
         }
         let out = ctx.out_dir().to_path_buf();

@@ -95,12 +95,18 @@ pub(crate) struct Pairing {
     pub(crate) design: usize,
     pub(crate) trial: usize,
     pub(crate) baseline: usize,
-    pub(crate) discordant: Discordant,
     /// The encounters both flew, and whether each ended in an NMAC under the baseline and
     /// under the design.
     pub(crate) encounters: Vec<usize>,
     pub(crate) baseline_nmac: Vec<bool>,
     pub(crate) design_nmac: Vec<bool>,
+}
+
+impl Pairing {
+    /// The encounters the design saved and lost against its baseline.
+    pub(crate) fn discordant(&self) -> Discordant {
+        Discordant::of(&self.baseline_nmac, &self.design_nmac)
+    }
 }
 
 /// The encounters a trial flew.

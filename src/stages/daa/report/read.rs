@@ -6,7 +6,6 @@ use super::*;
 use crate::engine::StageContext;
 use crate::report::bars::Bar;
 use crate::report::grouping::{differing_setting, is_seed};
-use crate::report::paired::Discordant;
 use crate::stages::daa::artifacts::{Design as DesignKey, LoopSummary, PerceptionRef, Scores};
 use crate::stages::json_file::JsonArtifact as _;
 use crate::systems::daa::detection_stats::DetectionStats;
@@ -239,7 +238,6 @@ pub(super) fn pairings(trials: &[Trial], designs: &[Design]) -> Vec<Pairing> {
                 design: di,
                 trial: ti,
                 baseline: bi,
-                discordant: Discordant::of(&baseline_nmac, &design_nmac),
                 encounters: common,
                 baseline_nmac,
                 design_nmac,

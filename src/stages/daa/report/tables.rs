@@ -186,12 +186,13 @@ pub(super) fn write_paired(
     let mut rows: Vec<(String, String, String, Discordant, f64, &str)> = pairs
         .iter()
         .map(|p| {
+            let d = p.discordant();
             (
                 designs[p.design].name.clone(),
                 trials[p.trial].model.instance.clone(),
                 trials[p.baseline].model.instance.clone(),
-                p.discordant,
-                p.discordant.p_value(),
+                d,
+                d.p_value(),
                 "sign test",
             )
         })
