@@ -3,5 +3,8 @@
 # `.libtorch` links to, so a fresh clone reuses what an earlier one built. Either variable,
 # when already set, wins.
 PIPE_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-export LIBTORCH="${LIBTORCH:-$(readlink -f "$PIPE_ROOT/.libtorch")/torch}"
+# (LIBTORCH only once scripts/setup.sh installed it: `setup.sh --planner` builds without it.)
+if [ -e "$PIPE_ROOT/.libtorch" ]; then
+  export LIBTORCH="${LIBTORCH:-$(readlink -f "$PIPE_ROOT/.libtorch")/torch}"
+fi
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-${PIPE_LIBTORCH_CACHE:-${HOME:-/tmp}/.cache/pipe}/target}"

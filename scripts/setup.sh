@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One-time (idempotent) set-up on a Debian 12 machine: system packages if missing, then
 # libtorch into .libtorch/. Every other script calls this first; a second call takes a
-# fraction of a second.
+# fraction of a second. `--planner` skips libtorch: what building the `pipe` binary alone
+# needs (scripts/pipe, until a pipeline needs the libtorch worker).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 
@@ -22,4 +23,4 @@ if ! command -v cargo >/dev/null 2>&1; then
   echo "error: cargo is not on PATH; pipe needs a Rust toolchain (1.89 or newer) from rustup" >&2
   exit 1
 fi
-bash "$ROOT/scripts/libtorch.sh" cpu >/dev/null
+[ "${1:-}" = --planner ] || bash "$ROOT/scripts/libtorch.sh" cpu >/dev/null

@@ -75,7 +75,13 @@ pub(crate) fn open_with(
     strict_deps: bool,
 ) -> Result<Project, CliError> {
     // The pin joins the keys of libtorch kinds: every command computes them alike.
-    crate::engine::isa_pin::requested().map_err(CliError::Usage)?;
+    let isa = crate::engine::isa_pin::effective().map_err(CliError::Usage)?;
+    if isa != crate::engine::isa_pin::requested().map_err(CliError::Usage)? {
+        err_line(&format!(
+            "warning: {}",
+            crate::engine::isa_pin::FALLBACK_NOTICE
+        ));
+    }
     let overrides = sets
         .iter()
         .map(|s| Override::parse(s).map_err(CliError::Usage))

@@ -80,9 +80,15 @@ impl KeyTemplate {
                 }
             })
             .collect();
-        // libtorch's kernels decide a worker's bytes: the pin they run under joins the key.
+        // libtorch's kernels decide a worker's bytes: the pin they run under joins the key,
+        // and so does a thread count above one (two threads sum a convolution's gradients
+        // in another order than one; a worker instance runs with exactly the threads it
+        // declares, whatever `--jobs` is).
         if inst.stage_impl.runs_in() == RunsIn::Worker {
             context.insert("numerics".into(), numerics::key_value().into());
+            if inst.resources.threads > 1 {
+                context.insert("threads".into(), inst.resources.threads.to_string());
+            }
         }
         KeyTemplate {
             kind: inst.kind.clone(),

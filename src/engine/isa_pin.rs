@@ -5,11 +5,20 @@
 //! training on an AVX-512 machine writes other bytes than the same training on an AVX2 one.
 //! Workers start with these pinned ([`Isa`], chosen by `PIPE_ISA`):
 //!
-//! - `portable` (the default): ATen's scalar kernels, MKL's compatible code path and oneDNN
-//!   capped at AVX2 — the same kernels on every x86-64 machine with AVX2 (every server CPU
-//!   since 2015); it costs ≈ 1.14× in training here, against 2.9× for capping oneDNN lower;
-//! - `baseline`: the same with oneDNN capped at SSE4.1, for machines without AVX2;
+//! - `portable` (the default): every library at the common vector width — ATen's AVX2
+//!   kernels, MKL's AVX2 code path (`MKL_CBWR=AVX2`) and oneDNN capped at AVX2 — the same
+//!   kernels on every x86-64 machine with AVX2 and FMA (every server CPU since 2015), at
+//!   native speed on such a machine, and AVX2 kernels on one with AVX-512;
+//! - `baseline`: ATen's scalar kernels, MKL's compatible (SSE2) path and oneDNN capped at
+//!   SSE4.1, for machines without AVX2 or FMA: `portable` falls back to it there, said once on
+//!   the terminal ([`effective`]), so such a machine computes under its own key;
 //! - `native`: libtorch's own dispatch (fastest; bytes depend on the machine).
+//!
+//! What else decides the bytes: the thread count, which is fixed — a worker instance runs
+//! on exactly the threads it declares (`resources: { threads }`, one by default) whatever
+//! `--jobs` is, and a count above one joins its key (`instance_key`); and oneDNN's blocking,
+//! which it derives from the CPU's cache sizes and which no variable fixes — hence the CPU
+//! model in every record.
 //!
 //! The pin joins the key of every kind that runs in a worker ([`key_value`]), so results of
 //! different pins never stand for each other in a shared cache. Each result of a worker
@@ -24,8 +33,8 @@ pub const ISA_ENV: &str = "PIPE_ISA";
 
 /// The variables a worker is started with under `PIPE_ISA=portable`.
 pub const PORTABLE_PIN: [(&str, &str); 3] = [
-    ("ATEN_CPU_CAPABILITY", "default"),
-    ("MKL_CBWR", "COMPATIBLE"),
+    ("ATEN_CPU_CAPABILITY", "avx2"),
+    ("MKL_CBWR", "AVX2"),
     ("ONEDNN_MAX_CPU_ISA", "AVX2"),
 ];
 
@@ -39,9 +48,9 @@ pub const BASELINE_PIN: [(&str, &str); 3] = [
 /// Which kernels a worker may use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
-    /// Pinned to what every x86-64 machine with AVX2 runs alike (the default).
+    /// Pinned to what every x86-64 machine with AVX2 and FMA runs alike (the default).
     Portable,
-    /// Pinned to the x86-64 baseline (SSE4.1).
+    /// Pinned to the x86-64 baseline (scalar ATen, SSE2 MKL, SSE4.1 oneDNN).
     Baseline,
     /// Whatever libtorch picks for this machine.
     Native,
@@ -78,10 +87,36 @@ pub fn requested() -> Result<Isa, String> {
     }
 }
 
-/// What joins the key of a kind that runs in a worker: the pin's name (commands check
-/// `PIPE_ISA` before they compute keys; a bad value counts as the default here).
+/// The pin workers start with: the one `PIPE_ISA` asks for, except that `portable` on a CPU
+/// without AVX2 or FMA is `baseline` (the commands say so once, [`FALLBACK_NOTICE`]).
+pub fn effective() -> Result<Isa, String> {
+    let isa = requested()?;
+    Ok(if isa == Isa::Portable && !has_avx2_fma() {
+        Isa::Baseline
+    } else {
+        isa
+    })
+}
+
+/// What a command says when [`effective`] falls back to `baseline`.
+pub const FALLBACK_NOTICE: &str = "this CPU lacks AVX2 or FMA, so libtorch's kernels are pinned to `baseline` instead of `portable` (PIPE_ISA): its results are cached under keys of their own";
+
+/// Whether this CPU runs the `portable` pin's kernels (AVX2 and FMA on x86-64).
+fn has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// What joins the key of a kind that runs in a worker: the effective pin's name (commands
+/// check `PIPE_ISA` before they compute keys; a bad value counts as the default here).
 pub(crate) fn key_value() -> &'static str {
-    requested().unwrap_or(Isa::Portable).name()
+    effective().unwrap_or(Isa::Portable).name()
 }
 
 /// Sets the pin on a worker's command line (under `native`, the caller's environment stays).

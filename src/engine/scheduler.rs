@@ -239,7 +239,13 @@ pub(crate) fn execute_pipeline(
                     key: key.clone(),
                     fingerprint: run.ledger.fingerprint(i),
                     inputs,
-                    threads: need,
+                    // A worker's bytes depend on its thread count (it joins the key), so it
+                    // runs with the threads it declares even where `--jobs` is fewer.
+                    threads: if inst.stage_impl.runs_in() == crate::engine::RunsIn::Worker {
+                        res.threads.max(1)
+                    } else {
+                        need
+                    },
                     pipeline_dir: &pipeline.dir,
                     deps: DepRun::of(&inst.file_deps),
                 };

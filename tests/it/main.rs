@@ -18,10 +18,11 @@ mod matrix; // sweeps: expansion, fan-out, gathering, adding values
 mod nesting; // instances never run inside one another
 mod pendulum; // pipelines/pendulum-quick.yaml end to end, pipe report
 mod remote; // shared caches, one file per kind of remote (dir, http, s3): team, poison, killed pushes, gc
-mod reproducibility; // PIPE_ISA=baseline on a narrower machine; verify --recompute
+mod reproducibility; // the AVX2 pin beside a wider MKL and the baseline; threads in keys; verify --recompute
 mod risk; // the distributional DP against Monte Carlo
 mod risk_tables; // pipelines/risk-tables.yaml end to end
 mod robustness; // SIGKILL, concurrent runs, corrupt blobs
 mod slurm; // --executor slurm on a real single-node Slurm: reports, failures, detach, kills
 mod soak; // random kills and concurrent runs against clean runs
 mod support;
+mod worker_build; // the libtorch worker built on first need ($PIPE_WORKER_BUILD)

@@ -7,17 +7,20 @@ use pipe::engine::Digest;
 use crate::support::{TestProject, files_under, fingerprint_of, pendulum_quick, sh, writable};
 
 #[test]
-fn the_default_pin_writes_the_same_bytes_on_a_narrower_machine() {
+fn the_default_pin_writes_the_same_bytes_whatever_the_machine_offers_beyond_avx2() {
     let text = pendulum_quick();
-    // A narrower machine stands in for a second one: oneDNN capped at SSE4.1 and MKL limited
-    // to SSE4.2, as on a CPU without AVX (ATen runs its scalar kernels under both pins).
+    // The default pins every library at AVX2; a machine with more (AVX-512) is stood in for
+    // by MKL told to use at most AVX2 (on an AVX2 machine both are its widest path). The
+    // baseline pin on a narrower machine (MKL limited to SSE4.2, as on a CPU without AVX)
+    // runs other kernels (ATen's scalar ones), so some of its bytes must differ: else the
+    // pin would choose nothing.
     let settings: [&[(&str, &str)]; 3] = [
         &[],
+        &[("MKL_ENABLE_INSTRUCTIONS", "AVX2")],
         &[
             ("PIPE_ISA", "baseline"),
             ("MKL_ENABLE_INSTRUCTIONS", "SSE4_2"),
         ],
-        &[("PIPE_ISA", "native")],
     ];
     let projects: Vec<TestProject> = settings.iter().map(|_| TestProject::new()).collect();
     std::thread::scope(|s| {
@@ -47,8 +50,8 @@ fn the_default_pin_writes_the_same_bytes_on_a_narrower_machine() {
             .1
             .clone()
     };
-    // The pin joins the keys, so the reports (which list fingerprints) differ; every result
-    // below the report, and the table, must have the same bytes.
+    // Every result below the report (which lists fingerprints), and the table, must have
+    // the same bytes under the default; the baseline's results must differ somewhere.
     let outputs = |p: &TestProject| {
         let mut v: Vec<String> = p
             .cache_entries("ac")
@@ -57,25 +60,29 @@ fn the_default_pin_writes_the_same_bytes_on_a_narrower_machine() {
                 serde_json::from_slice::<serde_json::Value>(&std::fs::read(f).unwrap()).unwrap()
             })
             .filter(|r| !r["key"]["kind"].as_str().unwrap().ends_with("report"))
-            .map(|r| format!("{} {}", r["key"]["kind"], r["outputs"]))
+            .map(|r| format!("{} {} {}", r["key"]["kind"], r["instance"], r["outputs"]))
             .collect();
         v.sort();
         v
     };
-    let (pinned, narrower) = (outputs(&projects[0]), outputs(&projects[1]));
+    let (pinned, wider, baseline) = (
+        outputs(&projects[0]),
+        outputs(&projects[1]),
+        outputs(&projects[2]),
+    );
     assert!(pinned.len() >= 30, "{pinned:?}");
     assert!(
-        pinned == narrower,
-        "the pinned bytes depend on the machine's MKL and oneDNN dispatch"
+        pinned == wider,
+        "the pinned bytes depend on how wide the machine's MKL may go"
     );
     assert!(
         table(&reports[0]) == table(&reports[1]),
         "the pinned table1.csv depends on the machine"
     );
-    assert_ne!(
-        table(&reports[0]),
-        table(&reports[2]),
-        "libtorch's native dispatch gave the pinned bytes: the pin would prove nothing"
+    assert_eq!(pinned.len(), baseline.len());
+    assert!(
+        pinned.iter().zip(&baseline).any(|(a, b)| a != b),
+        "the baseline pin gave the default's bytes: the pin would choose no kernels"
     );
     // Each trained result says what decided its bytes.
     let show = projects[0]
@@ -88,8 +95,8 @@ fn the_default_pin_writes_the_same_bytes_on_a_narrower_machine() {
     assert!(show.stdout.contains("isa=portable"), "{}", show.stdout);
     assert!(show.stdout.contains("libtorch=2."), "{}", show.stdout);
     assert!(show.stdout.contains("cpu="), "{}", show.stdout);
-    // The pin is part of the key: the native result is found under the native pin only.
-    let show_native = |isa: &str| {
+    // The pin is part of the key: a result of the baseline pin is found under it only.
+    let show_baseline = |isa: &str| {
         let mut c = projects[2].command(&[
             "show",
             "pipelines/pendulum-quick.yaml",
@@ -98,14 +105,54 @@ fn the_default_pin_writes_the_same_bytes_on_a_narrower_machine() {
         c.env("PIPE_ISA", isa);
         crate::support::finish(c.output().unwrap())
     };
-    let native = show_native("native").success();
-    assert!(native.stdout.contains("isa=native"), "{}", native.stdout);
-    let other = show_native("portable");
+    let shown = show_baseline("baseline").success();
+    assert!(shown.stdout.contains("isa=baseline"), "{}", shown.stdout);
+    let other = show_baseline("portable");
     assert!(
         other.stdout.contains("its `numerics` changed"),
         "{}",
         other.stdout
     );
+}
+
+#[test]
+fn a_worker_instance_runs_on_the_threads_it_declares_which_join_its_key() {
+    // Two libtorch threads sum in another order than one (a DAA detector trained on two has
+    // other bytes), so a worker instance's thread count above one is in its key, and it
+    // gets that many threads even under `--jobs 1`. An in-process kind's do not matter.
+    let p = TestProject::new();
+    let file = |threads: usize| {
+        format!(
+            "version: 1\nstages:\n  samples:\n    kind: demo.samples\n    params: {{ n: 50, noise: 0.1, seed: 1 }}\n    resources: {{ threads: {threads} }}\n  fit:\n    kind: demo.fit\n    inputs: {{ samples: samples }}\n    params: {{ epochs: 5, lr: 0.01, hidden: 4, seed: 1 }}\n    resources: {{ threads: {threads} }}\n"
+        )
+    };
+    p.pipeline("t", &file(1));
+    assert_eq!(
+        p.run("t", &["--jobs", "1"]).success().ran(),
+        ["fit", "samples"]
+    );
+    p.pipeline("t", &file(2));
+    let why = p.pipe(&["why", "pipelines/t.yaml", "fit"]).success();
+    assert!(
+        why.stdout.contains("its `threads` changed"),
+        "{}",
+        why.stdout
+    );
+    assert_eq!(p.run("t", &["--jobs", "1"]).success().ran(), ["fit"]);
+    let record = |threads: usize| {
+        p.cache_entries("ac")
+            .iter()
+            .map(|f| {
+                serde_json::from_slice::<serde_json::Value>(&std::fs::read(f).unwrap()).unwrap()
+            })
+            .find(|r| {
+                r["instance"] == "fit"
+                    && r["key"]["context"].get("threads").and_then(|t| t.as_str())
+                        == (threads > 1).then(|| threads.to_string()).as_deref()
+            })
+            .is_some()
+    };
+    assert!(record(1) && record(2), "one result per thread count");
 }
 
 #[test]

@@ -19,6 +19,21 @@ pub(super) fn submit(
     slurm: &SlurmOptions,
 ) {
     let pipeline = c.pipeline;
+    let in_worker =
+        |i: usize| pipeline.instances[i].stage_impl.runs_in() == crate::engine::RunsIn::Worker;
+    if to_run.iter().any(|&i| in_worker(i)) {
+        let built = crate::backends::worker::ensure(worker, |message| {
+            c.observer
+                .on_event(&crate::engine::events::Event::Warning { message });
+        });
+        if let Err(e) = built {
+            for &i in to_run {
+                if in_worker(i) && c.st[i] == St::ToRun {
+                    c.fail(i, &e);
+                }
+            }
+        }
+    }
     let templates: BTreeMap<usize, KeyTemplate> = to_run
         .iter()
         .map(|&i| (i, KeyTemplate::of(pipeline, i)))

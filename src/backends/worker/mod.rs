@@ -17,7 +17,9 @@ mod pool;
 mod protocol;
 mod serve;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
 
 pub(crate) use pool::WorkerPool;
 pub use protocol::{InputRef, Reply, Request};
@@ -34,4 +36,60 @@ pub fn program() -> PathBuf {
     std::env::current_exe()
         .map(|exe| exe.with_file_name("pipe-worker"))
         .unwrap_or_else(|_| PathBuf::from("pipe-worker"))
+}
+
+/// The environment variable naming a shell command that builds the worker program when it
+/// is missing. `scripts/pipe` sets it, so a first command that trains nothing compiles only
+/// the planner, and the first one that needs libtorch builds the worker then.
+pub const BUILD_ENV: &str = "PIPE_WORKER_BUILD";
+
+/// Makes sure `program` exists before a worker instance needs it: when it does not and
+/// `$PIPE_WORKER_BUILD` names a command, runs that once per process (callers arriving
+/// meanwhile wait for it) and says so through `notice`.
+pub(crate) fn ensure(program: &Path, notice: impl FnOnce(&str)) -> Result<(), String> {
+    static BUILT: Mutex<Option<Result<(), String>>> = Mutex::new(None);
+    if program.is_file() {
+        return Ok(());
+    }
+    let missing = || {
+        format!(
+            "this stage needs libtorch, which runs in the worker `{}`, and it does not exist: \
+             build it with `cargo build --release --workspace` (scripts/pipe does), or name \
+             it with ${PROGRAM_ENV}",
+            program.display()
+        )
+    };
+    let Some(build) = std::env::var_os(BUILD_ENV).filter(|b| !b.is_empty()) else {
+        return Err(missing());
+    };
+    let mut built = BUILT
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(done) = built.as_ref() {
+        return done.clone();
+    }
+    notice(&format!(
+        "`{}` is not built yet: building it now (libtorch and the training code, a few minutes on a first use)",
+        program.display()
+    ));
+    let done = match Command::new("sh").arg("-c").arg(&build).output() {
+        Ok(out) if out.status.success() && program.is_file() => Ok(()),
+        Ok(out) => {
+            let log = String::from_utf8_lossy(&out.stderr);
+            let tail: Vec<&str> = log.lines().rev().take(20).collect();
+            Err(format!(
+                "building the worker with ${BUILD_ENV} (`{}`) failed ({}); its last lines:\n{}\n{}",
+                build.to_string_lossy(),
+                out.status,
+                tail.into_iter().rev().collect::<Vec<_>>().join("\n"),
+                missing()
+            ))
+        }
+        Err(e) => Err(format!(
+            "could not start ${BUILD_ENV} (`{}`): {e}",
+            build.to_string_lossy()
+        )),
+    };
+    *built = Some(done.clone());
+    done
 }

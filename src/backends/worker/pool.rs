@@ -79,7 +79,7 @@ impl WorkerPool {
             pipeline_dir: job.pipeline_dir.to_path_buf(),
             deps: job.deps.clone(),
         };
-        let mut worker = match self.take() {
+        let mut worker = match self.take(observer) {
             Ok(w) => w,
             Err(e) => return Outcome::Failed(e),
         };
@@ -116,7 +116,7 @@ impl WorkerPool {
         }
     }
 
-    fn take(&self) -> Result<Worker, String> {
+    fn take(&self, observer: &dyn Observer) -> Result<Worker, String> {
         let idle = self
             .idle
             .lock()
@@ -124,7 +124,7 @@ impl WorkerPool {
             .pop();
         match idle {
             Some(w) => Ok(w),
-            None => self.start(),
+            None => self.start(observer),
         }
     }
 
@@ -135,17 +135,11 @@ impl WorkerPool {
             .push(worker);
     }
 
-    fn start(&self) -> Result<Worker, String> {
-        if !self.program.is_file() {
-            return Err(format!(
-                "this stage needs libtorch, which runs in the worker `{}`, and it does not exist: \
-                 build it with `cargo build --release --workspace` (scripts/pipe does), or name \
-                 it with ${}",
-                self.program.display(),
-                super::PROGRAM_ENV
-            ));
-        }
-        let isa = crate::engine::isa_pin::requested()?;
+    fn start(&self, observer: &dyn Observer) -> Result<Worker, String> {
+        super::ensure(&self.program, |message| {
+            observer.on_event(&Event::Warning { message });
+        })?;
+        let isa = crate::engine::isa_pin::effective()?;
         let mut cmd = Command::new(&self.program);
         crate::engine::isa_pin::pin(&mut cmd, isa);
         cmd.arg("serve")
