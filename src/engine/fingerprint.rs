@@ -13,7 +13,7 @@
 //! | the stage id (YAML key) and instance name | ✗ | renaming a stage reruns nothing |
 //! | each `deps:` entry, by name: a file's **content digest**, or each file's name (relative to the dep's folder or glob prefix) and digest | ✓ | editing a script or data file reruns what reads it; its path and mtime never join, so clones at other paths share |
 //! | the instance name / the pipeline folder **relative to the project folder**, for a stage whose `key_context` names them (a `command` with `{instance}` / `{pipeline_dir}` in its arguments) | ✓ | they change what such a stage runs; nothing absolute joins a key |
-//! | `numerics`, the CPU pin (`PIPE_ISA`: portable, baseline, native) of a kind that runs in a libtorch worker | ✓ | libtorch's kernels decide its bytes; results of different pins never stand for each other |
+//! | `numerics`, the CPU pin (`PIPE_ISA`: portable, baseline, native) of a kind that runs in a libtorch worker, with every variable it sets | ✓ | libtorch's kernels decide its bytes; results of different pins, or of a pin whose variables changed, never stand for each other |
 //! | `threads`, a libtorch worker instance's declared thread count when above one (`resources: { threads }`; it runs with exactly that many, whatever `--jobs` is) | ✓ | two threads sum a convolution's gradients in another order than one: a DAA detector trained on two threads has other bytes |
 //! | upstream fingerprints | ✗ | only what upstream *wrote* matters |
 //! | `--jobs`, `resources` (but a worker's `threads` above), wall clock, host, cache path, `pipe`'s own version | ✗ | they must not change results; `VERSION` is the deliberate lever |

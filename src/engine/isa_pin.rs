@@ -113,10 +113,19 @@ fn has_avx2_fma() -> bool {
     }
 }
 
-/// What joins the key of a kind that runs in a worker: the effective pin's name (commands
-/// check `PIPE_ISA` before they compute keys; a bad value counts as the default here).
-pub(crate) fn key_value() -> &'static str {
-    effective().unwrap_or(Isa::Portable).name()
+/// What joins the key of a kind that runs in a worker: the effective pin's name and every
+/// variable it sets (`portable:ATEN_CPU_CAPABILITY=avx2,…`), so a pin whose kernels change
+/// under the same name never serves the results of the old one; `native` alone under
+/// `native`. Commands check `PIPE_ISA` before they compute keys; a bad value counts as the
+/// default here.
+pub(crate) fn key_value() -> String {
+    let isa = effective().unwrap_or(Isa::Portable);
+    let vars: Vec<String> = isa.pin().iter().map(|(k, v)| format!("{k}={v}")).collect();
+    if vars.is_empty() {
+        isa.name().to_string()
+    } else {
+        format!("{}:{}", isa.name(), vars.join(","))
+    }
 }
 
 /// Sets the pin on a worker's command line (under `native`, the caller's environment stays).
