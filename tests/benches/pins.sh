@@ -3,19 +3,24 @@
 # instances at once with one libtorch thread each (`--jobs 2` on a 2-core machine), from an
 # empty cache per pin. For each pin in $PINS (default: native portable baseline) it runs
 #   daa      two DAA detectors side by side (10,000 images, 5 epochs, batch 32: the
-#            trainings of pipelines/daa.yaml) and one closed-loop block of 100 encounters
-#            flown by the first; the figures are the instances' own durations (their records)
+#            trainings of pipelines/daa.yaml; $DAA_IMAGES and $DAA_EPOCHS scale them) and
+#            one closed-loop block of 100 encounters flown by the first; the figures are
+#            the instances' own durations (their records)
 #   quick    pipelines/pendulum-quick.yaml, whole-run wall time
 #   pendulum pipelines/pendulum.yaml, whole-run wall time
 # and prints one table, the ratios to `native` beside each figure. $PARTS picks the parts
-# (default: all three); run it on a machine that is otherwise quiet.
+# (default: all three); run it on a machine that is otherwise quiet. With $KEEP set, each
+# run's reports/ and cache records are kept under $KEEP/<pin>-<part>/.
 #   bash tests/benches/pins.sh
 #   PINS="native portable" PARTS=daa bash tests/benches/pins.sh
+#   DAA_IMAGES=2000 DAA_EPOCHS=1 bash tests/benches/pins.sh    # a smaller training
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 . "$ROOT/scripts/env.sh"
 PINS=${PINS:-native portable baseline}
 PARTS=${PARTS:-daa quick pendulum}
+DAA_IMAGES=${DAA_IMAGES:-10000}
+DAA_EPOCHS=${DAA_EPOCHS:-5}
 cargo build --release --workspace --locked --quiet --manifest-path "$ROOT/Cargo.toml"
 PIPE="$CARGO_TARGET_DIR/release/pipe"
 W=$(mktemp -d)
@@ -24,7 +29,7 @@ RESULTS="$W/results.tsv"
 : > "$RESULTS"
 
 daa_pipeline() {
-  cat <<'YAML'
+  cat <<YAML
 version: 1
 stages:
   controller:
@@ -39,12 +44,12 @@ stages:
   data:
     kind: daa.dataset
     inputs: { world: world }
-    params: { sampler: fov, size: 10000 }
+    params: { sampler: fov, size: $DAA_IMAGES }
     matrix: { seed: [1, 2] }
   detector:
     kind: daa.train
     inputs: { world: world, data: data }
-    params: { epochs: 5, batch_size: 32, lambda: 0 }
+    params: { epochs: $DAA_EPOCHS, batch_size: 32, lambda: 0 }
     matrix: { seed: [1, 2] }
   encounters:
     kind: daa.encounters
@@ -79,13 +84,13 @@ for pin in $PINS; do
   for part in $PARTS; do
     P="$W/$pin-$part"
     mkdir -p "$P/pipelines"
-    (cd "$ROOT" && git ls-files -z pipelines | xargs -0 cp --parents -t "$P")
+    cp -r "$ROOT/pipelines/." "$P/pipelines/"
     cd "$P"
     case "$part" in
       daa)
         daa_pipeline > pipelines/pins-daa.yaml
         PIPE_ISA=$pin "$PIPE" run pipelines/pins-daa.yaml --jobs 2 >/dev/null
-        printf '%s\t%s\t%s\n' "$pin" "DAA training (2 at once), s" "$(kind_seconds cache daa.train)" >> "$RESULTS"
+        printf '%s\t%s\t%s\n' "$pin" "DAA training (2 at once), s ($DAA_IMAGES × $DAA_EPOCHS)" "$(kind_seconds cache daa.train)" >> "$RESULTS"
         printf '%s\t%s\t%s\n' "$pin" "closed-loop block of 100, s" "$(kind_seconds cache daa.simulate)" >> "$RESULTS"
         ;;
       quick)
@@ -98,6 +103,11 @@ for pin in $PINS; do
         ;;
     esac
     cd "$W"
+    if [ -n "${KEEP:-}" ]; then
+      mkdir -p "$KEEP/$pin-$part"
+      cp -r "$P/reports" "$KEEP/$pin-$part/" 2>/dev/null || true
+      cp -r "$P/cache/v1/ac" "$KEEP/$pin-$part/records"
+    fi
     rm -rf "$P"
   done
 done
