@@ -75,8 +75,8 @@ pub(crate) fn open_with(
     strict_deps: bool,
 ) -> Result<Project, CliError> {
     // The pin joins the keys of libtorch kinds: every command computes them alike.
-    let isa = crate::engine::isa_pin::effective().map_err(CliError::Usage)?;
-    if isa != crate::engine::isa_pin::requested().map_err(CliError::Usage)? {
+    let asked = crate::engine::isa_pin::requested().map_err(CliError::Usage)?;
+    if crate::engine::isa_pin::effective().map_err(CliError::Usage)? != asked {
         err_line(&format!(
             "warning: {}",
             crate::engine::isa_pin::FALLBACK_NOTICE

@@ -85,7 +85,7 @@ impl KeyTemplate {
         // in another order than one; a worker instance runs with exactly the threads it
         // declares, whatever `--jobs` is).
         if inst.stage_impl.runs_in() == RunsIn::Worker {
-            context.insert("numerics".into(), numerics::key_value());
+            context.insert("numerics".into(), numerics::key_value().into());
             if inst.resources.threads > 1 {
                 context.insert("threads".into(), inst.resources.threads.to_string());
             }

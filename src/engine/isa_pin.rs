@@ -118,14 +118,18 @@ fn has_avx2_fma() -> bool {
 /// under the same name never serves the results of the old one; `native` alone under
 /// `native`. Commands check `PIPE_ISA` before they compute keys; a bad value counts as the
 /// default here.
-pub(crate) fn key_value() -> String {
-    let isa = effective().unwrap_or(Isa::Portable);
-    let vars: Vec<String> = isa.pin().iter().map(|(k, v)| format!("{k}={v}")).collect();
-    if vars.is_empty() {
-        isa.name().to_string()
-    } else {
-        format!("{}:{}", isa.name(), vars.join(","))
-    }
+/// Worked out once per process: every worker instance's key reads it.
+pub(crate) fn key_value() -> &'static str {
+    static KEY: OnceLock<String> = OnceLock::new();
+    KEY.get_or_init(|| {
+        let isa = effective().unwrap_or(Isa::Portable);
+        let vars: Vec<String> = isa.pin().iter().map(|(k, v)| format!("{k}={v}")).collect();
+        if vars.is_empty() {
+            isa.name().to_string()
+        } else {
+            format!("{}:{}", isa.name(), vars.join(","))
+        }
+    })
 }
 
 /// Sets the pin on a worker's command line (under `native`, the caller's environment stays).

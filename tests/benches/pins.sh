@@ -69,9 +69,8 @@ YAML
 kind_seconds() {
   python3 - "$1" "$2" <<'PY'
 import json, pathlib, sys
-d = [json.loads(p.read_text())["duration_s"]
-     for p in pathlib.Path(sys.argv[1], "v1", "ac").iterdir()
-     if json.loads(p.read_text())["key"]["kind"] == sys.argv[2]]
+records = [json.loads(p.read_text()) for p in pathlib.Path(sys.argv[1], "v1", "ac").iterdir()]
+d = [r["duration_s"] for r in records if r["key"]["kind"] == sys.argv[2]]
 print(f"{sum(d) / len(d):.1f}" if d else "nan")
 PY
 }
