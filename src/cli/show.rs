@@ -9,8 +9,9 @@ use clap::Args;
 use crate::backends::slurm;
 use crate::cli::error::CliError;
 use crate::cli::out;
+use crate::cli::project::Project;
 use crate::cli::project::open;
-use crate::engine::{PlanStatus, ReadOnly, Store, store::Manifest};
+use crate::engine::{PlanEntry, PlanStatus, ReadOnly, Store, store::Manifest};
 
 #[derive(Debug, Args)]
 pub(crate) struct ShowArgs {
@@ -53,30 +54,7 @@ pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError>
         _ => None,
     };
     let Some(r) = record else {
-        let _ = writeln!(text, "\nno result in the cache: a run would compute it");
-        for reason in &entry.reasons {
-            let _ = writeln!(text, "  - {reason}");
-        }
-        if let Some(log) = entry
-            .fingerprint
-            .and_then(|fp| project.store.failed_log(&fp))
-        {
-            let _ = writeln!(
-                text,
-                "\nlog of its last failed attempt ({} bytes):",
-                log.len()
-            );
-            text.push_str(&String::from_utf8_lossy(&log));
-        }
-        if let Some((job, log)) = slurm::job_log(&project.pipeline, &project.store, &entry.name) {
-            let _ = writeln!(
-                text,
-                "
-log of its Slurm job {job} in the latest submission ({} bytes):",
-                log.len()
-            );
-            text.push_str(&String::from_utf8_lossy(&log));
-        }
+        write_not_cached(&mut text, &project, entry);
         out(&text);
         return Ok(());
     };
@@ -110,4 +88,31 @@ log of its Slurm job {job} in the latest submission ({} bytes):",
     text.push_str(&String::from_utf8_lossy(&log));
     out(&text);
     Ok(())
+}
+
+/// Why an instance has no result, and the logs of its last failed attempt and Slurm job.
+fn write_not_cached(text: &mut String, project: &Project, entry: &PlanEntry) {
+    let _ = writeln!(text, "\nno result in the cache: a run would compute it");
+    for reason in &entry.reasons {
+        let _ = writeln!(text, "  - {reason}");
+    }
+    if let Some(log) = entry
+        .fingerprint
+        .and_then(|fp| project.store.failed_log(&fp))
+    {
+        let _ = writeln!(
+            text,
+            "\nlog of its last failed attempt ({} bytes):",
+            log.len()
+        );
+        text.push_str(&String::from_utf8_lossy(&log));
+    }
+    if let Some((job, log)) = slurm::job_log(&project.pipeline, &project.store, &entry.name) {
+        let _ = writeln!(
+            text,
+            "\nlog of its Slurm job {job} in the latest submission ({} bytes):",
+            log.len()
+        );
+        text.push_str(&String::from_utf8_lossy(&log));
+    }
 }

@@ -32,32 +32,7 @@ pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
     }
     let chosen = |k: &&crate::engine::KindInfo| args.kind.as_deref().is_none_or(|n| n == k.kind);
     if args.json {
-        let kinds: Vec<serde_json::Value> = r
-            .kinds()
-            .filter(chosen)
-            .map(|k| {
-                let details: Vec<serde_json::Value> = describe(&(k.schema)(), &k.fields)
-                    .into_iter()
-                    .map(|p| {
-                        serde_json::json!({
-                            "name": p.name, "type": p.kind, "required": p.required,
-                            "default": p.default, "doc": p.doc,
-                        })
-                    })
-                    .collect();
-                serde_json::json!({
-                    "kind": k.kind,
-                    "version": k.version,
-                    "doc": k.doc,
-                    "params": k.fields,
-                    "param_details": details,
-                    "resources": k.resources,
-                    "inputs": k.inputs.iter().map(|i| serde_json::json!({"name": i.name, "many": i.many, "optional": i.optional, "doc": i.doc, "kinds": i.kinds})).collect::<Vec<_>>(),
-                    "any_inputs": k.any_inputs,
-                    "publish": k.publish,
-                })
-            })
-            .collect();
+        let kinds: Vec<serde_json::Value> = r.kinds().filter(chosen).map(kind_json).collect();
         out(&(serde_json::to_string_pretty(&kinds).expect("kinds serialize") + "\n"));
         return Ok(());
     }
@@ -65,28 +40,7 @@ pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
     for k in r.kinds().filter(chosen) {
         let _ = writeln!(text, "{} (v{})\n  {}", k.kind, k.version, k.doc);
         if args.kind.is_some() {
-            // One kind: each param in words.
-            for p in describe(&(k.schema)(), &k.fields) {
-                let need = match (&p.default, p.required) {
-                    (_, true) => "required".to_string(),
-                    // A whole block of defaults (the world's renderer) is for `--json`.
-                    (Some(d), false) if d.chars().count() > 60 => {
-                        "every field has a default (`pipe stages --json` lists them)".to_string()
-                    }
-                    (Some(d), false) => format!("default {d}"),
-                    (None, false) => "optional".to_string(),
-                };
-                let doc = p.doc.map_or_else(String::new, |d| format!(" — {d}"));
-                let _ = writeln!(text, "  param `{}`: {}, {need}{doc}", p.name, p.kind);
-            }
-            let r = k.resources;
-            let gpu = if r.gpu { ", the gpu slot" } else { "" };
-            let _ = writeln!(
-                text,
-                "  resources: {} thread slot{}{gpu} (a pipeline's `resources:` overrides)",
-                r.threads,
-                if r.threads == 1 { "" } else { "s" }
-            );
+            write_params_in_words(&mut text, k);
         } else if !k.fields.is_empty() {
             let _ = writeln!(text, "  params: {}", k.fields.join(", "));
         }
@@ -107,4 +61,53 @@ pub(crate) fn run(args: &StagesArgs) -> Result<(), CliError> {
     }
     out(&text);
     Ok(())
+}
+
+/// One kind as `pipe stages --json` prints it.
+fn kind_json(k: &crate::engine::KindInfo) -> serde_json::Value {
+    let details: Vec<serde_json::Value> = describe(&(k.schema)(), &k.fields)
+        .into_iter()
+        .map(|p| {
+            serde_json::json!({
+                "name": p.name, "type": p.kind, "required": p.required,
+                "default": p.default, "doc": p.doc,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "kind": k.kind,
+        "version": k.version,
+        "doc": k.doc,
+        "params": k.fields,
+        "param_details": details,
+        "resources": k.resources,
+        "inputs": k.inputs.iter().map(|i| serde_json::json!({"name": i.name, "many": i.many, "optional": i.optional, "doc": i.doc, "kinds": i.kinds})).collect::<Vec<_>>(),
+        "any_inputs": k.any_inputs,
+        "publish": k.publish,
+    })
+}
+
+/// One kind's params in words, and its resources.
+fn write_params_in_words(text: &mut String, k: &crate::engine::KindInfo) {
+    for p in describe(&(k.schema)(), &k.fields) {
+        let need = match (&p.default, p.required) {
+            (_, true) => "required".to_string(),
+            // A whole block of defaults (the world's renderer) is for `--json`.
+            (Some(d), false) if d.chars().count() > 60 => {
+                "every field has a default (`pipe stages --json` lists them)".to_string()
+            }
+            (Some(d), false) => format!("default {d}"),
+            (None, false) => "optional".to_string(),
+        };
+        let doc = p.doc.map_or_else(String::new, |d| format!(" — {d}"));
+        let _ = writeln!(text, "  param `{}`: {}, {need}{doc}", p.name, p.kind);
+    }
+    let r = k.resources;
+    let gpu = if r.gpu { ", the gpu slot" } else { "" };
+    let _ = writeln!(
+        text,
+        "  resources: {} thread slot{}{gpu} (a pipeline's `resources:` overrides)",
+        r.threads,
+        if r.threads == 1 { "" } else { "s" }
+    );
 }

@@ -183,6 +183,31 @@ impl<'a> Run<'a> {
     }
 }
 
+impl<'a> Run<'a> {
+    /// The job that runs instance `i`, its inputs done, on `slots` of the run's slots.
+    fn job(&self, pipeline: &'a Pipeline, i: usize, slots: usize) -> Job<'a> {
+        let inst = &pipeline.instances[i];
+        let key = self.ledger.keys[i].as_ref().expect("keyed when ready");
+        Job {
+            name: &inst.name,
+            axes: &inst.axes,
+            stage: inst.stage_impl.as_ref(),
+            key: key.clone(),
+            fingerprint: self.ledger.fingerprint(i),
+            inputs: self.inputs_of(i),
+            // A worker's bytes depend on its thread count (it joins the key), so it runs
+            // with the threads it declares even where `--jobs` is fewer.
+            threads: if inst.stage_impl.runs_in() == crate::engine::RunsIn::Worker {
+                inst.resources.threads.max(1)
+            } else {
+                slots
+            },
+            pipeline_dir: &pipeline.dir,
+            deps: DepRun::of(&inst.file_deps),
+        }
+    }
+}
+
 /// Runs every instance of `pipeline` that is not cached.
 pub(crate) fn execute_pipeline(
     pipeline: &Pipeline,
@@ -222,7 +247,6 @@ pub(crate) fn execute_pipeline(
                     continue;
                 }
                 run.queue.remove(&i);
-                let inputs = run.inputs_of(i);
                 free_slots -= need;
                 if res.gpu {
                     gpu_free = false;
@@ -230,25 +254,7 @@ pub(crate) fn execute_pipeline(
                 held.insert(i, (need, res.gpu));
                 running += 1;
                 run.state[i] = State::Running;
-                let inst = &pipeline.instances[i];
-                let key = run.ledger.keys[i].as_ref().expect("keyed when ready");
-                let job = Job {
-                    name: &inst.name,
-                    axes: &inst.axes,
-                    stage: inst.stage_impl.as_ref(),
-                    key: key.clone(),
-                    fingerprint: run.ledger.fingerprint(i),
-                    inputs,
-                    // A worker's bytes depend on its thread count (it joins the key), so it
-                    // runs with the threads it declares even where `--jobs` is fewer.
-                    threads: if inst.stage_impl.runs_in() == crate::engine::RunsIn::Worker {
-                        res.threads.max(1)
-                    } else {
-                        need
-                    },
-                    pipeline_dir: &pipeline.dir,
-                    deps: DepRun::of(&inst.file_deps),
-                };
+                let job = run.job(pipeline, i, need);
                 let tx = tx.clone();
                 std::thread::Builder::new()
                     .name(format!("pipe-worker-{i}"))

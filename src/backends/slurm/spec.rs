@@ -93,26 +93,7 @@ impl Spec {
                     .map_err(|v| format!("input #{v} of `{}` was not resolved", e.name))?
                     .fingerprint(),
             };
-            let artifact = match store.check(&fingerprint) {
-                Ok(Check::Hit(a)) => *a,
-                Ok(Check::Miss) => {
-                    return Err(format!(
-                        "the result of `{}` ({fingerprint}) is not in the cache at {}: did its job \
-                         run against another cache?",
-                        e.name,
-                        store.location()
-                    ));
-                }
-                Ok(Check::Corrupt(why)) => {
-                    return Err(format!(
-                        "the result of `{}` is corrupt in the cache: {why}",
-                        e.name
-                    ));
-                }
-                Err(err) => {
-                    return Err(format!("failed to read the result of `{}`: {err}", e.name));
-                }
-            };
+            let artifact = cached_result(store, &e.name, &fingerprint)?;
             results.insert(u, (fingerprint, artifact));
         }
         let mut inputs = BTreeMap::new();
@@ -138,5 +119,25 @@ impl Spec {
             .resolve(|u| results.get(&u).map(|(_, a)| a.record.outputs))
             .map_err(|u| format!("input #{u} was not resolved"))?;
         Ok(Resolved { key, inputs })
+    }
+}
+
+/// The result an upstream's job left in the cache, or why the job cannot read it.
+fn cached_result(
+    store: &dyn Store,
+    name: &str,
+    fingerprint: &Fingerprint,
+) -> Result<Artifact, String> {
+    match store.check(fingerprint) {
+        Ok(Check::Hit(a)) => Ok(*a),
+        Ok(Check::Miss) => Err(format!(
+            "the result of `{name}` ({fingerprint}) is not in the cache at {}: did its job run \
+             against another cache?",
+            store.location()
+        )),
+        Ok(Check::Corrupt(why)) => Err(format!(
+            "the result of `{name}` is corrupt in the cache: {why}"
+        )),
+        Err(err) => Err(format!("failed to read the result of `{name}`: {err}")),
     }
 }

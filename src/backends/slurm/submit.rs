@@ -18,22 +18,8 @@ pub(super) fn submit(
     worker: &std::path::Path,
     slurm: &SlurmOptions,
 ) {
+    build_worker(c, to_run, worker);
     let pipeline = c.pipeline;
-    let in_worker =
-        |i: usize| pipeline.instances[i].stage_impl.runs_in() == crate::engine::RunsIn::Worker;
-    if to_run.iter().any(|&i| in_worker(i)) {
-        let built = crate::backends::worker::ensure(worker, |message| {
-            c.observer
-                .on_event(&crate::engine::events::Event::Warning { message });
-        });
-        if let Err(e) = built {
-            for &i in to_run {
-                if in_worker(i) && c.st[i] == St::ToRun {
-                    c.fail(i, &e);
-                }
-            }
-        }
-    }
     let templates: BTreeMap<usize, KeyTemplate> = to_run
         .iter()
         .map(|&i| (i, KeyTemplate::of(pipeline, i)))
@@ -67,13 +53,10 @@ pub(super) fn submit(
             .into_iter()
             .filter(|u| c.jobs.contains_key(u))
             .collect();
-        let adoptable = previous.get(&i).filter(|s| {
-            s.template == digest
-                && states
-                    .get(&s.job)
-                    .is_some_and(|st| st.active() && !st.never_satisfied())
-                && upstream.iter().all(|u| adopted.contains(u))
-        });
+        let adoptable = previous
+            .get(&i)
+            .filter(|s| s.template == digest && still_active(&states, s))
+            .filter(|_| upstream.iter().all(|u| adopted.contains(u)));
         let submitted = if let Some(s) = adoptable {
             adopted.insert(i);
             s.clone()
@@ -104,6 +87,34 @@ pub(super) fn submit(
             ),
         });
     }
+}
+
+/// Builds the worker once when an instance to run needs it; a failed build fails exactly
+/// those instances.
+fn build_worker(c: &mut Client<'_>, to_run: &[usize], worker: &std::path::Path) {
+    let pipeline = c.pipeline;
+    let in_worker =
+        |i: usize| pipeline.instances[i].stage_impl.runs_in() == crate::engine::RunsIn::Worker;
+    if !to_run.iter().any(|&i| in_worker(i)) {
+        return;
+    }
+    let built = crate::backends::worker::ensure(worker, |message| {
+        c.observer.on_event(&Event::Warning { message });
+    });
+    if let Err(e) = built {
+        for &i in to_run {
+            if in_worker(i) && c.st[i] == St::ToRun {
+                c.fail(i, &e);
+            }
+        }
+    }
+}
+
+/// Whether an earlier submission's job is still queued or running and can still start.
+fn still_active(states: &HashMap<JobId, JobState>, s: &Submitted) -> bool {
+    states
+        .get(&s.job)
+        .is_some_and(|st| st.active() && !st.never_satisfied())
 }
 
 /// What a submission freezes for its jobs: each instance to run with its key template, and

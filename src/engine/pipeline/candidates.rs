@@ -41,33 +41,8 @@ pub(super) fn candidates(
                 })
             });
             if ok && candidates.is_empty() {
-                let values: Vec<String> = with
-                    .iter()
-                    .map(|(axis, _, _)| {
-                        let mut seen: Vec<String> = up
-                            .instances
-                            .iter()
-                            .filter_map(|&u| instances[u].axes.get(axis).map(ToString::to_string))
-                            .collect();
-                        seen.sort();
-                        seen.dedup();
-                        format!("`{axis}` has {}", seen.join(", "))
-                    })
-                    .collect();
-                problems.push(
-                    Problem::new(
-                        input.loc,
-                        format!(
-                            "`where` of input `{}` matches no instance of stage `{}`",
-                            input.name, input.upstream
-                        ),
-                    )
-                    .hint(format!(
-                        "in stage `{}`, {}",
-                        input.upstream,
-                        values.join("; ")
-                    )),
-                );
+                let axes: Vec<&str> = with.iter().map(|(a, _, _)| a.as_str()).collect();
+                problems.push(no_match(instances, input, up, &axes));
                 ok = false;
             }
             let pinned: BTreeSet<String> = with.iter().map(|(a, _, _)| a.clone()).collect();
@@ -96,4 +71,33 @@ pub(super) fn candidates(
         }
     };
     (candidates, kept, ok)
+}
+
+/// A `where` that matches no upstream instance, with the values each of its axes has.
+fn no_match(instances: &[Instance], input: &RawInput, up: &Expanded, axes: &[&str]) -> Problem {
+    let values: Vec<String> = axes
+        .iter()
+        .map(|&axis| {
+            let mut seen: Vec<String> = up
+                .instances
+                .iter()
+                .filter_map(|&u| instances[u].axes.get(axis).map(ToString::to_string))
+                .collect();
+            seen.sort();
+            seen.dedup();
+            format!("`{axis}` has {}", seen.join(", "))
+        })
+        .collect();
+    Problem::new(
+        input.loc,
+        format!(
+            "`where` of input `{}` matches no instance of stage `{}`",
+            input.name, input.upstream
+        ),
+    )
+    .hint(format!(
+        "in stage `{}`, {}",
+        input.upstream,
+        values.join("; ")
+    ))
 }

@@ -86,21 +86,7 @@ pub(super) fn read_inputs(
         seen.insert(key.name.clone(), key.loc);
         let decl = info.input(&key.name);
         if decl.is_none() && !info.any_inputs {
-            let names: Vec<&str> = info.inputs.iter().map(|i| i.name).collect();
-            let hint = did_you_mean(&key.name, names.iter().copied()).unwrap_or_else(|| {
-                if names.is_empty() {
-                    format!("kind `{}` reads no inputs", info.kind)
-                } else {
-                    format!("kind `{}` reads {}", info.kind, quoted(&names))
-                }
-            });
-            problems.push(
-                Problem::new(
-                    key.loc,
-                    format!("unknown input `{}` for kind `{}`", key.name, info.kind),
-                )
-                .hint(hint),
-            );
+            problems.push(unknown_input(&key.name, key.loc, info));
             continue;
         }
         let many = decl.is_some_and(|d| d.many);
@@ -143,6 +129,23 @@ pub(super) fn read_inputs(
         });
     }
     out
+}
+
+/// An input name the kind does not read, with what it reads.
+fn unknown_input(name: &str, loc: Loc, info: &crate::engine::registry::KindInfo) -> Problem {
+    let names: Vec<&str> = info.inputs.iter().map(|i| i.name).collect();
+    let hint = did_you_mean(name, names.iter().copied()).unwrap_or_else(|| {
+        if names.is_empty() {
+            format!("kind `{}` reads no inputs", info.kind)
+        } else {
+            format!("kind `{}` reads {}", info.kind, quoted(&names))
+        }
+    });
+    Problem::new(
+        loc,
+        format!("unknown input `{name}` for kind `{}`", info.kind),
+    )
+    .hint(hint)
 }
 
 /// `upstream`, `{gather: upstream, over: [axis, ..]}` or `{pick: upstream, where: {axis: v}}`.

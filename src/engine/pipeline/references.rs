@@ -28,20 +28,7 @@ pub(super) fn check_references(
         let Some(raw) = stages.iter().find(|s| s.id == def.id) else {
             continue;
         };
-        for &i in &def.instances {
-            let inst = &instances[i];
-            for (input, why) in inst.stage_impl.required_inputs() {
-                if !inst.inputs.contains_key(input) {
-                    problems.push(
-                        Problem::new(
-                            raw.loc,
-                            format!("stage `{}` needs input `{input}`: {why}", def.id),
-                        )
-                        .hint(format!("bind it under `inputs:`: `{input}: <stage id>`")),
-                    );
-                }
-            }
-        }
+        check_required_inputs(def, raw, instances, problems);
         let inst = &instances[first];
         for m in inst.stage_impl.mentions() {
             let loc = param_loc(raw, &m.param);
@@ -99,6 +86,30 @@ pub(super) fn check_references(
                     }
                 }
                 Mentioned::Input(_) | Mentioned::Dep(_) => {}
+            }
+        }
+    }
+}
+
+/// Every instance binds the inputs its kind requires given its params (e.g. λ > 0 needs
+/// risk labels).
+fn check_required_inputs(
+    def: &StageDef,
+    raw: &RawStage<'_>,
+    instances: &[Instance],
+    problems: &mut Vec<Problem>,
+) {
+    for &i in &def.instances {
+        let inst = &instances[i];
+        for (input, why) in inst.stage_impl.required_inputs() {
+            if !inst.inputs.contains_key(input) {
+                problems.push(
+                    Problem::new(
+                        raw.loc,
+                        format!("stage `{}` needs input `{input}`: {why}", def.id),
+                    )
+                    .hint(format!("bind it under `inputs:`: `{input}: <stage id>`")),
+                );
             }
         }
     }

@@ -140,20 +140,11 @@ pub fn plan(
                     Check::Corrupt(why) => {
                         (PlanStatus::WillRun, Some(fp), vec![Reason::Corrupt { why }])
                     }
-                    Check::Miss => {
-                        let reasons = match previous_key {
-                            None => vec![Reason::New],
-                            Some(old) if *old == key => vec![Reason::Missing],
-                            Some(old) => {
-                                let mut r = own_changes(&key, old);
-                                r.extend(dep_changes(pipeline, i, &key, old));
-                                r.extend(input_changes(&key, old));
-                                r.extend(context_changes(&key, old));
-                                r
-                            }
-                        };
-                        (PlanStatus::WillRun, Some(fp), reasons)
-                    }
+                    Check::Miss => (
+                        PlanStatus::WillRun,
+                        Some(fp),
+                        miss_reasons(pipeline, i, &key, previous_key),
+                    ),
                 }
             }
         };
@@ -181,6 +172,26 @@ pub fn plan(
         }
     }
     Ok(Plan { entries })
+}
+
+/// Why an instance with no result would run, against its key in the latest run.
+fn miss_reasons(
+    pipeline: &Pipeline,
+    i: usize,
+    key: &KeyComponents,
+    previous_key: Option<&KeyComponents>,
+) -> Vec<Reason> {
+    match previous_key {
+        None => vec![Reason::New],
+        Some(old) if old == key => vec![Reason::Missing],
+        Some(old) => {
+            let mut r = own_changes(key, old);
+            r.extend(dep_changes(pipeline, i, key, old));
+            r.extend(input_changes(key, old));
+            r.extend(context_changes(key, old));
+            r
+        }
+    }
 }
 
 /// The key of instance `i` without its inputs (for comparing own components only).

@@ -243,22 +243,7 @@ impl LocalStore {
             // every blob too.
             return Ok(report);
         }
-        let cas = self.root.join("cas");
-        for entry in fs::read_dir(&cas).map_err(io_err("list", &cas))? {
-            let entry = entry.map_err(io_err("list", &cas))?;
-            let keep = entry
-                .file_name()
-                .to_string_lossy()
-                .parse::<Digest>()
-                .is_ok_and(|d| keep_blobs.contains(&d));
-            if !keep {
-                report.blobs += 1;
-                report.bytes += entry.metadata().map_or(0, |m| m.len());
-                if !dry_run {
-                    remove_any(&entry.path()).map_err(io_err("remove", &entry.path()))?;
-                }
-            }
-        }
+        self.sweep_blobs(&keep_blobs, dry_run, &mut report)?;
         // Slurm submissions: each pipeline's latest and those its jobs came from.
         let live_runs = live_runs(self);
         for sub in ["views", "tmp", "locks", "failed", "stamps", "slurm"] {
@@ -282,6 +267,32 @@ impl LocalStore {
             }
         }
         Ok(report)
+    }
+
+    /// Removes (or counts, on a dry run) every blob not in `keep_blobs`.
+    fn sweep_blobs(
+        &self,
+        keep_blobs: &BTreeSet<Digest>,
+        dry_run: bool,
+        report: &mut GcReport,
+    ) -> Result<(), StoreError> {
+        let cas = self.root.join("cas");
+        for entry in fs::read_dir(&cas).map_err(io_err("list", &cas))? {
+            let entry = entry.map_err(io_err("list", &cas))?;
+            let keep = entry
+                .file_name()
+                .to_string_lossy()
+                .parse::<Digest>()
+                .is_ok_and(|d| keep_blobs.contains(&d));
+            if !keep {
+                report.blobs += 1;
+                report.bytes += entry.metadata().map_or(0, |m| m.len());
+                if !dry_run {
+                    remove_any(&entry.path()).map_err(io_err("remove", &entry.path()))?;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Sizes of what is stored.

@@ -63,34 +63,7 @@ impl Run for RiskMaps {
         let n = self.resolution;
         let a = self.alpha;
 
-        let et = linspace(-0.4, 0.4, n);
-        let eo = linspace(-1.0, 1.0, n);
-        let (mut xs, mut ys, mut slice) = (vec![], vec![], vec![]);
-        for &w in &eo {
-            for &t in &et {
-                xs.push(t);
-                ys.push(w);
-                slice.push(risk.rho([0.2, 0.0], [t, w], a));
-            }
-        }
-        write_table(
-            &out,
-            "cvar_slice",
-            vec![("eps_theta", xs), ("eps_omega", ys), ("rho", slice.clone())],
-        )?;
-        write_heatmap(
-            &out,
-            "cvar_slice",
-            &Heatmap {
-                title: &format!("ρ_α([0.2, 0], ε), α = {a}"),
-                x_label: "εθ (rad)",
-                y_label: "εω (rad/s)",
-                xs: &et,
-                ys: &eo,
-                values: &slice,
-                range: (0.159, 0.66),
-            },
-        )?;
+        let slice = write_error_slice(&out, &risk, n, a)?;
 
         let th = linspace(-std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_4, n);
         let om = linspace(-2.0, 2.0, n);
@@ -143,6 +116,44 @@ impl Run for RiskMaps {
             max(&slice)
         ))
     }
+}
+
+/// ρ_α(s, ε) over the error grid at s = (0.2, 0): `cvar_slice.{csv,parquet,png}`.
+fn write_error_slice(
+    out: &std::path::Path,
+    risk: &PendulumRisk,
+    n: usize,
+    a: f64,
+) -> anyhow::Result<Vec<f64>> {
+    let et = linspace(-0.4, 0.4, n);
+    let eo = linspace(-1.0, 1.0, n);
+    let (mut xs, mut ys, mut slice) = (vec![], vec![], vec![]);
+    for &w in &eo {
+        for &t in &et {
+            xs.push(t);
+            ys.push(w);
+            slice.push(risk.rho([0.2, 0.0], [t, w], a));
+        }
+    }
+    write_table(
+        out,
+        "cvar_slice",
+        vec![("eps_theta", xs), ("eps_omega", ys), ("rho", slice.clone())],
+    )?;
+    write_heatmap(
+        out,
+        "cvar_slice",
+        &Heatmap {
+            title: &format!("ρ_α([0.2, 0], ε), α = {a}"),
+            x_label: "εθ (rad)",
+            y_label: "εω (rad/s)",
+            xs: &et,
+            ys: &eo,
+            values: &slice,
+            range: (0.159, 0.66),
+        },
+    )?;
+    Ok(slice)
 }
 
 fn min(v: &[f64]) -> f64 {

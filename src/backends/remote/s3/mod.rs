@@ -264,95 +264,6 @@ impl S3Remote {
             .body(SendBody::from_reader(&mut body));
         self.answer("write", name, req)
     }
-
-    fn put_multipart(
-        &self,
-        name: &str,
-        from: &Path,
-        mut file: File,
-        len: u64,
-    ) -> Result<(), RemoteError> {
-        let created = self.answer(
-            "start the upload of",
-            name,
-            self.request("POST", name, &[("uploads", String::new())], EMPTY_SHA256)
-                .header("content-length", 0)
-                .body(SendBody::none()),
-        )?;
-        if created.status != 200 {
-            return Err(self.status_error("start the upload of", name, &created));
-        }
-        let upload_id = xml::field(&created.body, "UploadId")
-            .ok_or_else(|| {
-                self.object_error("start the upload of", name, "no UploadId in the answer")
-            })?
-            .to_string();
-        let result = self.upload_parts(name, from, &mut file, len, &upload_id);
-        if result.is_err() {
-            // Best effort: an upload left open is invisible, and bucket lifecycle rules
-            // (AbortIncompleteMultipartUpload) clear what a killed client leaves.
-            let _ = self.answer(
-                "abort the upload of",
-                name,
-                self.request(
-                    "DELETE",
-                    name,
-                    &[("uploadId", upload_id.clone())],
-                    EMPTY_SHA256,
-                )
-                .header("content-length", 0)
-                .body(SendBody::none()),
-            );
-        }
-        result
-    }
-
-    fn upload_parts(
-        &self,
-        name: &str,
-        from: &Path,
-        file: &mut File,
-        len: u64,
-        upload_id: &str,
-    ) -> Result<(), RemoteError> {
-        let mut parts = String::new();
-        let mut offset = 0;
-        let mut number = 1u32;
-        while offset < len {
-            let n = self.part_size.min(len - offset);
-            let q = [
-                ("partNumber", number.to_string()),
-                ("uploadId", upload_id.to_string()),
-            ];
-            let a = self.put_range(name, &q, file, offset, n, from)?;
-            if a.status != 200 {
-                return Err(self.status_error("write", name, &a));
-            }
-            let etag = a
-                .etag
-                .ok_or_else(|| self.object_error("write", name, "a part's answer has no ETag"))?;
-            parts.push_str(&format!(
-                "<Part><PartNumber>{number}</PartNumber><ETag>{}</ETag></Part>",
-                xml::escape(&etag)
-            ));
-            offset += n;
-            number += 1;
-        }
-        let body = format!("<CompleteMultipartUpload>{parts}</CompleteMultipartUpload>");
-        let sha = sigv4::sha256_hex(body.as_bytes());
-        let done = self.answer(
-            "complete the upload of",
-            name,
-            self.request("POST", name, &[("uploadId", upload_id.to_string())], &sha)
-                .header("content-length", body.len())
-                .body(SendBody::from_reader(&mut body.as_bytes())),
-        )?;
-        // S3 may answer 200 and still report an error in the body.
-        if done.status != 200 || done.body.contains("<Error>") {
-            return Err(self.status_error("complete the upload of", name, &done));
-        }
-        Ok(())
-    }
 }
 
 struct HashWriter(Sha256);
@@ -498,5 +409,6 @@ impl Remote for S3Remote {
     }
 }
 
+mod multipart;
 #[cfg(test)]
 mod tests;

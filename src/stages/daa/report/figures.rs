@@ -29,38 +29,12 @@ pub(super) fn write_detection_range(
     designs: &[Design],
     bernoulli: Option<&DetectionStats>,
 ) -> anyhow::Result<()> {
-    let mut rows: Vec<(String, f64, RangeBin)> = Vec::new();
     let named: Vec<(String, &DetectionStats)> = designs
         .iter()
         .filter_map(|d| d.detection.as_ref().map(|s| (d.name.clone(), s)))
         .chain(bernoulli.map(|b| (reference_name(Reference::Bernoulli).to_string(), b)))
         .collect();
-    for (name, s) in &named {
-        for (i, b) in s.bins.iter().enumerate() {
-            if b.frames > 0 {
-                rows.push((name.clone(), i as f64 * s.bin_width, *b));
-            }
-        }
-    }
-    write_columns(
-        out,
-        "detection_range",
-        vec![
-            ("series", text(rows.iter().map(|r| r.0.clone()))),
-            ("range_from_m", num(rows.iter().map(|r| r.1))),
-            ("range_to_m", num(rows.iter().map(|r| r.1 + RANGE_BIN))),
-            ("frames", num(rows.iter().map(|r| r.2.frames as f64))),
-            ("detection_rate", num(rows.iter().map(|r| r.2.rate()))),
-            (
-                "p_detected_after_detected",
-                num(rows.iter().map(|r| r.2.after_detection())),
-            ),
-            (
-                "p_detected_after_missed",
-                num(rows.iter().map(|r| r.2.after_miss())),
-            ),
-        ],
-    )?;
+    write_detection_range_table(out, &named)?;
     let points: Vec<Vec<(f64, f64)>> = named
         .iter()
         .map(|(_, s)| {
@@ -104,6 +78,40 @@ pub(super) fn write_detection_range(
             series: &series,
             legend: Legend::UpperRight,
         },
+    )
+}
+
+/// `detection_range.{csv,parquet}`: a row per series and range bin with frames in it.
+fn write_detection_range_table(
+    out: &std::path::Path,
+    named: &[(String, &DetectionStats)],
+) -> anyhow::Result<()> {
+    let mut rows: Vec<(String, f64, RangeBin)> = Vec::new();
+    for (name, s) in named {
+        for (i, b) in s.bins.iter().enumerate() {
+            if b.frames > 0 {
+                rows.push((name.clone(), i as f64 * s.bin_width, *b));
+            }
+        }
+    }
+    write_columns(
+        out,
+        "detection_range",
+        vec![
+            ("series", text(rows.iter().map(|r| r.0.clone()))),
+            ("range_from_m", num(rows.iter().map(|r| r.1))),
+            ("range_to_m", num(rows.iter().map(|r| r.1 + RANGE_BIN))),
+            ("frames", num(rows.iter().map(|r| r.2.frames as f64))),
+            ("detection_rate", num(rows.iter().map(|r| r.2.rate()))),
+            (
+                "p_detected_after_detected",
+                num(rows.iter().map(|r| r.2.after_detection())),
+            ),
+            (
+                "p_detected_after_missed",
+                num(rows.iter().map(|r| r.2.after_miss())),
+            ),
+        ],
     )
 }
 

@@ -64,27 +64,7 @@ pub(crate) fn run(stage: &ErrorModelFit, ctx: &mut StageContext<'_>) -> anyhow::
             seed,
         },
     )?;
-    let authors = ErrorModel::authors();
-    write_table(
-        ctx.out_dir(),
-        "detections",
-        vec![
-            ("abs_h", rows.iter().map(|r| r[0]).collect()),
-            ("tau", rows.iter().map(|r| r[1]).collect()),
-            (
-                "detected",
-                labels.iter().map(|&d| f64::from(u8::from(d))).collect(),
-            ),
-            (
-                "p_refit",
-                rows.iter().map(|r| fit.model.p(r[0], r[1])).collect(),
-            ),
-            (
-                "p_authors",
-                rows.iter().map(|r| authors.p(r[0], r[1])).collect(),
-            ),
-        ],
-    )?;
+    write_detections(ctx.out_dir(), &rows, &labels, &fit.model)?;
     write_comparison(ctx.out_dir(), &fit.model)?;
     let detected = labels.iter().filter(|&&d| d).count() as f64 / labels.len().max(1) as f64;
     ctx.log(&format!(
@@ -102,4 +82,35 @@ pub(crate) fn run(stage: &ErrorModelFit, ctx: &mut StageContext<'_>) -> anyhow::
         losses: fit.losses,
     }
     .write(ctx.out_dir())
+}
+
+/// `detections.{csv,parquet}`: each fitted row (|h|, τ), whether the detector found the
+/// intruder, and p(detect) under the refit and the authors' model.
+fn write_detections(
+    out: &std::path::Path,
+    rows: &[[f64; 2]],
+    labels: &[bool],
+    refit: &ErrorModel,
+) -> anyhow::Result<()> {
+    let authors = ErrorModel::authors();
+    write_table(
+        out,
+        "detections",
+        vec![
+            ("abs_h", rows.iter().map(|r| r[0]).collect()),
+            ("tau", rows.iter().map(|r| r[1]).collect()),
+            (
+                "detected",
+                labels.iter().map(|&d| f64::from(u8::from(d))).collect(),
+            ),
+            (
+                "p_refit",
+                rows.iter().map(|r| refit.p(r[0], r[1])).collect(),
+            ),
+            (
+                "p_authors",
+                rows.iter().map(|r| authors.p(r[0], r[1])).collect(),
+            ),
+        ],
+    )
 }
