@@ -1,7 +1,10 @@
-# The shape of pipelines/daa.yaml with small budgets: a 160×96 world, 2 trials of 96
-# training images × 2 epochs for each of the four designs, 40 validation images, 2 blocks of
-# 15 encounters, 600 state-uniform images for the error-model refit. A smoke test of the
-# whole chain in well under a minute on 2 cores; its numbers are not the paper's experiment.
+# The shape of pipelines/daa.yaml with small budgets in an easier world: 160×96 pixels, a
+# dark intruder, no clouds, and intruders at most 400 m ahead in the training and validation
+# images; 2 trials of 400 training images × 5 epochs for each of the four designs, 40
+# validation images, 2 blocks of 15 encounters, 600 state-uniform images for the error-model
+# refit. A smoke test of the whole chain in about a minute on 2 cores whose detectors do find
+# the intruder (recall ≈ 0.5), so their detections reach the controller; its numbers are not
+# the paper's experiment.
 #   pipe run pipelines/daa-quick.yaml     # report under reports/daa-quick/report/
 #
 # What pipelines/daa.yaml does: The controllers (hmax 300 for the risk tables, 500 for evaluation),
@@ -37,16 +40,19 @@ stages:
 
   world:
     kind: daa.world
-    params: { seed: 1, scene: { width: 160, height: 96 } }
+    params:
+      seed: 1
+      scene:
+        { width: 160, height: 96, shade_top: 0.15, shade_bottom: 0.1, shade_side: 0.12, cloud_cover: 0.0, cloud_detail: 0.0 }
   validation:
     kind: daa.dataset
     inputs: { world: world }
-    params: { sampler: fov, size: 40, seed: 7 }
+    params: { sampler: fov, size: 40, seed: 7, max_depth: 400 }
   data:
     kind: daa.dataset
     inputs:
       { world: world, controller: controller_300, tables: risk_tables_300, weights: risk_weights_300 }
-    params: { size: 96 }
+    params: { size: 400, max_depth: 400 }
     matrix: { sampler: [fov, risk], seed: &trials [1, 2] }
   risk_labels:
     kind: daa.risk_labels
@@ -55,7 +61,7 @@ stages:
   detector:
     kind: daa.train
     inputs: { world: world, data: data, risk: risk_labels }
-    params: { epochs: 2, batch_size: 16 }
+    params: { epochs: 5, batch_size: 16, max_lr: 0.01 }
     matrix: { seed: *trials, lambda: [0, 0.1] }
   scores:
     kind: daa.precision_recall

@@ -46,10 +46,18 @@ pub trait RiskMdp: Sync {
     fn layers(&self) -> usize;
     /// The number M of error values (the error grid's vertices, in its order).
     fn errors(&self) -> usize;
-    /// p_m(s) for every error m of state `state` in layer `layer`.
-    fn error_probs(&self, layer: usize, state: &[f64], out: &mut [f64]);
-    /// The successors of `state` (layer `layer`) when the perception makes error `error`.
-    fn successors(&self, layer: usize, state: &[f64], error: usize, out: &mut Vec<Successor>);
+    /// p_m(s) for every error m of vertex `state` (at `point`) of layer `layer`.
+    fn error_probs(&self, layer: usize, state: usize, point: &[f64], out: &mut [f64]);
+    /// The successors of vertex `state` (at `point`) of layer `layer` when the perception
+    /// makes error `error`.
+    fn successors(
+        &self,
+        layer: usize,
+        state: usize,
+        point: &[f64],
+        error: usize,
+        out: &mut Vec<Successor>,
+    );
 }
 
 /// Which layers keep their Q.
@@ -120,7 +128,7 @@ pub fn solve(mdp: &dyn RiskMdp, atoms: &CostAtoms, keep: Keep) -> Solution {
             grid.vertex(s, &mut point);
             let state = &point[..grid.dims()];
             let mut probs = vec![0.0; errors];
-            mdp.error_probs(layer, state, &mut probs);
+            mdp.error_probs(layer, s, state, &mut probs);
             let mut succ = Vec::with_capacity(4);
             let mut qm = vec![0.0; n];
             u.fill(0.0);
@@ -128,25 +136,8 @@ pub fn solve(mdp: &dyn RiskMdp, atoms: &CostAtoms, keep: Keep) -> Solution {
             for (m, &p) in probs.iter().enumerate() {
                 qm.fill(0.0);
                 succ.clear();
-                mdp.successors(layer, state, m, &mut succ);
-                for s2 in &succ {
-                    match *s2 {
-                        Successor::Terminal { prob, cost } => {
-                            for (a, w) in atoms.project(cost).iter() {
-                                qm[a] += prob * w;
-                            }
-                        }
-                        Successor::Next { prob, point } => {
-                            for (v, w) in grid.interpolants(&point[..grid.dims()]).iter() {
-                                let pw = prob * w;
-                                let src = &u_prev_ref[v * n..(v + 1) * n];
-                                for (dst, x) in qm.iter_mut().zip(src) {
-                                    *dst += pw * x;
-                                }
-                            }
-                        }
-                    }
-                }
+                mdp.successors(layer, s, state, m, &mut succ);
+                add_successors(&succ, atoms, grid, u_prev_ref, &mut qm);
                 if p != 0.0 {
                     for (dst, x) in u.iter_mut().zip(&qm) {
                         *dst += p * x;
@@ -179,5 +170,36 @@ pub fn solve(mdp: &dyn RiskMdp, atoms: &CostAtoms, keep: Keep) -> Solution {
         states,
         kept,
         q: q_out,
+    }
+}
+
+/// Adds to `qm` the cost distribution the successors `succ` lead to: a terminal cost
+/// projected onto the atoms, a next-layer point as the interpolation of `u_prev` (the
+/// layer below's distributions, N per state).
+fn add_successors(
+    succ: &[Successor],
+    atoms: &CostAtoms,
+    grid: &RectangleGrid,
+    u_prev: &[f64],
+    qm: &mut [f64],
+) {
+    let n = qm.len();
+    for s2 in succ {
+        match *s2 {
+            Successor::Terminal { prob, cost } => {
+                for (a, w) in atoms.project(cost).iter() {
+                    qm[a] += prob * w;
+                }
+            }
+            Successor::Next { prob, point } => {
+                for (v, w) in grid.interpolants(&point[..grid.dims()]).iter() {
+                    let pw = prob * w;
+                    let src = &u_prev[v * n..(v + 1) * n];
+                    for (dst, x) in qm.iter_mut().zip(src) {
+                        *dst += pw * x;
+                    }
+                }
+            }
+        }
     }
 }

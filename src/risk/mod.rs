@@ -7,6 +7,7 @@ pub mod atoms;
 pub mod cvar;
 pub mod dp;
 pub mod grid;
+pub mod mdp_files;
 pub mod monte_carlo;
 pub mod rejection;
 pub mod solution_io;

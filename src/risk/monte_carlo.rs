@@ -40,6 +40,7 @@ pub fn rollout<R: Rng>(
     let mut point = [0.0; MAX_DIMS];
     grid.vertex(state, &mut point);
     let mut layer = layer;
+    let mut vertex = state;
     let mut first = first_error;
     let mut probs = vec![0.0; mdp.errors()];
     let mut succ = Vec::new();
@@ -48,12 +49,12 @@ pub fn rollout<R: Rng>(
         let m = match first.take() {
             Some(m) => m,
             None => {
-                mdp.error_probs(layer, s, &mut probs);
+                mdp.error_probs(layer, vertex, s, &mut probs);
                 pick(rng, probs.iter().copied())
             }
         };
         succ.clear();
-        mdp.successors(layer, s, m, &mut succ);
+        mdp.successors(layer, vertex, s, m, &mut succ);
         let k = pick(
             rng,
             succ.iter().map(|x| match x {
@@ -71,6 +72,7 @@ pub fn rollout<R: Rng>(
                 let j = pick(rng, ip.iter().map(|(_, w)| w));
                 let v = ip.iter().nth(j).expect("picked").0;
                 grid.vertex(v, &mut point);
+                vertex = v;
                 layer -= 1;
             }
         }

@@ -178,12 +178,24 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
         .iter()
         .filter(|t| t["median_first_detection_m"] == "NaN")
         .collect();
-    // The quick budget's detectors never detect (daa_detector.rs trains one that does), so
-    // the check has models to check.
-    assert!(!silent.is_empty(), "{trials:?}");
     for t in &silent {
         assert_eq!(number(&t["nmac_per_1000"]), no_alerts, "{t:?}");
     }
+    // In the quick pipeline's easier world the detectors find the intruder: the baselines'
+    // recall is well above a silent model's 0, and their detections reach the controller in
+    // the closed loop (a first detection range on record).
+    let baselines: Vec<_> = trials
+        .iter()
+        .filter(|t| t["design"] == "baseline")
+        .collect();
+    let recall = baselines.iter().map(|t| number(&t["recall"])).sum::<f64>() / 2.0;
+    assert!(recall > 0.2, "baseline recall {recall}: {baselines:?}");
+    assert!(
+        baselines
+            .iter()
+            .all(|t| number(&t["median_first_detection_m"]).is_finite()),
+        "{baselines:?}"
+    );
     // The i.i.d. Bernoulli reference (spec §5.9: 0.26, 0.255, 0.279 per encounter) lies in
     // its binomial band on 30 encounters: p ± 3·√(p(1 − p)/n).
     for n in of("i.i.d. Bernoulli p_detect") {
@@ -215,7 +227,7 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
             (0.0..=1000.0).contains(&number(&t["nmac_per_1000"])),
             "{t:?}"
         );
-        assert_eq!(number(&t["data_size"]), 96.0);
+        assert_eq!(number(&t["data_size"]), 400.0);
         assert!(["fov", "risk"].contains(&t["data_sampler"].as_str()));
     }
     for r in rows(&dir.join("detection_range.csv")) {
@@ -229,7 +241,7 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
         "317.0 ± 8.3",
         "`detector[lambda=0,sampler=fov,seed=2]`",
         "30 encounters in 2 blocks (encounter seed 13",
-        "A small-budget run: 96 training images and 30 encounters per model",
+        "A small-budget run: 400 training images and 30 encounters per model",
         "encounter-stratified sign-flip test",
         "Paired comparison with the baseline",
         "Risk of each perception error",
@@ -313,8 +325,8 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
 
     // A risk data set bound to the evaluation (hmax 500) tables: the stage and the param.
     let wrong = lambdas.replace(
-        "tables: risk_tables_300, weights: risk_weights_300 }\n    params: { size: 96 }",
-        "tables: risk_tables, weights: risk_weights_300 }\n    params: { size: 96 }",
+        "tables: risk_tables_300, weights: risk_weights_300 }\n    params: { size: 400, max_depth: 400 }",
+        "tables: risk_tables, weights: risk_weights_300 }\n    params: { size: 400, max_depth: 400 }",
     );
     assert_ne!(wrong, lambdas);
     p.pipeline("daa-quick", &wrong);

@@ -24,7 +24,9 @@ use crate::stages::daa::world::WorldStage;
 use crate::stages::json_file::JsonArtifact as _;
 use crate::stages::params;
 use crate::systems::daa::camera::{self, Projection};
-use crate::systems::daa::geometry::{Geometry, sample_fov, sample_state_uniform};
+use crate::systems::daa::geometry::{
+    FOV_MAX_DEPTH, FOV_MIN_DEPTH, Geometry, sample_fov_to, sample_state_uniform,
+};
 use crate::systems::daa::render::{Intruder, View, render};
 use crate::systems::daa::risk_sampler::{Weigher, WeightMap, sample_risk_states};
 use crate::systems::daa::world::World;
@@ -71,10 +73,22 @@ pub struct Dataset {
     /// The hmax the bound tables must be solved for (`risk` only).
     #[serde(default = "design_hmax", skip_serializing_if = "is_design_hmax")]
     pub hmax: f64,
+    /// The farthest the intruder is ahead, m (`fov` and `risk`; 2000 as the paper): a
+    /// nearer cap is an easier world, for small budgets that must still detect.
+    #[serde(default = "fov_max_depth", skip_serializing_if = "is_fov_max_depth")]
+    pub max_depth: f64,
 }
 
 fn eight() -> usize {
     8
+}
+
+fn fov_max_depth() -> f64 {
+    FOV_MAX_DEPTH
+}
+
+fn is_fov_max_depth(d: &f64) -> bool {
+    *d == FOV_MAX_DEPTH
 }
 
 /// One image: where the aircraft are and how the intruder is shaded.
@@ -137,12 +151,12 @@ impl ImageSet {
 }
 
 /// Draws `size` images (geometry, then shades, per image).
-fn draw(world: &World, sampler: Sampler, size: usize, seed: u64) -> Vec<Image> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..size)
+fn draw(world: &World, d: &Dataset) -> Vec<Image> {
+    let mut rng = ChaCha8Rng::seed_from_u64(d.seed);
+    (0..d.size)
         .map(|_| {
-            let geometry = match sampler {
-                Sampler::Fov | Sampler::Risk => sample_fov(&mut rng),
+            let geometry = match d.sampler {
+                Sampler::Fov | Sampler::Risk => sample_fov_to(&mut rng, d.max_depth),
                 Sampler::State => sample_state_uniform(&mut rng),
             };
             Image {
@@ -154,11 +168,11 @@ fn draw(world: &World, sampler: Sampler, size: usize, seed: u64) -> Vec<Image> {
 }
 
 /// Draws `size` risk-weighted geometries, then each one's shades; returns the proposals too.
-fn draw_risk(world: &World, weigher: &Weigher<'_>, size: usize, seed: u64) -> (Vec<Image>, usize) {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+fn draw_risk(world: &World, weigher: &Weigher<'_>, d: &Dataset) -> (Vec<Image>, usize) {
+    let mut rng = ChaCha8Rng::seed_from_u64(d.seed);
     // Stream 1: a risk set and a FOV set of one seed share no draws.
     rng.set_stream(1);
-    let accepted = sample_risk_states(&mut rng, size, weigher);
+    let accepted = sample_risk_states(&mut rng, d.size, weigher, d.max_depth);
     let images = accepted
         .samples
         .iter()
@@ -218,6 +232,23 @@ impl Stage for Dataset {
             params::alpha("alpha", self.alpha),
             params::positive("hmax", self.hmax),
         ]);
+        if !(self.max_depth > FOV_MIN_DEPTH && self.max_depth <= FOV_MAX_DEPTH) {
+            out.push(ParamIssue::new(
+                "max_depth",
+                format!(
+                    "is {}; the intruder is {FOV_MIN_DEPTH} to {FOV_MAX_DEPTH} m ahead, so it \
+                     lies in ({FOV_MIN_DEPTH}, {FOV_MAX_DEPTH}]",
+                    self.max_depth
+                ),
+            ));
+        }
+        if self.sampler == Sampler::State && self.max_depth != FOV_MAX_DEPTH {
+            out.push(ParamIssue::new(
+                "max_depth",
+                "caps the FOV-uniform draws; sampler `state` draws collision courses (use \
+                 sampler `fov` or `risk`)",
+            ));
+        }
         if self.sampler != Sampler::Risk && self.alpha != 0.0 {
             out.push(ParamIssue::new(
                 "alpha",
@@ -246,7 +277,7 @@ impl Run for Dataset {
                     rule: WeightRule::MaxMinusMin,
                 }
             };
-            let (images, proposals) = draw_risk(&world, &weigher, self.size, self.seed);
+            let (images, proposals) = draw_risk(&world, &weigher, self);
             ctx.log(&format!(
                 "accepted {} of {proposals} proposals ({:.1} %)",
                 images.len(),
@@ -255,7 +286,7 @@ impl Run for Dataset {
             (images, Some(proposals))
         } else {
             // Bound risk inputs are unused here (a matrix over `sampler` binds them to all).
-            (draw(&world, self.sampler, self.size, self.seed), None)
+            (draw(&world, self), None)
         };
         let labels: Vec<Projection> = images.iter().map(Image::label).collect();
         let col = |f: fn(&Projection) -> f64| labels.iter().map(f).collect();

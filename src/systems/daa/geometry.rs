@@ -33,15 +33,26 @@ pub struct Geometry {
     pub psi1: f64,
 }
 
+/// The farthest forward distance of the FOV-uniform sampler (§4.2: z ~ U(20, 2000) m).
+pub const FOV_MAX_DEPTH: f64 = 2000.0;
+/// The nearest.
+pub const FOV_MIN_DEPTH: f64 = 20.0;
+
 /// Draws a geometry in the authors' order (§4.2).
 pub fn sample_fov<R: Rng>(rng: &mut R) -> Geometry {
+    sample_fov_to(rng, FOV_MAX_DEPTH)
+}
+
+/// Draws a geometry as [`sample_fov`] with the forward distance z ~ U(20, `max_depth`) m
+/// (the same draws as `sample_fov` at 2000).
+pub fn sample_fov_to<R: Rng>(rng: &mut R, max_depth: f64) -> Geometry {
     let e0 = rng.random_range(-5000.0..5000.0);
     let n0 = rng.random_range(-5000.0..5000.0);
     let u0 = rng.random_range(-500.0..500.0);
     let psi0: f64 = rng.random_range(0.0..360.0);
     let vang: f64 = rng.random_range(-25.0..25.0);
     let hang: f64 = rng.random_range(-38.0..38.0);
-    let z: f64 = rng.random_range(20.0..2000.0);
+    let z: f64 = rng.random_range(FOV_MIN_DEPTH..max_depth);
     let psi1 = rng.random_range(0.0..360.0);
     let range = z / hang.to_radians().cos();
     let bearing = (psi0 + hang).to_radians();

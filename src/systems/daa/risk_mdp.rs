@@ -65,13 +65,20 @@ impl RiskMdp for DaaRiskMdp<'_> {
         2
     }
 
-    fn error_probs(&self, layer: usize, state: &[f64], out: &mut [f64]) {
+    fn error_probs(&self, layer: usize, _state: usize, state: &[f64], out: &mut [f64]) {
         let p = self.errors.p(state[0], tau_of(layer));
         out[0] = 1.0 - p;
         out[1] = p;
     }
 
-    fn successors(&self, layer: usize, state: &[f64], error: usize, out: &mut Vec<Successor>) {
+    fn successors(
+        &self,
+        layer: usize,
+        _state: usize,
+        state: &[f64],
+        error: usize,
+        out: &mut Vec<Successor>,
+    ) {
         let s = [state[0], state[1], state[2], tau_of(layer)];
         if layer == 0 {
             out.push(Successor::Terminal {
@@ -204,7 +211,12 @@ mod tests {
             marginal,
             WeightRule::MaxMinusMin,
         ));
-        let acc = sample_risk_states(&mut rng, 500, &map);
+        let acc = sample_risk_states(
+            &mut rng,
+            500,
+            &map,
+            crate::systems::daa::geometry::FOV_MAX_DEPTH,
+        );
         assert_eq!(acc.samples.len(), 500);
         // Acceptance favours risky states: accepted ones weigh more than proposals do.
         let mean = |v: &[f64]| v.iter().sum::<f64>() / f64::from(u32::try_from(v.len()).unwrap());

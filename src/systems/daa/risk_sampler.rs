@@ -12,7 +12,7 @@ use rand::Rng;
 use crate::risk::grid::RectangleGrid;
 use crate::risk::rejection::{Accepted, rejection_sample};
 use crate::risk::weight::{WeightRule, risk_weight};
-use crate::systems::daa::geometry::{Geometry, h_tau, sample_fov};
+use crate::systems::daa::geometry::{Geometry, h_tau, sample_fov_to};
 use crate::systems::daa::marginal::MarginalRisk;
 
 /// Acceptance scale and baseline of the authors' sampler.
@@ -101,11 +101,14 @@ pub struct RiskState {
     pub tau: f64,
 }
 
-/// Draws until `n` states are accepted.
+/// Draws until `n` states are accepted, proposing FOV-uniform geometries with the intruder
+/// at most `max_depth` ahead ([`FOV_MAX_DEPTH`](crate::systems::daa::geometry::FOV_MAX_DEPTH)
+/// as the paper).
 pub fn sample_risk_states<R: Rng>(
     rng: &mut R,
     n: usize,
     weights: &Weigher<'_>,
+    max_depth: f64,
 ) -> Accepted<RiskState> {
     rejection_sample(
         rng,
@@ -113,7 +116,7 @@ pub fn sample_risk_states<R: Rng>(
         SCALE,
         BASELINE,
         |rng| {
-            let geometry = sample_fov(rng);
+            let geometry = sample_fov_to(rng, max_depth);
             let (h, tau) = h_tau(&geometry, rng);
             RiskState { geometry, h, tau }
         },

@@ -53,11 +53,18 @@ impl RiskMdp for PendulumRiskMdp {
         self.errors.probs.len()
     }
 
-    fn error_probs(&self, _layer: usize, _state: &[f64], out: &mut [f64]) {
+    fn error_probs(&self, _layer: usize, _state: usize, _point: &[f64], out: &mut [f64]) {
         out.copy_from_slice(&self.errors.probs);
     }
 
-    fn successors(&self, layer: usize, state: &[f64], error: usize, out: &mut Vec<Successor>) {
+    fn successors(
+        &self,
+        layer: usize,
+        _state: usize,
+        state: &[f64],
+        error: usize,
+        out: &mut Vec<Successor>,
+    ) {
         let (theta, omega) = (state[0], state[1]);
         if layer == 0 {
             out.push(Successor::Terminal {
