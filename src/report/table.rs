@@ -56,3 +56,20 @@ pub fn write_columns<S: AsRef<str>>(
     .with_context(|| format!("failed to write {}", pq.display()))?;
     Ok(())
 }
+
+/// Writes the table of `csv` (a header row, columns of numbers or text as polars infers
+/// them) as Parquet at `parquet`.
+pub fn csv_to_parquet(csv: &Path, parquet: &Path) -> anyhow::Result<()> {
+    use polars::prelude::{CsvReadOptions, SerReader as _};
+    let mut df = CsvReadOptions::default()
+        .with_has_header(true)
+        .try_into_reader_with_file_path(Some(csv.to_path_buf()))
+        .and_then(|r| r.finish())
+        .with_context(|| format!("failed to read {} as a table", csv.display()))?;
+    ParquetWriter::new(
+        File::create(parquet).with_context(|| format!("failed to create {}", parquet.display()))?,
+    )
+    .finish(&mut df)
+    .with_context(|| format!("failed to write {}", parquet.display()))?;
+    Ok(())
+}

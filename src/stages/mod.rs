@@ -8,6 +8,8 @@ pub mod demo;
 pub mod json_file;
 pub mod params;
 pub mod pendulum;
+pub mod risk;
+pub mod table_parquet;
 
 use crate::engine::StageRegistry;
 
@@ -26,6 +28,10 @@ pub fn register_all(registry: &mut StageRegistry) {
     registry.register_worker::<pendulum::train::Train>();
     registry.register_worker::<pendulum::evaluate::Evaluate>();
     registry.register::<pendulum::report::Report>();
+    registry.register::<risk::mdp_solve::MdpSolve>();
+    registry.register::<risk::export::Export>();
+    registry.register::<risk::accept::Accept>();
+    registry.register::<table_parquet::TableParquet>();
     registry.register::<daa::controller::Controller>();
     registry.register::<daa::risk_solve::RiskSolve>();
     registry.register::<daa::detection_map::DetectionMap>();

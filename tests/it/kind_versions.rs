@@ -112,6 +112,11 @@ fn no_kind_changes_its_bytes_without_a_version_bump() {
     let extra =
         std::fs::read_to_string(format!("{root}/tests/fixtures/kinds/kinds-extra.yaml")).unwrap();
     p.pipeline("kinds-extra", &extra);
+    std::fs::copy(
+        format!("{root}/tests/fixtures/kinds/chain_mdp.py"),
+        p.path().join("pipelines/chain_mdp.py"),
+    )
+    .unwrap();
     for name in ["pendulum-quick", "daa-quick", "demo", "kinds-extra"] {
         p.run(name, &[]).success();
     }
