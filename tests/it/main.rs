@@ -16,6 +16,7 @@ mod invalid_pipelines; // one fixture per mistake → message with file:line:col
 mod kind_versions; // every kind run once: output bytes held against VERSION
 mod matrix; // sweeps: expansion, fan-out, gathering, adding values
 mod nesting; // instances never run inside one another
+mod own_system; // an MDP from numpy files, risk for Python, pipelines/taxi-quick.yaml end to end
 mod pendulum; // pipelines/pendulum-quick.yaml end to end, pipe report
 mod remote; // shared caches, one file per kind of remote (dir, http, s3): team, poison, killed pushes, gc
 mod reproducibility; // the AVX2 pin beside a wider MKL and the baseline; threads in keys; verify --recompute
