@@ -185,7 +185,7 @@ impl Document {
     /// As a standalone HTML page.
     pub fn html(&self) -> String {
         let mut h = format!(
-            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{t}</title>\n<style>\nbody {{ font-family: sans-serif; max-width: 1000px; margin: 2em auto; padding: 0 1em; line-height: 1.45; }}\ntable {{ border-collapse: collapse; margin: 1em 0; max-width: 100%; }}\nth, td {{ border: 1px solid #ccc; padding: 0.3em 0.5em; text-align: left; vertical-align: top; overflow-wrap: anywhere; }}\nth {{ overflow-wrap: normal; }}\nth.group {{ text-align: center; }}\ntd.num {{ text-align: right; white-space: nowrap; overflow-wrap: normal; }}\nimg {{ max-width: 100%; }}\npre, code {{ background: #f4f4f4; }}\npre {{ padding: 0.6em; overflow-x: auto; }}\n</style>\n</head>\n<body>\n<h1>{t}</h1>\n",
+            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{t}</title>\n<style>\nbody {{ font-family: sans-serif; max-width: 1000px; margin: 2em auto; padding: 0 1em; line-height: 1.45; }}\ntable {{ border-collapse: collapse; margin: 1em 0; max-width: 100%; font-size: 0.85em; }}\nth, td {{ border: 1px solid #ccc; padding: 0.3em 0.4em; text-align: left; vertical-align: top; overflow-wrap: anywhere; }}\nth {{ overflow-wrap: normal; }}\nth.group {{ text-align: center; }}\ntd.num {{ text-align: right; white-space: nowrap; overflow-wrap: normal; }}\nimg {{ max-width: 100%; }}\npre, code {{ background: #f4f4f4; }}\npre {{ padding: 0.6em; overflow-x: auto; }}\n</style>\n</head>\n<body>\n<h1>{t}</h1>\n",
             t = escape(&self.title)
         );
         for b in &self.blocks {

@@ -68,80 +68,16 @@ impl Shape<'_> {
 /// Checks every row and lays the table out; the first problem found, located.
 pub(super) fn lay_out(shape: &Shape<'_>, c: &Columns) -> Result<Laid, String> {
     let (layers, states, errors) = (shape.spec.layers, shape.grid.len(), shape.errors.len());
-    let dims = shape.grid.dims();
     let rows = c.prob.len();
     let groups = layers * states * errors;
     let mut count = vec![0usize; groups + 1];
     let mut sum = vec![0.0f64; groups];
     let mut top_layer = 0;
     for r in 0..rows {
-        let at = |what: String| format!("transitions row {r}: {what}");
-        let (layer, state, error) = (c.layer[r], c.state[r], c.error[r]);
-        if layer as usize >= layers {
-            return Err(at(format!(
-                "layer {layer}, but mdp.json says `layers: {layers}` (layers 0..{})",
-                layers - 1
-            )));
-        }
-        if state as usize >= states {
-            return Err(at(format!(
-                "state {state}, but the state grid has {states} vertices (0..{})",
-                states - 1
-            )));
-        }
-        if error as usize >= errors {
-            return Err(at(format!(
-                "error {error}, but the error grid has {errors} vertices (0..{})",
-                errors - 1
-            )));
-        }
-        let (layer, state, error) = (layer as usize, state as usize, error as usize);
-        let words = || shape.group_words(layer, state, error);
-        let p = c.prob[r];
-        if !(0.0..=1.0).contains(&p) {
-            return Err(at(format!(
-                "probability {p} is outside [0, 1] ({})",
-                words()
-            )));
-        }
-        if c.terminal[r] {
-            if !c.cost[r].is_finite() {
-                return Err(at(format!(
-                    "terminal cost {} is not finite ({})",
-                    c.cost[r],
-                    words()
-                )));
-            }
-        } else {
-            if layer == 0 {
-                return Err(at(format!(
-                    "a successor of layer 0 is not terminal, and no layer lies below ({})",
-                    words()
-                )));
-            }
-            for d in 0..dims {
-                let x = c.x[d][r];
-                let cuts = shape.grid.cuts(d);
-                let name = &shape.spec.state[d].name;
-                if !x.is_finite() {
-                    return Err(at(format!(
-                        "successor {name} = {x} is not finite ({})",
-                        words()
-                    )));
-                }
-                let (lo, hi) = (cuts[0], cuts[cuts.len() - 1]);
-                if shape.spec.outside == Outside::Reject && !(lo..=hi).contains(&x) {
-                    return Err(at(format!(
-                        "successor {name} = {x} lies outside the state grid [{lo}, {hi}] ({}); \
-                         make it terminal, widen the grid, or set `outside: clamp` in mdp.json",
-                        words()
-                    )));
-                }
-            }
-        }
+        let (layer, state, error) = check_row(shape, c, r)?;
         let g = (layer * states + state) * errors + error;
         count[g + 1] += 1;
-        sum[g] += p;
+        sum[g] += c.prob[r];
         top_layer = top_layer.max(layer);
     }
     if rows > 0 && top_layer + 1 != layers {
@@ -149,7 +85,76 @@ pub(super) fn lay_out(shape: &Shape<'_>, c: &Columns) -> Result<Laid, String> {
             "the transitions hold layers 0..{top_layer}, but mdp.json says `layers: {layers}`"
         ));
     }
+    check_groups(shape, &count, &sum)?;
     for g in 0..groups {
+        count[g + 1] += count[g];
+    }
+    Ok(place(c, count, states, errors))
+}
+
+/// Row `r`'s (layer, state, error), or what is wrong with the row.
+fn check_row(shape: &Shape<'_>, c: &Columns, r: usize) -> Result<(usize, usize, usize), String> {
+    let (layers, states, errors) = (shape.spec.layers, shape.grid.len(), shape.errors.len());
+    let at = |what: String| format!("transitions row {r}: {what}");
+    let (layer, state, error) = (c.layer[r], c.state[r], c.error[r]);
+    for (what, v, n, of) in [
+        ("layer", layer, layers, "mdp.json's `layers` allows"),
+        ("state", state, states, "the state grid's vertices are"),
+        ("error", error, errors, "the error grid's vertices are"),
+    ] {
+        if v as usize >= n {
+            return Err(at(format!("{what} {v}, but {of} 0..{}", n - 1)));
+        }
+    }
+    let (layer, state, error) = (layer as usize, state as usize, error as usize);
+    let words = || shape.group_words(layer, state, error);
+    let p = c.prob[r];
+    if !(0.0..=1.0).contains(&p) {
+        return Err(at(format!(
+            "probability {p} is outside [0, 1] ({})",
+            words()
+        )));
+    }
+    if c.terminal[r] {
+        if !c.cost[r].is_finite() {
+            return Err(at(format!(
+                "terminal cost {} is not finite ({})",
+                c.cost[r],
+                words()
+            )));
+        }
+        return Ok((layer, state, error));
+    }
+    if layer == 0 {
+        return Err(at(format!(
+            "a successor of layer 0 is not terminal, and no layer lies below ({})",
+            words()
+        )));
+    }
+    for (d, axis) in shape.spec.state.iter().enumerate() {
+        let (x, cuts, name) = (c.x[d][r], shape.grid.cuts(d), &axis.name);
+        if !x.is_finite() {
+            return Err(at(format!(
+                "successor {name} = {x} is not finite ({})",
+                words()
+            )));
+        }
+        let (lo, hi) = (cuts[0], cuts[cuts.len() - 1]);
+        if shape.spec.outside == Outside::Reject && !(lo..=hi).contains(&x) {
+            return Err(at(format!(
+                "successor {name} = {x} lies outside the state grid [{lo}, {hi}] ({}); \
+                 make it terminal, widen the grid, or set `outside: clamp` in mdp.json",
+                words()
+            )));
+        }
+    }
+    Ok((layer, state, error))
+}
+
+/// Every (layer, state, error) has rows, whose probabilities sum to 1.
+fn check_groups(shape: &Shape<'_>, count: &[usize], sum: &[f64]) -> Result<(), String> {
+    let (states, errors) = (shape.grid.len(), shape.errors.len());
+    for (g, total) in sum.iter().enumerate() {
         let (layer, rest) = (g / (states * errors), g % (states * errors));
         let (state, error) = (rest / errors, rest % errors);
         if count[g + 1] == 0 {
@@ -158,27 +163,28 @@ pub(super) fn lay_out(shape: &Shape<'_>, c: &Columns) -> Result<Laid, String> {
                 shape.group_words(layer, state, error)
             ));
         }
-        if (sum[g] - 1.0).abs() > SUM_TOLERANCE {
+        if (total - 1.0).abs() > SUM_TOLERANCE {
             return Err(format!(
-                "the probabilities of {} sum to {}, not 1 (within {SUM_TOLERANCE})",
-                shape.group_words(layer, state, error),
-                sum[g]
+                "the probabilities of {} sum to {total}, not 1 (within {SUM_TOLERANCE})",
+                shape.group_words(layer, state, error)
             ));
         }
     }
-    for g in 0..groups {
-        count[g + 1] += count[g];
-    }
-    let offsets = count.clone();
-    let mut next = count;
+    Ok(())
+}
+
+/// The successors in groups, each group's rows in table order; `offsets` are the groups'
+/// starts (a prefix sum of their sizes).
+fn place(c: &Columns, offsets: Vec<usize>, states: usize, errors: usize) -> Laid {
+    let mut next = offsets.clone();
     let mut succ = vec![
         Successor::Terminal {
             prob: 0.0,
             cost: 0.0
         };
-        rows
+        c.prob.len()
     ];
-    for r in 0..rows {
+    for r in 0..c.prob.len() {
         let g = (c.layer[r] as usize * states + c.state[r] as usize) * errors + c.error[r] as usize;
         succ[next[g]] = if c.terminal[r] {
             Successor::Terminal {
@@ -197,7 +203,7 @@ pub(super) fn lay_out(shape: &Shape<'_>, c: &Columns) -> Result<Laid, String> {
         };
         next[g] += 1;
     }
-    Ok(Laid { offsets, succ })
+    Laid { offsets, succ }
 }
 
 /// Checks the error model p(ε | s), shaped (layers, S, M) or (S, M) when it does not depend

@@ -100,19 +100,7 @@ impl Run for Accept {
                 .map(|s| risk_at(&table, &solved.errors, s, self.alpha, self.rule).1)
                 .collect()
         })?;
-        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-        let mut picked = Vec::with_capacity(self.count);
-        let mut used = 0;
-        for (i, w) in weights.iter().enumerate() {
-            if picked.len() == self.count {
-                break;
-            }
-            used += 1;
-            let u: f64 = rng.random();
-            if u < self.scale * w + self.baseline {
-                picked.push(i);
-            }
-        }
+        let (picked, used) = self.select(&weights);
         anyhow::ensure!(
             picked.len() == self.count,
             "only {} of {} proposals were accepted ({} wanted): supply more proposals or ask \
@@ -122,39 +110,8 @@ impl Run for Accept {
             self.count
         );
         let out = ctx.out_dir().to_path_buf();
-        let accepted: Vec<f64> = picked
-            .iter()
-            .flat_map(|&i| values[i * ds..(i + 1) * ds].iter().copied())
-            .collect();
         let picked_w: Vec<f64> = picked.iter().map(|&i| weights[i]).collect();
-        write_npy(
-            &out.join("accepted.npy"),
-            &[picked.len() as u64, ds as u64],
-            &accepted,
-        )?;
-        let index: Vec<u64> = picked.iter().map(|&i| i as u64).collect();
-        write_npy(
-            &out.join("accepted_rows.npy"),
-            &[index.len() as u64],
-            &index,
-        )?;
-        write_npy(
-            &out.join("accepted_weights.npy"),
-            &[picked_w.len() as u64],
-            &picked_w,
-        )?;
-        let mut cols: Vec<(String, Values)> = vec![(
-            "proposal".into(),
-            Values::Num(index.iter().map(|&i| i as f64).collect()),
-        )];
-        for (d, a) in solved.spec.state.iter().enumerate() {
-            cols.push((
-                a.name.clone(),
-                Values::Num(picked.iter().map(|&i| values[i * ds + d]).collect()),
-            ));
-        }
-        cols.push(("weight".into(), Values::Num(picked_w.clone())));
-        write_columns(&out, "accepted", cols)?;
+        write_accepted(&out, &solved, &values, &picked, &picked_w)?;
         let mean = |w: &[f64]| w.iter().sum::<f64>() / w.len() as f64;
         let summary = serde_json::json!({
             "proposals": rows,
@@ -174,4 +131,67 @@ impl Run for Accept {
             100.0 * picked.len() as f64 / used as f64
         ))
     }
+}
+
+impl Accept {
+    /// The proposals accepted, in order, until `count` are, and how many were drawn.
+    fn select(&self, weights: &[f64]) -> (Vec<usize>, usize) {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        let mut picked = Vec::with_capacity(self.count);
+        let mut used = 0;
+        for (i, w) in weights.iter().enumerate() {
+            if picked.len() == self.count {
+                break;
+            }
+            used += 1;
+            let u: f64 = rng.random();
+            if u < self.scale * w + self.baseline {
+                picked.push(i);
+            }
+        }
+        (picked, used)
+    }
+}
+
+/// `accepted.npy`, `accepted_rows.npy`, `accepted_weights.npy` and `accepted.{csv,parquet}`.
+fn write_accepted(
+    out: &std::path::Path,
+    solved: &Solved,
+    values: &[f64],
+    picked: &[usize],
+    picked_w: &[f64],
+) -> anyhow::Result<()> {
+    let ds = solved.grid.dims();
+    let accepted: Vec<f64> = picked
+        .iter()
+        .flat_map(|&i| values[i * ds..(i + 1) * ds].iter().copied())
+        .collect();
+    write_npy(
+        &out.join("accepted.npy"),
+        &[picked.len() as u64, ds as u64],
+        &accepted,
+    )?;
+    let index: Vec<u64> = picked.iter().map(|&i| i as u64).collect();
+    write_npy(
+        &out.join("accepted_rows.npy"),
+        &[index.len() as u64],
+        &index,
+    )?;
+    write_npy(
+        &out.join("accepted_weights.npy"),
+        &[picked_w.len() as u64],
+        picked_w,
+    )?;
+    let mut cols: Vec<(String, Values)> = vec![(
+        "proposal".into(),
+        Values::Num(index.iter().map(|&i| i as f64).collect()),
+    )];
+    for (d, a) in solved.spec.state.iter().enumerate() {
+        cols.push((
+            a.name.clone(),
+            Values::Num(picked.iter().map(|&i| values[i * ds + d]).collect()),
+        ));
+    }
+    cols.push(("weight".into(), Values::Num(picked_w.to_vec())));
+    write_columns(out, "accepted", cols)
 }

@@ -116,45 +116,9 @@ impl Run for Export {
         let out = ctx.out_dir().to_path_buf();
         write_npy(&out.join("rho.npy"), &[states as u64, errors as u64], &rho)?;
         write_npy(&out.join("weight.npy"), &[states as u64], &weight)?;
-        // The long tables: state coordinates (each repeated per error), then the error's.
-        let mut cols = vertex_columns(&solved.grid, &solved.spec.state, errors);
-        let mut e_cols: Vec<Vec<f64>> = vec![Vec::with_capacity(rho.len()); solved.errors.dims()];
-        let mut e = [0.0; MAX_DIMS];
-        for _ in 0..states {
-            for m in 0..errors {
-                solved.errors.vertex(m, &mut e);
-                for (d, c) in e_cols.iter_mut().enumerate() {
-                    c.push(e[d]);
-                }
-            }
-        }
-        cols.extend(
-            solved
-                .spec
-                .error
-                .iter()
-                .map(|a| a.name.clone())
-                .zip(e_cols.into_iter().map(Values::Num)),
-        );
-        cols.push(("rho".into(), Values::Num(rho.clone())));
-        write_columns(&out, "rho", cols)?;
-        let mut cols = vertex_columns(&solved.grid, &solved.spec.state, 1);
-        cols.push(("weight".into(), Values::Num(weight.clone())));
-        write_columns(&out, "weight", cols)?;
+        write_long_tables(&out, &solved, &rho, &weight)?;
         if self.distributions {
-            let n = solved.solution.atoms.len();
-            let mut all = Vec::with_capacity(states * errors * n);
-            for v in 0..states {
-                for m in 0..errors {
-                    all.extend_from_slice(solved.solution.dist(layer, v, m));
-                }
-            }
-            write_npy(
-                &out.join("distributions.npy"),
-                &[states as u64, errors as u64, n as u64],
-                &all,
-            )?;
-            write_npy(&out.join("atoms.npy"), &[n as u64], &solved.solution.atoms)?;
+            write_distributions(&out, &solved, layer)?;
         }
         let queried = match ctx.optional_input(QUERIES.name)? {
             Some(dir) => Some(self.write_queries(&solved, layer, &dir.join(QUERIES_FILE), &out)?),
@@ -189,6 +153,59 @@ impl Run for Export {
             queried.map_or(String::new(), |n| format!("; {n} query points"))
         ))
     }
+}
+
+/// `rho.{csv,parquet}` (state coordinates, each repeated per error, the error's, ρ) and
+/// `weight.{csv,parquet}` (state coordinates, w).
+fn write_long_tables(
+    out: &std::path::Path,
+    solved: &Solved,
+    rho: &[f64],
+    weight: &[f64],
+) -> anyhow::Result<()> {
+    let (states, errors) = (solved.grid.len(), solved.errors.len());
+    let mut cols = vertex_columns(&solved.grid, &solved.spec.state, errors);
+    let mut e_cols: Vec<Vec<f64>> = vec![Vec::with_capacity(rho.len()); solved.errors.dims()];
+    let mut e = [0.0; MAX_DIMS];
+    for _ in 0..states {
+        for m in 0..errors {
+            solved.errors.vertex(m, &mut e);
+            for (d, c) in e_cols.iter_mut().enumerate() {
+                c.push(e[d]);
+            }
+        }
+    }
+    cols.extend(
+        solved
+            .spec
+            .error
+            .iter()
+            .map(|a| a.name.clone())
+            .zip(e_cols.into_iter().map(Values::Num)),
+    );
+    cols.push(("rho".into(), Values::Num(rho.to_vec())));
+    write_columns(out, "rho", cols)?;
+    let mut cols = vertex_columns(&solved.grid, &solved.spec.state, 1);
+    cols.push(("weight".into(), Values::Num(weight.to_vec())));
+    write_columns(out, "weight", cols)
+}
+
+/// `distributions.npy` (S, M, N) of `layer` and `atoms.npy` (N).
+fn write_distributions(out: &std::path::Path, solved: &Solved, layer: usize) -> anyhow::Result<()> {
+    let (states, errors) = (solved.grid.len(), solved.errors.len());
+    let n = solved.solution.atoms.len();
+    let mut all = Vec::with_capacity(states * errors * n);
+    for v in 0..states {
+        for m in 0..errors {
+            all.extend_from_slice(solved.solution.dist(layer, v, m));
+        }
+    }
+    write_npy(
+        &out.join("distributions.npy"),
+        &[states as u64, errors as u64, n as u64],
+        &all,
+    )?;
+    write_npy(&out.join("atoms.npy"), &[n as u64], &solved.solution.atoms)
 }
 
 impl Export {

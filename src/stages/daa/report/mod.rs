@@ -85,7 +85,7 @@ pub const WORLD: InputDecl = InputDecl::one("world", "the `daa.world` of the exa
 
 impl Stage for Report {
     const KIND: &'static str = "daa.report";
-    const VERSION: u32 = 3;
+    const VERSION: u32 = 4;
     const DOC: &'static str =
         "NMACs, precision/recall and detection by range per DAA design, with the paper's values";
     const INPUTS: &'static [InputDecl] = &[

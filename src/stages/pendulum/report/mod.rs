@@ -66,7 +66,7 @@ pub const RISK_LOSS_BASELINE: InputDecl = InputDecl::many(
 
 impl Stage for Report {
     const KIND: &'static str = "pendulum.report";
-    const VERSION: u32 = 2;
+    const VERSION: u32 = 3;
     const DOC: &'static str = "Table 1 (mean time to failure per design) from pendulum evaluations, with the paper's values";
     const INPUTS: &'static [InputDecl] =
         &[RISK_LOSS_BASELINE, RISK_LOSS, RISK_DATA_BASELINE, RISK_DATA];
