@@ -10,6 +10,12 @@ VENV="${PIPE_LIBTORCH_CACHE:-${HOME:-/tmp}/.cache/pipe}/python-numpy-$NUMPY"
 if ! "$VENV/bin/python3" -c "import numpy" >/dev/null 2>&1; then
   echo "python: making $VENV with numpy $NUMPY" >&2
   rm -rf "$VENV.tmp"
+  if ! python3 -c "import venv, ensurepip" >/dev/null 2>&1; then
+    # Debian's own python3 keeps venv's pip bootstrap in a separate package.
+    SUDO=; [ "$(id -u)" = 0 ] || SUDO=sudo
+    $SUDO apt-get update -qq >&2
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq python3-venv >&2
+  fi
   python3 -m venv "$VENV.tmp"
   "$VENV.tmp/bin/python3" -m pip install --quiet --disable-pip-version-check "numpy==$NUMPY" >&2
   # A killed install leaves only the .tmp folder; the rename makes it whole or absent.
