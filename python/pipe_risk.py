@@ -156,9 +156,11 @@ class Surrogate:
         self.rows = rows
         self.error_cuts = risk.error_cuts
 
-    def value_and_grad(self, errors):
-        """ρ at each state's error (n, d_e) and its gradient in the error, (n,), (n, d_e)."""
+    def value_and_grad(self, errors, rows=None):
+        """ρ at each state's error (n, d_e) and its gradient in the error, (n,), (n, d_e);
+        with `rows`, only for those states (a minibatch), errors in the same order."""
         errors = np.atleast_2d(np.asarray(errors, dtype=float))
+        table = self.rows if rows is None else self.rows[rows]
         n, de = errors.shape
         cells = [_cells(c, errors[:, d]) for d, c in enumerate(self.error_cuts)]
         value = np.zeros(n)
@@ -178,7 +180,7 @@ class Surrogate:
                     partial[k] = partial[k] * (dw if k == d else w)
                 weight = weight * w
                 stride *= len(cuts)
-            v = self.rows[np.arange(n), index]
+            v = table[np.arange(n), index]
             value += weight * v
             for k in range(de):
                 grad[:, k] += partial[k] * v

@@ -51,9 +51,7 @@ def grad(rows, est):
     err = est - states[rows]
     g = 2.0 * err / SCALE**2
     if surrogate is not None:
-        sub = pipe_risk.Surrogate.__new__(pipe_risk.Surrogate)
-        sub.rows, sub.error_cuts = surrogate.rows[rows], surrogate.error_cuts
-        g = g + args.lam * sub.value_and_grad(err)[1]
+        g = g + args.lam * surrogate.value_and_grad(err, rows)[1]
     return g
 
 

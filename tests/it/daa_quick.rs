@@ -256,19 +256,8 @@ fn quick_daa_pipeline_reports_the_four_designs_and_reruns_only_what_changed() {
 
     // The design tables solved with the refit error model differ from the authors'.
     let tables = |instance: &str| {
-        let shown = p
-            .pipe(&["show", "pipelines/daa-quick.yaml", instance])
-            .success();
-        let dir = shown
-            .stdout
-            .lines()
-            .find_map(|l| l.strip_prefix("outputs "))
-            .and_then(|l| {
-                l.split_once('(')
-                    .map(|(_, d)| d.trim_end_matches(')').to_string())
-            })
-            .unwrap_or_else(|| panic!("no outputs in {}", shown.stdout));
-        std::fs::read(std::path::Path::new(&dir).join("expected_cost.csv")).unwrap()
+        let dir = crate::support::outputs_of(&p, "daa-quick", instance);
+        std::fs::read(dir.join("expected_cost.csv")).unwrap()
     };
     assert_ne!(tables("risk_tables_refit"), tables("risk_tables_300"));
 

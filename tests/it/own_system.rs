@@ -129,25 +129,10 @@ fn the_quick_taxi_pipeline_designs_a_third_system_and_reruns_only_what_an_edit_f
     // The risk-driven data set follows the risk weight: the states it kept weigh more, on
     // average, than the proposals it drew them from.
     for seed in 1..=3 {
-        let shown = p
-            .pipe(&[
-                "show",
-                "pipelines/taxi-quick.yaml",
-                &format!("risk_data[vars.seed={seed}]"),
-            ])
-            .success();
-        let out = shown
-            .stdout
-            .lines()
-            .find_map(|l| l.strip_prefix("outputs "))
-            .and_then(|l| {
-                l.split_once('(')
-                    .map(|(_, d)| d.trim_end_matches(')').to_string())
-            })
-            .unwrap();
+        let out =
+            crate::support::outputs_of(&p, "taxi-quick", &format!("risk_data[vars.seed={seed}]"));
         let s: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(Path::new(&out).join("summary.json")).unwrap())
-                .unwrap();
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
         let (kept, drawn) = (
             s["mean_weight_of_accepted"].as_f64().unwrap(),
             s["mean_weight_of_proposals_used"].as_f64().unwrap(),
@@ -285,10 +270,25 @@ fn a_damaged_mdp_names_the_group_and_caches_nothing() {
         "{}",
         failed.stderr
     );
-    // Nothing was cached for the solve or after it: the plan runs them again.
-    let plan = p.pipe(&["plan", "pipelines/chain.yaml"]).success();
-    assert!(plan.stdout.contains("risk"), "{}", plan.stdout);
+    // Nothing was cached for the solve or after it: the plan runs the solve again (the MDP
+    // itself, a valid command result, stays cached), and a rerun fails it again.
+    let plan = p
+        .pipe(&["plan", "pipelines/chain.yaml", "--json"])
+        .success();
+    let v: serde_json::Value = serde_json::from_str(&plan.stdout).unwrap();
+    let status = |name: &str| {
+        v["entries"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == name)
+            .unwrap_or_else(|| panic!("no `{name}` in {v}"))["status"]
+            .clone()
+    };
+    assert_eq!(status("chain"), "cached", "{v}");
+    assert_eq!(status("risk"), "will_run", "{v}");
+    assert_ne!(status("rho"), "cached", "{v}");
     let again = p.run("chain", &[]);
     assert_eq!(again.code, 4);
-    assert!(again.ran().iter().any(|n| n == "risk") || again.stderr.contains("sum to 0.9"));
+    assert_eq!(again.with_status("failed"), ["risk"], "{}", again.stdout);
 }

@@ -13,6 +13,7 @@ use crate::engine::{InputDecl, ParamIssue, Run, Stage, StageContext};
 use crate::report::table::{Values, write_columns};
 use crate::risk::grid::{MAX_DIMS, RectangleGrid};
 use crate::risk::mdp_files::{Axis, write_npy};
+use crate::risk::tables::RiskTable;
 use crate::risk::weight::WeightRule;
 use crate::stages::params;
 use crate::stages::risk::solved::{Solved, is_paper_rule, paper_rule, risk_at};
@@ -61,30 +62,23 @@ impl Stage for Export {
 }
 
 /// ρ at every (state, error) vertex of `layer`, state-major, and w at every state.
-pub(crate) fn vertex_risk(
+fn vertex_risk(
     solved: &Solved,
-    layer: Option<usize>,
+    table: &RiskTable<'_>,
     alpha: f64,
     rule: WeightRule,
-) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
-    let table = solved.table(layer)?;
+) -> (Vec<f64>, Vec<f64>) {
     let (states, errors) = (solved.grid.len(), solved.errors.len());
     let mut rho = Vec::with_capacity(states * errors);
     let mut weight = Vec::with_capacity(states);
     let mut s = [0.0; MAX_DIMS];
     for v in 0..states {
         solved.grid.vertex(v, &mut s);
-        let (row, w) = risk_at(
-            &table,
-            &solved.errors,
-            &s[..solved.grid.dims()],
-            alpha,
-            rule,
-        );
+        let (row, w) = risk_at(table, &solved.errors, &s[..solved.grid.dims()], alpha, rule);
         weight.push(w);
         rho.extend(row);
     }
-    Ok((rho, weight))
+    (rho, weight)
 }
 
 /// The coordinates of every vertex of `grid`, a column per dimension named by `axes`.
@@ -111,8 +105,7 @@ impl Run for Export {
         let table = solved.table(self.layer)?;
         let layer = table.layer;
         let (states, errors) = (solved.grid.len(), solved.errors.len());
-        let (rho, weight) =
-            ctx.parallel(|| vertex_risk(&solved, self.layer, self.alpha, self.rule))??;
+        let (rho, weight) = ctx.parallel(|| vertex_risk(&solved, &table, self.alpha, self.rule))?;
         let out = ctx.out_dir().to_path_buf();
         write_npy(&out.join("rho.npy"), &[states as u64, errors as u64], &rho)?;
         write_npy(&out.join("weight.npy"), &[states as u64], &weight)?;
@@ -121,7 +114,9 @@ impl Run for Export {
             write_distributions(&out, &solved, layer)?;
         }
         let queried = match ctx.optional_input(QUERIES.name)? {
-            Some(dir) => Some(self.write_queries(&solved, layer, &dir.join(QUERIES_FILE), &out)?),
+            Some(dir) => {
+                Some(self.write_queries(&solved, &table, &dir.join(QUERIES_FILE), &out)?)
+            }
             None => None,
         };
         let sidecar = serde_json::json!({
@@ -213,7 +208,7 @@ impl Export {
     fn write_queries(
         &self,
         solved: &Solved,
-        layer: usize,
+        table: &RiskTable<'_>,
         path: &std::path::Path,
         out: &std::path::Path,
     ) -> anyhow::Result<usize> {
@@ -229,7 +224,6 @@ impl Export {
             width as usize == ds + de,
             "{QUERIES_FILE} has {width} columns; it is {ds} state then {de} error coordinates"
         );
-        let table = solved.table(Some(layer))?;
         let mut rho = Vec::with_capacity(rows as usize);
         for (r, q) in values.chunks(ds + de).enumerate() {
             if let Some(x) = q.iter().find(|x| !x.is_finite()) {

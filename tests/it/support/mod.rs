@@ -229,6 +229,20 @@ pub(crate) fn pendulum_quick() -> String {
 }
 
 /// The fingerprint `pipe show` prints for `instance` of `pipelines/<name>.yaml`.
+/// The read-only folder of an instance's outputs, as `pipe show` names it.
+pub(crate) fn outputs_of(p: &TestProject, name: &str, instance: &str) -> PathBuf {
+    let file = format!("pipelines/{name}.yaml");
+    let show = p.pipe(&["show", &file, instance]).success();
+    show.stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("outputs "))
+        .and_then(|l| {
+            l.split_once('(')
+                .map(|(_, d)| d.trim_end_matches(')').into())
+        })
+        .unwrap_or_else(|| panic!("`{instance}` has no outputs:\n{}", show.stdout))
+}
+
 pub(crate) fn fingerprint_of(p: &TestProject, name: &str, instance: &str) -> String {
     let file = format!("pipelines/{name}.yaml");
     let show = p.pipe(&["show", &file, instance]).success();
