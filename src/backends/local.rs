@@ -1,11 +1,12 @@
 //! This machine as an executor: in-process kinds on the scheduler's thread, worker kinds in
-//! `pipe-worker` processes, and a shared cache pulled from before computing and pushed to
-//! after.
+//! `pipe-worker` processes, and a shared cache pulled from before computing (up to its
+//! `transfers` lookups at once, none holding a slot) and pushed to after.
 
 use crate::backends::remote::RemoteUse;
 use crate::backends::worker::WorkerPool;
 use crate::engine::events::Observer;
 use crate::engine::executor::{Executor, Job, Outcome, execute};
+use crate::engine::fingerprint::Fingerprint;
 use crate::engine::stage::RunsIn;
 use crate::engine::store::Store;
 
@@ -18,13 +19,10 @@ pub(crate) struct Local {
 }
 
 impl Executor for Local {
+    /// Computes `job` (the scheduler fetched it from the remote first, without a slot), then
+    /// pushes its result where the run pushes.
     fn execute(&self, job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome {
         let fp = job.fingerprint;
-        if let Some(r) = &self.remote
-            && let Some(pulled) = r.pull(job.name, &fp, observer)
-        {
-            return pulled;
-        }
         let outcome = self.compute(job, store, observer);
         if let (Some(r), Outcome::Ran(..)) = (&self.remote, &outcome)
             && let Some(failed) = r.push(&fp, observer)
@@ -32,6 +30,16 @@ impl Executor for Local {
             return failed;
         }
         outcome
+    }
+
+    fn fetch_limit(&self) -> usize {
+        self.remote
+            .as_ref()
+            .map_or(0, |r| r.settings.remote.policy().transfers)
+    }
+
+    fn fetch(&self, name: &str, fp: &Fingerprint, observer: &dyn Observer) -> Option<Outcome> {
+        self.remote.as_ref()?.pull(name, fp, observer)
     }
 }
 

@@ -148,10 +148,12 @@ pub fn recompute(
             remote: None,
         };
         Ok(match local.execute(job, &scratch, &Silent) {
-            Outcome::Ran(a, _) | Outcome::Cached(a) if a.record.outputs == mine.record.outputs => {
+            Outcome::Ran(a, _) | Outcome::Cached(a) | Outcome::Pulled(a)
+                if a.record.outputs == mine.record.outputs =>
+            {
                 Recomputed::Same
             }
-            Outcome::Ran(a, _) | Outcome::Cached(a) => Recomputed::Differs {
+            Outcome::Ran(a, _) | Outcome::Cached(a) | Outcome::Pulled(a) => Recomputed::Differs {
                 cached: mine.record.outputs,
                 recomputed: a.record.outputs,
             },

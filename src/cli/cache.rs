@@ -71,6 +71,12 @@ pub(crate) enum CacheCommand {
         #[arg(long, value_name = "AGE", default_value = "24h", requires = "remote")]
         min_age: String,
     },
+    /// Make a key pair for signed records: the signing key goes to FILE (created, readable
+    /// by you alone, never printed); the public key is printed, for `trust` in pipe.toml.
+    Keygen {
+        /// Where the signing key goes (it must not exist).
+        file: PathBuf,
+    },
 }
 
 pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliError> {
@@ -93,6 +99,7 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
             let name = Some(remote.as_str()).filter(|n| !n.is_empty());
             return crate::cli::remote_cmds::gc_cmd(name, min_age, *dry_run);
         }
+        CacheCommand::Keygen { file } => return crate::cli::remote_cmds::keygen_cmd(file),
         _ => {}
     }
     let store = open_store(cache)?;
@@ -122,7 +129,10 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
             *seed,
             &mut text,
         )?,
-        CacheCommand::Push { .. } | CacheCommand::Pull { .. } | CacheCommand::Status { .. } => {
+        CacheCommand::Push { .. }
+        | CacheCommand::Pull { .. }
+        | CacheCommand::Status { .. }
+        | CacheCommand::Keygen { .. } => {
             unreachable!("handled above")
         }
         CacheCommand::Gc { dry_run, .. } => gc(&store, *dry_run, &mut text)?,

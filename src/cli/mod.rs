@@ -6,6 +6,7 @@ mod cache;
 mod dag;
 mod error;
 pub mod exit_code;
+mod holdings;
 mod param_words;
 mod plan;
 mod progress;

@@ -2,6 +2,7 @@
 //! estimated time), the total and the wall time at `--jobs`; `-v` lists every instance
 //! with its reasons.
 
+use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -13,11 +14,11 @@ use crate::cli::project::open;
 use serde::Serialize;
 
 use crate::backends::RunOptions;
-use crate::backends::remote::remote_record;
 use crate::cli::err_line;
+use crate::cli::holdings::{Holdings, holdings};
 use crate::cli::project::Project;
 use crate::engine::{
-    Pipeline, Plan, PlanStatus, Store as _, estimate_from, walk_keys, wall_estimate,
+    Elsewhere, Fingerprint, Pipeline, Plan, PlanStatus, estimate_from, wall_estimate,
 };
 
 #[derive(Debug, Args)]
@@ -52,6 +53,7 @@ struct StageRow {
     kind: String,
     instances: usize,
     cached: usize,
+    will_pull: usize,
     will_run: usize,
     waiting: usize,
     /// Estimated stage time of what would run; `None` when none of it has an estimate.
@@ -65,6 +67,8 @@ struct StageRow {
 struct Totals {
     instances: usize,
     cached: usize,
+    will_pull: usize,
+    pull_bytes: u64,
     will_run: usize,
     waiting: usize,
     stage_s: f64,
@@ -75,18 +79,49 @@ struct Totals {
 
 pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError> {
     let project = open(&args.pipeline, cache, &args.sets)?;
-    let mut p = project.plan()?;
-    let from_remote = if args.offline {
+    let remote = if args.offline {
         None
     } else {
-        remote_estimates(&project, &mut p, args.remote.as_deref())?
+        remote_holdings(&project, args.remote.as_deref())?
     };
+    let mut p = match &remote {
+        None => project.plan()?,
+        Some((_, held)) => {
+            let at: HashMap<Fingerprint, Elsewhere> = held
+                .remote
+                .iter()
+                .filter_map(|(&i, hit)| {
+                    let elsewhere = Elsewhere {
+                        outputs: hit.record.outputs,
+                        bytes: hit.bytes,
+                    };
+                    Some((held.fingerprints[i]?, elsewhere))
+                })
+                .collect();
+            project.plan_with(&|fp| at.get(fp).copied())?
+        }
+    };
+    // Estimates for what this cache has no history of, from the durations the remote's
+    // records hold (another machine's runs of the same stages).
+    let from_remote = remote.as_ref().map(|(name, held)| {
+        let recorded: Vec<(usize, f64)> = held
+            .remote
+            .iter()
+            .map(|(&i, hit)| (i, hit.record.duration_s))
+            .collect();
+        (
+            name.clone(),
+            estimate_from(&mut p, &project.pipeline, &recorded),
+        )
+    });
     let jobs = args.jobs.unwrap_or(RunOptions::default().jobs).max(1);
     let rows = stage_rows(&project.pipeline, &p);
     let (stage_s, unestimated) = p.cost();
     let totals = Totals {
         instances: p.entries.len(),
         cached: p.count(PlanStatus::Cached),
+        will_pull: p.count(PlanStatus::WillPull),
+        pull_bytes: p.entries.iter().filter_map(|e| e.pull_bytes).sum(),
         will_run: p.count(PlanStatus::WillRun),
         waiting: p.count(PlanStatus::Waiting),
         stage_s,
@@ -102,35 +137,22 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
     let mut text = if args.verbose {
         instance_lines(&p)
     } else {
-        stage_table(&rows)
+        stage_table(&rows, remote.is_some())
+    };
+    let pulls = if remote.is_some() || totals.will_pull > 0 {
+        format!(
+            "{} will pull ({} bytes), ",
+            totals.will_pull, totals.pull_bytes
+        )
+    } else {
+        String::new()
     };
     let _ = writeln!(
         text,
-        "\n{} instances: {} cached, {} will run, {} waiting on upstream",
+        "\n{} instances: {} cached, {pulls}{} will run, {} waiting on upstream",
         totals.instances, totals.cached, totals.will_run, totals.waiting
     );
-    let to_run = totals.will_run + totals.waiting;
-    if to_run > 0 {
-        let _ = match unestimated {
-            0 => writeln!(
-                text,
-                "estimated: {} of stage time, about {} of wall time at --jobs {jobs} (from the durations of earlier runs)",
-                duration(stage_s),
-                duration(totals.wall_s)
-            ),
-            n if n == to_run => writeln!(
-                text,
-                "estimated: no earlier run of these stages to estimate them by"
-            ),
-            n => writeln!(
-                text,
-                "estimated: {} of stage time for {} of them, about {} of wall time at --jobs {jobs} ({n} without history, counted as none)",
-                duration(stage_s),
-                to_run - n,
-                duration(totals.wall_s)
-            ),
-        };
-    }
+    write_estimate(&mut text, &totals);
     if let Some((name, n)) = from_remote.filter(|(_, n)| *n > 0) {
         let _ = writeln!(
             text,
@@ -141,55 +163,55 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
     Ok(())
 }
 
-/// Estimates for what this cache has no history of, from the records of the project's
-/// remote (another machine's runs): the keys are walked through local results and the
-/// remote's records, so the instances a colleague's results feed are keyed too. Only when
-/// something lacks an estimate; a remote that cannot be read is one warning. Returns the
-/// remote's name and how many estimates it gave.
-fn remote_estimates(
-    project: &Project,
-    p: &mut Plan,
-    remote: Option<&str>,
-) -> Result<Option<(String, usize)>, CliError> {
-    let lacking = p
-        .entries
-        .iter()
-        .any(|e| e.status != PlanStatus::Cached && e.estimate_s.is_none());
-    if !lacking {
-        return Ok(None);
+/// The estimated time of what would be computed, and how much of it is unknown.
+fn write_estimate(text: &mut String, totals: &Totals) {
+    let (jobs, stage_s, unestimated) = (totals.jobs, totals.stage_s, totals.unestimated);
+    let to_run = totals.will_run + totals.waiting;
+    if to_run == 0 {
+        return;
     }
+    let _ = match unestimated {
+        0 => writeln!(
+            text,
+            "estimated: {} of stage time, about {} of wall time at --jobs {jobs} (from the durations of earlier runs)",
+            duration(stage_s),
+            duration(totals.wall_s)
+        ),
+        n if n == to_run => writeln!(
+            text,
+            "estimated: no earlier run of these stages to estimate them by"
+        ),
+        n => writeln!(
+            text,
+            "estimated: {} of stage time for {} of them, about {} of wall time at --jobs {jobs} ({n} without history, counted as none)",
+            duration(stage_s),
+            to_run - n,
+            duration(totals.wall_s)
+        ),
+    };
+}
+
+/// The project's remote (unless none is configured) and where the pipeline's results are
+/// between it and the local cache; a remote that cannot be read is one warning, and the plan
+/// goes on without it.
+fn remote_holdings(
+    project: &Project,
+    remote: Option<&str>,
+) -> Result<Option<(String, Holdings)>, CliError> {
     let start = project.pipeline.file.parent().unwrap_or(Path::new("."));
     let Some(chosen) = crate::cli::remotes::choose(start, remote)? else {
         return Ok(None);
     };
     let name = chosen.remote.describe();
-    let mut recorded = Vec::new();
-    let mut failed = None;
-    walk_keys(&project.pipeline, |i, fp| {
-        if let Ok(Some(r)) = project.store.record(fp) {
-            return Some(r.outputs);
+    match holdings(project, chosen.remote.as_ref()) {
+        Ok(held) => Ok(Some((name, held))),
+        Err(e) => {
+            err_line(&format!(
+                "warning: the remote {name} could not be read (the plan shows this cache alone): {e}"
+            ));
+            Ok(None)
         }
-        if failed.is_some() {
-            return None;
-        }
-        match remote_record(chosen.remote.as_ref(), fp) {
-            Ok(Some(r)) => {
-                recorded.push((i, r.duration_s));
-                Some(r.outputs)
-            }
-            Ok(None) => None,
-            Err(e) => {
-                failed = Some(e.to_string());
-                None
-            }
-        }
-    });
-    if let Some(e) = failed {
-        err_line(&format!(
-            "warning: the remote {name} could not be read for estimates: {e}"
-        ));
     }
-    Ok(Some((name, estimate_from(p, &project.pipeline, &recorded))))
 }
 
 /// Per stage: its kind and how many of its instances are cached, would run, would wait.
@@ -208,10 +230,11 @@ fn stage_rows(pipeline: &Pipeline, p: &Plan) -> Vec<StageRow> {
         row.instances += 1;
         match e.status {
             PlanStatus::Cached => row.cached += 1,
+            PlanStatus::WillPull => row.will_pull += 1,
             PlanStatus::WillRun => row.will_run += 1,
             PlanStatus::Waiting => row.waiting += 1,
         }
-        if e.status != PlanStatus::Cached {
+        if e.status.computes() {
             match e.estimate_s {
                 Some(s) => *row.estimate_s.get_or_insert(0.0) += s,
                 None => row.unestimated += 1,
@@ -221,17 +244,25 @@ fn stage_rows(pipeline: &Pipeline, p: &Plan) -> Vec<StageRow> {
     rows
 }
 
-fn stage_table(rows: &[StageRow]) -> String {
-    let header = [
+/// The table of stages; the `will pull` column only where a remote was asked (`pulls`).
+fn stage_table(rows: &[StageRow], pulls: bool) -> String {
+    let keep = |k: &usize| pulls || *k != 4;
+    let header: Vec<&str> = [
         "stage",
         "kind",
         "instances",
         "cached",
+        "will pull",
         "will run",
         "waiting",
         "estimate",
-    ];
-    let cells: Vec<[String; 7]> = rows
+    ]
+    .into_iter()
+    .enumerate()
+    .filter(|(k, _)| keep(k))
+    .map(|(_, h)| h)
+    .collect();
+    let cells: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
             let estimate = match (r.estimate_s, r.unestimated) {
@@ -245,10 +276,16 @@ fn stage_table(rows: &[StageRow]) -> String {
                 r.kind.clone(),
                 r.instances.to_string(),
                 r.cached.to_string(),
+                r.will_pull.to_string(),
                 r.will_run.to_string(),
                 r.waiting.to_string(),
                 estimate,
             ]
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| keep(k))
+            .map(|(_, c)| c)
+            .collect()
         })
         .collect();
     let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
@@ -272,7 +309,7 @@ fn stage_table(rows: &[StageRow]) -> String {
         }
         l.trim_end().to_string()
     };
-    let _ = writeln!(text, "{}", line(header.to_vec()));
+    let _ = writeln!(text, "{}", line(header));
     for row in &cells {
         let _ = writeln!(text, "{}", line(row.iter().map(String::as_str).collect()));
     }
@@ -285,6 +322,7 @@ fn instance_lines(p: &Plan) -> String {
     for e in &p.entries {
         let status = match e.status {
             PlanStatus::Cached => "cached",
+            PlanStatus::WillPull => "will pull",
             PlanStatus::WillRun => "will run",
             PlanStatus::Waiting => "waiting",
         };

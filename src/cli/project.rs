@@ -48,11 +48,20 @@ pub(crate) struct Project {
 impl Project {
     /// What a run would do now, with reasons against the pipeline's last run (read-only).
     pub(crate) fn plan(&self) -> Result<Plan, CliError> {
+        self.plan_with(&|_| None)
+    }
+
+    /// [`plan`](Self::plan), with what the shared cache holds (`elsewhere`) marked as pulled.
+    pub(crate) fn plan_with(
+        &self,
+        elsewhere: &dyn Fn(&crate::engine::Fingerprint) -> Option<crate::engine::Elsewhere>,
+    ) -> Result<Plan, CliError> {
         let journal = self.store.journal(&self.pipeline.file)?;
         Ok(plan(
             &self.pipeline,
             &ReadOnly(self.store.clone()),
             journal.as_ref(),
+            elsewhere,
         )?)
     }
 }

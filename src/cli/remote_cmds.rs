@@ -5,13 +5,14 @@ use std::fmt::Write as _;
 use std::io::IsTerminal as _;
 use std::path::Path;
 
-use crate::backends::remote::{Pulled, pull, push, remote_record};
+use crate::backends::remote::{Pulled, Pushed, pull_all, push_all};
 use crate::cli::error::CliError;
+use crate::cli::holdings::holdings;
 use crate::cli::project::{open, open_store};
 use crate::cli::remotes::{Chosen, choose};
 use crate::cli::{err_line, out};
 use crate::engine::store::{Check, LocalStore};
-use crate::engine::{Fingerprint, Store as _, walk_keys};
+use crate::engine::{Fingerprint, Store as _, walk_keys_in_waves};
 
 fn folder_of(file: &Path) -> &Path {
     file.parent()
@@ -90,20 +91,20 @@ pub(crate) fn push_cmd(
     };
     let chosen = remote_for(start, remote)?;
     let progress = bar(keys.len());
-    let (mut blobs, mut bytes) = (0usize, 0u64);
-    for fp in &keys {
-        let p = push(&store, chosen.remote.as_ref(), fp)
-            .map_err(|e| CliError::Remote(e.to_string()))?;
-        blobs += p.blobs;
-        bytes += p.bytes;
+    let uploaded = std::sync::Mutex::new(Pushed::default());
+    let pushed = push_all(&store, chosen.remote.as_ref(), &keys, &|p| {
+        let mut u = uploaded.lock().expect("a push's progress");
+        u.blobs += p.blobs;
+        u.bytes += p.bytes;
         if let Some(b) = &progress {
             b.inc(1);
-            b.set_message(format!("{blobs} blobs, {bytes} bytes uploaded"));
+            b.set_message(format!("{} blobs, {} bytes uploaded", u.blobs, u.bytes));
         }
-    }
+    });
     if let Some(b) = progress {
         b.finish_and_clear();
     }
+    let Pushed { blobs, bytes } = pushed.map_err(|e| CliError::Remote(e.to_string()))?;
     out(&format!(
         "pushed {} results to {}: {blobs} blobs uploaded ({bytes} bytes), the rest were there\n",
         keys.len(),
@@ -123,36 +124,54 @@ pub(crate) fn pull_cmd(
     let (mut local, mut pulled, mut bytes, mut absent) = (0usize, 0usize, 0u64, 0usize);
     let mut rejected = Vec::new();
     let mut failure = None;
-    walk_keys(&project.pipeline, |i, fp| {
-        if let Some(b) = &progress {
-            b.inc(1);
+    walk_keys_in_waves(&project.pipeline, |wave| {
+        let mut known = vec![None; wave.len()];
+        let mut ask = Vec::new();
+        for (k, (_, fp)) in wave.iter().enumerate() {
+            match project.store.check(fp) {
+                Ok(Check::Hit(a)) => {
+                    local += 1;
+                    known[k] = Some(a.record.outputs);
+                }
+                _ => ask.push(k),
+            }
         }
         if failure.is_some() {
-            return None;
+            return known;
         }
-        if let Ok(Check::Hit(a)) = project.store.check(fp) {
-            local += 1;
-            return Some(a.record.outputs);
+        let fps: Vec<Fingerprint> = ask.iter().map(|&k| wave[k].1).collect();
+        let got = pull_all(&project.store, chosen.remote.as_ref(), &fps);
+        for (k, r) in ask.into_iter().zip(got) {
+            let Some(r) = r else { continue };
+            known[k] = match r {
+                Ok(Pulled::Local(a)) => {
+                    local += 1;
+                    Some(a.record.outputs)
+                }
+                Ok(Pulled::Got(a, n)) => {
+                    pulled += 1;
+                    bytes += n;
+                    Some(a.record.outputs)
+                }
+                Ok(Pulled::Absent) => {
+                    absent += 1;
+                    None
+                }
+                Ok(Pulled::Rejected(why)) => {
+                    let name = &project.pipeline.instances[wave[k].0].name;
+                    rejected.push(format!("`{name}`: {why}"));
+                    None
+                }
+                Err(e) => {
+                    failure.get_or_insert(e);
+                    None
+                }
+            };
         }
-        match pull(&project.store, chosen.remote.as_ref(), fp) {
-            Ok(Pulled::Got(a, n)) => {
-                pulled += 1;
-                bytes += n;
-                Some(a.record.outputs)
-            }
-            Ok(Pulled::Absent) => {
-                absent += 1;
-                None
-            }
-            Ok(Pulled::Rejected(why)) => {
-                rejected.push(format!("`{}`: {why}", project.pipeline.instances[i].name));
-                None
-            }
-            Err(e) => {
-                failure = Some(e);
-                None
-            }
+        if let Some(b) = &progress {
+            b.inc(wave.len() as u64);
         }
+        known
     });
     if let Some(b) = progress {
         b.finish_and_clear();
@@ -183,34 +202,18 @@ pub(crate) fn status_cmd(
 ) -> Result<(), CliError> {
     let (project, chosen) = with_remote(file, cache, remote)?;
     let n = project.pipeline.instances.len();
-    let mut place = vec!["unknown (an input is nowhere)"; n];
-    let mut failure = None;
-    walk_keys(&project.pipeline, |i, fp| {
-        if let Ok(Check::Hit(a)) = project.store.check(fp) {
-            place[i] = "local";
-            return Some(a.record.outputs);
-        }
-        if failure.is_some() {
-            return None;
-        }
-        match remote_record(chosen.remote.as_ref(), fp) {
-            Ok(Some(r)) => {
-                place[i] = "remote";
-                Some(r.outputs)
-            }
-            Ok(None) => {
-                place[i] = "nowhere";
-                None
-            }
-            Err(e) => {
-                failure = Some(e);
-                None
-            }
-        }
-    });
-    if let Some(e) = failure {
-        return Err(CliError::Remote(e.to_string()));
-    }
+    let found =
+        holdings(&project, chosen.remote.as_ref()).map_err(|e| CliError::Remote(e.to_string()))?;
+    let place: Vec<String> = (0..n)
+        .map(
+            |i| match (found.fingerprints[i], found.local[i], found.remote.get(&i)) {
+                (None, ..) => "unknown (an input is nowhere)".to_string(),
+                (Some(_), true, _) => "local".to_string(),
+                (Some(_), false, Some(hit)) => format!("remote ({} bytes)", hit.bytes),
+                (Some(_), false, None) => "nowhere".to_string(),
+            },
+        )
+        .collect();
     let width = project
         .pipeline
         .instances
@@ -223,15 +226,16 @@ pub(crate) fn status_cmd(
         let _ = writeln!(text, "{:width$}  {p}", inst.name);
     }
     out(&text);
-    let count = |s: &str| place.iter().filter(|p| **p == s).count();
+    let count = |s: &str| place.iter().filter(|p| p.starts_with(s)).count();
+    let bytes: u64 = found.remote.values().map(|h| h.bytes).sum();
     err_line(&format!(
-        "{}: {} local, {} on {}, {} nowhere, {} unknown",
+        "{}: {} local, {} on {} ({bytes} bytes to pull), {} nowhere, {} unknown",
         file.display(),
         count("local"),
         count("remote"),
         chosen.remote.describe(),
         count("nowhere"),
-        n - count("local") - count("remote") - count("nowhere")
+        count("unknown")
     ));
     Ok(())
 }
@@ -273,5 +277,35 @@ pub(crate) fn gc_cmd(remote: Option<&str>, min_age: &str, dry_run: bool) -> Resu
             r.other_format
         ));
     }
+    Ok(())
+}
+
+/// `pipe cache keygen FILE`: a fresh Ed25519 pair; the signing key is written create-only
+/// with mode 0600 and never printed.
+pub(crate) fn keygen_cmd(file: &Path) -> Result<(), CliError> {
+    use std::io::Write as _;
+    use std::os::unix::fs::OpenOptionsExt as _;
+    let (secret, public) = crate::backends::remote::signing::generate()
+        .map_err(|e| CliError::Usage(format!("failed to make a key pair: {e}")))?;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .open(file)
+        .map_err(|e| {
+            CliError::Usage(format!(
+                "failed to create the signing key file `{}`: {e}",
+                file.display()
+            ))
+        })?;
+    f.write_all(format!("{secret}\n").as_bytes())
+        .and_then(|()| f.sync_all())
+        .map_err(|e| CliError::Usage(format!("failed to write `{}`: {e}", file.display())))?;
+    out(&format!("{public}\n"));
+    err_line(&format!(
+        "the signing key is in `{}` (keep it secret: a push signs with it through PIPE_REMOTE_<NAME>_SIGNING_KEY_FILE={}); put the public key above in `trust = [...]` of the remote in pipe.toml",
+        file.display(),
+        file.display()
+    ));
     Ok(())
 }

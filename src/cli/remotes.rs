@@ -6,11 +6,13 @@
 //! [cache]
 //! remote = "team"          # the remote runs and `pipe cache push/pull/status` use
 //! push = false             # write-through by default (`pipe run --push` asks once)
+//! transfers = 16           # requests in flight at once (lookups, blobs, parts)
 //!
 //! [remotes.team]
 //! kind = "dir"             # a folder on a shared filesystem
 //! path = "/shared/pipe-cache"
 //! read_only = false        # true: pulls only (a team's CI pushes, everybody else pulls)
+//! trust = ["ed25519:…"]    # optional: serve only records these keys signed
 //!
 //! [remotes.lab]
 //! kind = "http"            # an HTTP cache (nginx WebDAV, Bazel-style)
@@ -27,17 +29,20 @@
 //! ```
 //!
 //! `PIPE_REMOTE=NAME` picks another remote, `PIPE_REMOTE=none` none. No credentials live in
-//! the file.
+//! the file, nor signing keys: a push signs with `PIPE_REMOTE_<NAME>_SIGNING_KEY` (the key)
+//! or `PIPE_REMOTE_<NAME>_SIGNING_KEY_FILE` (a file holding it), as `pipe cache keygen` makes.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::backends::remote::Remote;
 use crate::backends::remote::dir::DirRemote;
 use crate::backends::remote::http::{HttpRemote, env_name};
+use crate::backends::remote::policy::{DEFAULT_TRANSFERS, MAX_TRANSFERS};
 use crate::backends::remote::s3::{DEFAULT_PART_SIZE, S3Location, S3Remote};
+use crate::backends::remote::signing::{Signing, parse_public, parse_secret};
+use crate::backends::remote::{Policy, Remote, WithPolicy};
 use crate::cli::aws;
 use crate::cli::error::CliError;
 
@@ -58,6 +63,7 @@ struct Config {
 struct CacheSection {
     remote: Option<String>,
     push: Option<bool>,
+    transfers: Option<usize>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -74,6 +80,8 @@ struct RemoteDef {
     part_mb: Option<u64>,
     #[serde(default)]
     read_only: bool,
+    #[serde(default)]
+    trust: Vec<String>,
 }
 
 /// The remote a command uses, and whether the project pushes by default.
@@ -120,6 +128,7 @@ struct Merged {
     files: Vec<PathBuf>,
     remote: Option<String>,
     push: bool,
+    transfers: Option<(usize, PathBuf)>,
     remotes: BTreeMap<String, (RemoteDef, PathBuf)>,
 }
 
@@ -132,12 +141,14 @@ fn merged(start: &Path) -> Result<Option<Merged>, CliError> {
         files: files.clone(),
         remote: None,
         push: false,
+        transfers: None,
         remotes: BTreeMap::new(),
     };
     for file in files {
         let c = read(&file)?;
         m.remote = c.cache.remote.or(m.remote);
         m.push = c.cache.push.unwrap_or(m.push);
+        m.transfers = c.cache.transfers.map(|n| (n, file.clone())).or(m.transfers);
         for (name, def) in c.remotes {
             m.remotes.insert(name, (def, file.clone()));
         }
@@ -184,6 +195,8 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
         ))
     })?;
     let at = |what: &str| format!("`{}`, remote `{name}`", file.display()) + what;
+    let policy =
+        policy(&name, def, config.transfers.as_ref()).map_err(|e| CliError::Usage(at(&e)))?;
     let remote: Box<dyn Remote> = match def.kind.as_str() {
         "dir" => {
             let path = def
@@ -211,7 +224,11 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
                 !def.read_only,
             ))
         }
-        "s3" => Box::new(s3_remote(&name, def).map_err(|e| CliError::Usage(at(&e)))?),
+        "s3" => Box::new(
+            s3_remote(&name, def)
+                .map_err(|e| CliError::Usage(at(&e)))?
+                .with_parts_at_once(policy.transfers),
+        ),
         other => {
             return Err(CliError::Usage(at(&format!(
                 ": unknown kind `{other}` (this pipe has `dir`, `http` and `s3`)"
@@ -219,9 +236,62 @@ pub(crate) fn choose(start: &Path, name: Option<&str>) -> Result<Option<Chosen>,
         }
     };
     Ok(Some(Chosen {
-        remote,
+        remote: Box::new(WithPolicy::new(remote, policy)),
         push: config.push,
     }))
+}
+
+/// Remote `name`'s rules: its `trust` list, the signing key of its environment, and
+/// `[cache] transfers` (with the file that set it).
+fn policy(
+    name: &str,
+    def: &RemoteDef,
+    transfers: Option<&(usize, PathBuf)>,
+) -> Result<Policy, String> {
+    let trust = def
+        .trust
+        .iter()
+        .map(|t| parse_public(t).map_err(|e| format!(": in `trust`, {e}")))
+        .collect::<Result<Vec<_>, _>>()?;
+    let transfers = match transfers {
+        None => DEFAULT_TRANSFERS,
+        Some(&(n, _)) if (1..=MAX_TRANSFERS).contains(&n) => n,
+        Some((n, file)) => {
+            return Err(format!(
+                " (its `[cache] transfers = {n}` in `{}` is out of range: 1 to {MAX_TRANSFERS})",
+                file.display()
+            ));
+        }
+    };
+    Ok(Policy {
+        signing: Signing::new(trust, signing_key(name)?),
+        transfers,
+    })
+}
+
+/// The key remote `name`'s pushes are signed with: `PIPE_REMOTE_<NAME>_SIGNING_KEY`, else the
+/// file `PIPE_REMOTE_<NAME>_SIGNING_KEY_FILE` names. Messages name the variable, never the key.
+fn signing_key(name: &str) -> Result<Option<ring::signature::Ed25519KeyPair>, String> {
+    let var = format!("PIPE_REMOTE_{}_SIGNING_KEY", env_name(name));
+    let (text, from) = if let Ok(text) = std::env::var(&var) {
+        (text, format!("${var}"))
+    } else if let Some(file) = std::env::var_os(format!("{var}_FILE")) {
+        let text = std::fs::read_to_string(&file).map_err(|e| {
+            format!(
+                ": the signing key file `{}` (${var}_FILE) cannot be read: {e}",
+                Path::new(&file).display()
+            )
+        })?;
+        (
+            text,
+            format!("`{}` (${var}_FILE)", Path::new(&file).display()),
+        )
+    } else {
+        return Ok(None);
+    };
+    parse_secret(&text)
+        .map(Some)
+        .map_err(|e| format!(": the signing key in {from} is not one: {e}"))
 }
 
 /// The host of an `http://` or `https://` URL from the file's field `field`.
@@ -370,22 +440,9 @@ fn netrc_login(text: &str, host: &str) -> Option<(String, String)> {
 }
 
 fn basic(user: &str, password: &str) -> String {
-    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let bytes = format!("{user}:{password}").into_bytes();
-    let mut out = String::from("Basic ");
-    for c in bytes.chunks(3) {
-        let n = (u32::from(c[0]) << 16)
-            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
-            | u32::from(*c.get(2).unwrap_or(&0));
-        for k in 0..4 {
-            if k <= c.len() {
-                out.push(char::from(T[((n >> (18 - 6 * k)) & 63) as usize]));
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
+    use base64::Engine as _;
+    let b64 = base64::engine::general_purpose::STANDARD.encode(format!("{user}:{password}"));
+    format!("Basic {b64}")
 }
 
 #[cfg(test)]

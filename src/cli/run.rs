@@ -229,7 +229,11 @@ pub(crate) fn execute(
 /// Prints the one-line outcome of a run and each failure.
 pub(crate) fn print_summary(s: &RunSummary) {
     let c = s.counts;
-    let mut parts = vec![format!("{} cached", c.cached), format!("{} ran", c.ran)];
+    let mut parts = vec![format!("{} cached", c.cached)];
+    if c.pulled > 0 {
+        parts.push(format!("{} pulled", c.pulled));
+    }
+    parts.push(format!("{} ran", c.ran));
     if c.failed > 0 {
         parts.push(format!("{} failed", c.failed));
     }

@@ -58,6 +58,15 @@ pub(crate) fn run(args: &WhyArgs, cache: Option<&Path>) -> Result<(), CliError> 
                 );
                 break;
             }
+            PlanStatus::WillPull => {
+                let _ = writeln!(
+                    text,
+                    "`{}` is on the shared cache (fingerprint {}); a run would pull it",
+                    e.name,
+                    e.fingerprint.map(|f| f.short()).unwrap_or_default()
+                );
+                break;
+            }
             PlanStatus::WillRun => {
                 let _ = writeln!(text, "`{}` will run because:", e.name);
                 for r in &e.reasons {

@@ -24,6 +24,8 @@ use crate::engine::store::{Artifact, Lookup, Manifest, RecordDraft, Reservation,
 pub(crate) enum Outcome {
     /// Another process committed it while we waited for its lock.
     Cached(Artifact),
+    /// It was pulled from a shared cache (verified, now in the local one).
+    Pulled(Artifact),
     /// It ran; its result is published.
     Ran(Artifact, f64),
     /// It failed; the message holds the error chain.
@@ -122,6 +124,19 @@ fn lay_out_inputs(
 pub(crate) trait Executor: Sync {
     /// Executes `job` against `store`, reporting to `observer`.
     fn execute(&self, job: Job<'_>, store: &dyn Store, observer: &dyn Observer) -> Outcome;
+
+    /// How many [`fetch`](Self::fetch)es a run keeps in flight (0: this executor finds
+    /// results nowhere but the store).
+    fn fetch_limit(&self) -> usize {
+        0
+    }
+
+    /// Instance `name`'s result (key `fp`) from elsewhere (a shared cache), looked up before it
+    /// takes a slot: `None` to compute it.
+    fn fetch(&self, name: &str, fp: &Fingerprint, observer: &dyn Observer) -> Option<Outcome> {
+        let _ = (name, fp, observer);
+        None
+    }
 }
 
 /// This process, for every kind: the executor of runs against a store other than a

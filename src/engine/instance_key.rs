@@ -7,7 +7,9 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::fingerprint::{DepKey, Digest, GatheredKey, InputKey, KeyComponents};
+use crate::engine::fingerprint::{
+    DepKey, Digest, Fingerprint, GatheredKey, InputKey, KeyComponents,
+};
 use crate::engine::isa_pin as numerics;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::stage::{ContextValue, RunsIn};
@@ -165,4 +167,36 @@ pub fn walk_keys(
         fps[i] = Some(fp);
     }
     fps
+}
+
+/// [`walk_keys`] in waves, for lookups that pay a round trip each: every instance whose
+/// inputs are known is keyed, then `outputs` is asked about the whole wave at once, as
+/// (instance, fingerprint) pairs, and answers one output digest (or `None`) per pair, so it
+/// can look them up in parallel; the next wave is what those answers made keyable.
+pub fn walk_keys_in_waves(
+    pipeline: &Pipeline,
+    mut outputs: impl FnMut(&[(usize, Fingerprint)]) -> Vec<Option<Digest>>,
+) -> Vec<Option<Fingerprint>> {
+    let n = pipeline.instances.len();
+    let mut known: Vec<Option<Digest>> = vec![None; n];
+    let mut fps: Vec<Option<Fingerprint>> = vec![None; n];
+    loop {
+        let wave: Vec<(usize, Fingerprint)> = (0..n)
+            .filter(|&i| fps[i].is_none())
+            .filter_map(|i| Some((i, instance_key(pipeline, i, &known).ok()?.fingerprint())))
+            .collect();
+        if wave.is_empty() {
+            return fps;
+        }
+        let answers = outputs(&wave);
+        assert_eq!(
+            answers.len(),
+            wave.len(),
+            "one answer per instance of a wave"
+        );
+        for ((i, fp), out) in wave.into_iter().zip(answers) {
+            fps[i] = Some(fp);
+            known[i] = out;
+        }
+    }
 }

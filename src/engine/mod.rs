@@ -27,13 +27,13 @@ pub(crate) mod summary;
 
 pub use events::{Event, Observer, Silent};
 pub use fingerprint::{DepKey, Digest, Fingerprint, GatheredKey, InputKey, KeyComponents};
-pub use instance_key::walk_keys;
+pub use instance_key::{walk_keys, walk_keys_in_waves};
 pub use pipeline::{
     Binding, DEFAULT_MAX_INSTANCES, Instance, LoadOptions, Override, Pipeline, PipelineError,
     StageDef, load, load_with,
 };
 pub use plan::{
-    FileChange, Plan, PlanEntry, PlanStatus, Reason, estimate_from, plan, wall_estimate,
+    Elsewhere, FileChange, Plan, PlanEntry, PlanStatus, Reason, estimate_from, plan, wall_estimate,
 };
 pub use registry::{Body, DynStage, KindInfo, ParamsError, StageRegistry};
 pub use stage::{

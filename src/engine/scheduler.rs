@@ -7,11 +7,14 @@
 //! An instance becomes ready when all its inputs have results; its key is then computed
 //! and the store checked inline (cached instances complete without taking a slot). Misses
 //! wait for slots: each reserves `threads` of the `--jobs` slots (all of them at most) and,
-//! if it needs one, the single `gpu` slot. A failure skips its descendants; without
+//! if it needs one, the single `gpu` slot. Where the executor can fetch results from
+//! elsewhere (a shared cache), a miss is first looked up there, up to its `fetch_limit` at
+//! once and without a slot, and queued for a slot only if that finds nothing: a run of remote
+//! hits waits on round trips in parallel, not one per slot. A failure skips its descendants; without
 //! `keep_going` nothing new starts after it, though running instances finish and publish.
 //! `--jobs 1` takes the same path as any other count.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -39,13 +42,29 @@ struct Run<'a> {
     state: Vec<State>,
     consumers: Vec<Vec<usize>>,
     queue: BTreeSet<usize>,
+    /// Misses to look up elsewhere before they queue for a slot (when the executor fetches).
+    to_fetch: VecDeque<usize>,
+    fetches: bool,
     stopping: bool,
+}
+
+/// What a thread of the run reports.
+enum Report {
+    /// Instance `i` ran (or was found) with this outcome.
+    Ended(usize, Outcome),
+    /// Looking `i` up elsewhere found this (`None`: compute it).
+    Fetched(usize, Option<Outcome>),
 }
 
 impl<'a> Run<'a> {
     /// A run of `pipeline` against `store`: each instance waits on its inputs, and those
     /// with none are made ready (keyed, and completed inline when cached).
-    fn new(pipeline: &'a Pipeline, store: &'a dyn Store, observer: &'a dyn Observer) -> Self {
+    fn new(
+        pipeline: &'a Pipeline,
+        store: &'a dyn Store,
+        observer: &'a dyn Observer,
+        fetches: bool,
+    ) -> Self {
         let n = pipeline.instances.len();
         let mut consumers = vec![Vec::new(); n];
         let mut state = Vec::with_capacity(n);
@@ -62,6 +81,8 @@ impl<'a> Run<'a> {
             state,
             consumers,
             queue: BTreeSet::new(),
+            to_fetch: VecDeque::new(),
+            fetches,
             stopping: false,
         };
         for i in 0..n {
@@ -79,6 +100,10 @@ impl<'a> Run<'a> {
             Outcome::Cached(a) => {
                 observer.on_event(&Event::Cached { instance: name });
                 self.complete(i, a, Status::Cached, None);
+            }
+            Outcome::Pulled(a) => {
+                observer.on_event(&Event::Cached { instance: name });
+                self.complete(i, a, Status::Pulled, None);
             }
             Outcome::Ran(a, secs) => {
                 observer.on_event(&Event::Finished {
@@ -141,6 +166,10 @@ impl<'a> Run<'a> {
         self.ledger.key(i).expect("inputs are done");
         match self.ledger.look_up(i, self.store) {
             Found::Cached => self.completed(i),
+            Found::Missing if self.fetches => {
+                self.state[i] = State::Queued;
+                self.to_fetch.push_back(i);
+            }
             Found::Missing => {
                 self.state[i] = State::Queued;
                 self.queue.insert(i);
@@ -218,18 +247,35 @@ pub(crate) fn execute_pipeline(
     keep_going: bool,
 ) -> Executed {
     let jobs = jobs.max(1);
-    let mut run = Run::new(pipeline, store, observer);
+    let fetch_limit = executor.fetch_limit();
+    let mut run = Run::new(pipeline, store, observer, fetch_limit > 0);
 
-    let (tx, rx) = mpsc::channel::<(usize, Outcome)>();
+    let (tx, rx) = mpsc::channel::<Report>();
     let mut free_slots = jobs;
     let mut gpu_free = true;
     let mut running = 0usize;
+    let mut fetching = 0usize;
     let mut held: BTreeMap<usize, (usize, bool)> = BTreeMap::new();
 
     std::thread::scope(|scope| {
         loop {
             if crate::process::interrupt::requested().is_some() {
                 run.stopping = true;
+            }
+            while !run.stopping && fetching < fetch_limit {
+                let Some(i) = run.to_fetch.pop_front() else {
+                    break;
+                };
+                fetching += 1;
+                run.state[i] = State::Running;
+                let (name, fp, tx) = (run.ledger.name(i), run.ledger.fingerprint(i), tx.clone());
+                std::thread::Builder::new()
+                    .name(format!("pipe-fetch-{i}"))
+                    .spawn_scoped(scope, move || {
+                        let found = executor.fetch(name, &fp, observer);
+                        let _ = tx.send(Report::Fetched(i, found));
+                    })
+                    .expect("a fetch thread");
             }
             // Start what fits, in dependency order. Every instance needs a slot, so the scan
             // ends when none is free: a completion costs what it starts, not the queue length.
@@ -260,21 +306,33 @@ pub(crate) fn execute_pipeline(
                     .name(format!("pipe-worker-{i}"))
                     .spawn_scoped(scope, move || {
                         let outcome = executor.execute(job, store, observer);
-                        let _ = tx.send((i, outcome));
+                        let _ = tx.send(Report::Ended(i, outcome));
                     })
                     .expect("a worker thread");
             }
-            if running == 0 {
+            if running == 0 && fetching == 0 {
                 break;
             }
-            let (i, outcome) = rx.recv().expect("workers report");
-            running -= 1;
-            let (need, gpu) = held.remove(&i).expect("held slots");
-            free_slots += need;
-            if gpu {
-                gpu_free = true;
+            match rx.recv().expect("workers report") {
+                Report::Fetched(i, Some(outcome)) => {
+                    fetching -= 1;
+                    run.ended(i, outcome, keep_going);
+                }
+                Report::Fetched(i, None) => {
+                    fetching -= 1;
+                    run.state[i] = State::Queued;
+                    run.queue.insert(i);
+                }
+                Report::Ended(i, outcome) => {
+                    running -= 1;
+                    let (need, gpu) = held.remove(&i).expect("held slots");
+                    free_slots += need;
+                    if gpu {
+                        gpu_free = true;
+                    }
+                    run.ended(i, outcome, keep_going);
+                }
             }
-            run.ended(i, outcome, keep_going);
         }
     });
     run.finish()

@@ -11,6 +11,8 @@ use crate::engine::fingerprint::Digest;
 pub enum Status {
     /// Its result was in the cache (or another run computed it while we waited).
     Cached,
+    /// Its result was pulled from the shared cache.
+    Pulled,
     /// It ran and its result was published.
     Ran,
     /// It failed.
@@ -74,6 +76,8 @@ pub struct Counts {
     pub total: usize,
     /// Found in the cache.
     pub cached: usize,
+    /// Pulled from the shared cache.
+    pub pulled: usize,
     /// Computed.
     pub ran: usize,
     /// Failed.
@@ -110,6 +114,7 @@ impl RunSummary {
         for i in &instances {
             match i.status {
                 Status::Cached => counts.cached += 1,
+                Status::Pulled => counts.pulled += 1,
                 Status::Ran => counts.ran += 1,
                 Status::Failed => counts.failed += 1,
                 Status::Skipped => counts.skipped += 1,

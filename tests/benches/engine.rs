@@ -113,7 +113,7 @@ fn main() {
     assert_eq!(first.counts.ran + first.counts.cached, total);
     let journal = store.journal(&file).expect("journal");
     let planned = timed("plan (all cached)", total, || {
-        plan(&p, &store, journal.as_ref()).expect("plans")
+        plan(&p, &store, journal.as_ref(), &|_| None).expect("plans")
     });
     assert_eq!(planned.count(pipe::engine::PlanStatus::Cached), total);
     let again = timed("cached rerun (load + run)", total, || {

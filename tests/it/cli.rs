@@ -309,14 +309,14 @@ fn plan_estimates_what_will_run_from_earlier_runs() {
 }
 
 #[test]
-fn a_fresh_clone_plans_with_estimates_from_the_remote_records() {
+fn a_fresh_clone_plans_what_it_would_pull_and_estimates_the_rest_from_the_remote() {
     let remote = tempfile::tempdir().unwrap();
     let toml = dir_remote_toml(remote.path());
     let first = TestProject::new();
     first.pipeline("t", &two_stage());
     std::fs::write(first.path().join("pipe.toml"), &toml).unwrap();
     first.run("t", &["--push"]).success();
-    // A colleague's clone: no journal, no local results.
+    // A colleague's clone: no journal, no local results; everything is on the remote.
     let second = TestProject::new();
     second.pipeline("t", &two_stage());
     std::fs::write(second.path().join("pipe.toml"), &toml).unwrap();
@@ -325,7 +325,7 @@ fn a_fresh_clone_plans_with_estimates_from_the_remote_records() {
         .success()
         .stdout;
     assert!(
-        offline.contains("no earlier run of these stages"),
+        offline.contains("0 cached, 2 will run, 2 waiting") && !offline.contains("pull"),
         "{offline}"
     );
     let plan = second
@@ -333,12 +333,42 @@ fn a_fresh_clone_plans_with_estimates_from_the_remote_records() {
         .success();
     let v: serde_json::Value = serde_json::from_str(&plan.stdout).unwrap();
     for e in v["entries"].as_array().unwrap() {
-        assert!(e["estimate_s"].as_f64().is_some(), "no estimate: {e}");
+        assert_eq!(e["status"], "will_pull", "{e}");
+        assert!(e["pull_bytes"].as_u64().unwrap() > 0, "{e}");
     }
-    assert_eq!(v["totals"]["unestimated"], 0, "{}", v["totals"]);
+    assert_eq!(v["totals"]["will_pull"], 4, "{}", v["totals"]);
+    assert_eq!(v["totals"]["will_run"], 0, "{}", v["totals"]);
     let text = second.pipe(&["plan", "pipelines/t.yaml"]).success().stdout;
     assert!(
-        text.contains("4 of the estimates from the durations the remote"),
+        text.contains("4 will pull (") && text.contains("0 will run"),
+        "{text}"
+    );
+    assert!(
+        text.contains("will pull"),
+        "the table has no pull column: {text}"
+    );
+    let run = second.run("t", &[]).success();
+    assert_eq!(run.summary()["counts"]["pulled"], 4, "{}", run.stderr);
+    assert!(run.stderr.contains("4 pulled, 0 ran"), "{}", run.stderr);
+    // A third clone adds a point: two pulls each, and the new instances are estimated from
+    // the durations the remote's records of their stages hold.
+    let third = TestProject::new();
+    third.pipeline("t", &two_stage().replace("[1, 2]", "[1, 2, 3]"));
+    std::fs::write(third.path().join("pipe.toml"), &toml).unwrap();
+    let plan = third
+        .pipe(&["plan", "pipelines/t.yaml", "--json"])
+        .success();
+    let v: serde_json::Value = serde_json::from_str(&plan.stdout).unwrap();
+    assert_eq!(v["totals"]["will_pull"], 4, "{}", v["totals"]);
+    for e in v["entries"].as_array().unwrap() {
+        if e["status"] != "will_pull" {
+            assert!(e["estimate_s"].as_f64().is_some(), "no estimate: {e}");
+        }
+    }
+    assert_eq!(v["totals"]["unestimated"], 0, "{}", v["totals"]);
+    let text = third.pipe(&["plan", "pipelines/t.yaml"]).success().stdout;
+    assert!(
+        text.contains("2 of the estimates from the durations the remote"),
         "{text}"
     );
 }

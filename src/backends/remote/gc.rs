@@ -11,7 +11,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::str::FromStr as _;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use crate::backends::remote::transfer::{
+use crate::backends::remote::wire::{
     BLOBS, MAX_METADATA_BYTES, RECORDS, RemoteRecord, blob_name, read_record,
 };
 use crate::backends::remote::{Listed, Remote, RemoteError};
@@ -126,20 +126,27 @@ enum Refs {
     Broken(String),
 }
 
-/// The blobs record `fp` names, read from the remote (its manifest's files, the manifest,
-/// the log).
+/// The blobs record `fp` names that the remote holds apart from it (its manifest's files, the
+/// manifest, the log — less those the record carries inline).
 fn record_refs(remote: &dyn Remote, fp: &Digest) -> Result<Refs, RemoteError> {
-    let record = match read_record(remote, fp)? {
+    let served = match read_record(remote, fp)? {
         RemoteRecord::Valid(r) => r,
         RemoteRecord::Absent => return Ok(Refs::Broken("it vanished while gc read it".into())),
         RemoteRecord::OtherFormat(_) => return Ok(Refs::OtherFormat),
         RemoteRecord::Broken(why) => return Ok(Refs::Broken(why)),
     };
-    let mut manifest_bytes = Vec::new();
+    let record = &served.record;
     let name = blob_name(&record.outputs);
-    if !remote.get(&name, &mut manifest_bytes, MAX_METADATA_BYTES)? {
-        return Ok(Refs::Broken(format!("its manifest {name} is missing")));
-    }
+    let manifest_bytes = match served.inline.get(&record.outputs) {
+        Some(b) => b.clone(),
+        None => {
+            let mut b = Vec::new();
+            if !remote.get(&name, &mut b, MAX_METADATA_BYTES)? {
+                return Ok(Refs::Broken(format!("its manifest {name} is missing")));
+            }
+            b
+        }
+    };
     if Digest::of(&manifest_bytes) != record.outputs {
         return Ok(Refs::Broken(format!(
             "its manifest {name} does not match its digest"
@@ -148,5 +155,12 @@ fn record_refs(remote: &dyn Remote, fp: &Digest) -> Result<Refs, RemoteError> {
     let Ok(manifest) = serde_json::from_slice::<Manifest>(&manifest_bytes) else {
         return Ok(Refs::Broken(format!("its manifest {name} does not parse")));
     };
-    Ok(Refs::Served(blobs_of(&record, &manifest).collect()))
+    if let Err(why) = served.check_inline(&manifest) {
+        return Ok(Refs::Broken(why));
+    }
+    Ok(Refs::Served(
+        blobs_of(record, &manifest)
+            .filter(|d| !served.inline.contains_key(d))
+            .collect(),
+    ))
 }

@@ -6,7 +6,10 @@
 //! written to a remote can name another path. What a remote serves is never trusted:
 //!
 //! - a record is taken only if it parses, has the current schema, and belongs to its key
-//!   (its fingerprint and the hash of its key components are the one asked for);
+//!   (its fingerprint and the hash of its key components are the one asked for), and, on a
+//!   remote with `trust`, only if a trusted key signed its key and outputs ([`signing`]);
+//! - the small blobs a record carries inline are checked against their digests and bounds
+//!   like downloaded ones ([`wire`]);
 //! - every blob it names is downloaded into the pulling instance's private reservation,
 //!   hashed while it streams, and rejected unless it has its digest and size; only then are
 //!   blobs published and the record written, create-only, as a local commit would;
@@ -17,13 +20,18 @@
 //! [`dir`] is a folder on a shared filesystem; [`http`] an HTTP cache (nginx WebDAV, Bazel's);
 //! [`s3`] a bucket on AWS or any S3-compatible server.
 
+mod bulk;
 mod dates;
 pub mod dir;
 mod gc;
 pub mod http;
+mod parallel;
+pub mod policy;
 pub mod s3;
+pub mod signing;
 pub mod sigv4;
 mod transfer;
+mod wire;
 mod xml;
 
 use std::io::Write;
@@ -34,8 +42,11 @@ use crate::engine::events::{Event, Observer};
 use crate::engine::executor::Outcome;
 use crate::engine::fingerprint::Fingerprint;
 
+pub use bulk::{RemoteHit, look_up_all, pull_all, push_all};
 pub use gc::{RemoteGc, gc};
+pub use policy::{DEFAULT_POLICY, Policy, WithPolicy};
 pub use transfer::{Pulled, Pushed, pull, push, remote_record};
+pub use wire::INLINE_MAX;
 
 /// A shared cache, as [`pull`] and [`push`] use it. Implementations write each object
 /// atomically (readers see all of it or none).
@@ -54,6 +65,11 @@ pub trait Remote: Send + Sync {
     fn list(&self, folder: &str) -> Result<Vec<Listed>, RemoteError>;
     /// Removes object `name` (absent already is fine).
     fn delete(&self, name: &str) -> Result<(), RemoteError>;
+    /// This client's rules for it (signatures, requests in flight): `pipe.toml`'s, through
+    /// [`WithPolicy`]; the defaults otherwise.
+    fn policy(&self) -> &Policy {
+        &DEFAULT_POLICY
+    }
 }
 
 /// One object of a [`Remote::list`].
@@ -286,6 +302,8 @@ pub(crate) struct RemoteUse {
     pub(crate) local: crate::engine::store::LocalStore,
     down: AtomicBool,
     push_down: AtomicBool,
+    /// Pulls in flight (they share the remote's `transfers`).
+    pulling: std::sync::atomic::AtomicUsize,
 }
 
 impl RemoteUse {
@@ -298,6 +316,7 @@ impl RemoteUse {
             local,
             down: false.into(),
             push_down: false.into(),
+            pulling: 0.into(),
         }
     }
 
@@ -312,8 +331,18 @@ impl RemoteUse {
         if self.down.load(Ordering::Relaxed) {
             return None;
         }
-        match pull(&self.local, self.settings.remote.as_ref(), fp) {
-            Ok(Pulled::Got(a, _)) => Some(Outcome::Cached(*a)),
+        let remote = self.settings.remote.as_ref();
+        let at_once = self.pulling.fetch_add(1, Ordering::Relaxed) + 1;
+        let pulled = transfer::pull_with(
+            &self.local,
+            remote,
+            fp,
+            (remote.policy().transfers / at_once).max(1),
+        );
+        self.pulling.fetch_sub(1, Ordering::Relaxed);
+        match pulled {
+            Ok(Pulled::Got(a, _)) => Some(Outcome::Pulled(*a)),
+            Ok(Pulled::Local(a)) => Some(Outcome::Cached(*a)),
             Ok(Pulled::Absent) => None,
             Ok(Pulled::Rejected(why)) => {
                 observer.on_event(&Event::Warning {

@@ -1,18 +1,20 @@
-//! Moving one result between the local cache and a remote, verified on the way in.
+//! Moving one result between the local cache and a remote, verified on the way in (the
+//! record's own checks are [`wire`](crate::backends::remote::wire)'s).
 
 use std::fs::{self, File};
 use std::io::{self, Write};
 use std::os::unix::fs::PermissionsExt as _;
 use std::path::{Path, PathBuf};
 
+use crate::backends::remote::parallel;
+use crate::backends::remote::wire::{
+    INLINE_MAX, INLINE_TOTAL, MAX_METADATA_BYTES, RemoteRecord, Served, blob_name, encode,
+    read_record, record_name,
+};
 use crate::backends::remote::{Remote, RemoteError};
 use crate::engine::fingerprint::{Digest, Fingerprint};
-use crate::engine::store::{
-    Artifact, Check, LocalStore, Lookup, Manifest, RECORD_SCHEMA, Record, Store,
-};
+use crate::engine::store::{Artifact, Check, LocalStore, Lookup, Manifest, Record, Store};
 
-/// The largest record or manifest taken from a remote.
-pub(super) const MAX_METADATA_BYTES: u64 = 64 << 20;
 /// The largest log taken from a remote.
 const MAX_LOG_BYTES: u64 = 1 << 30;
 
@@ -24,79 +26,13 @@ enum Size {
     AtMost(u64),
 }
 
-/// The folder of blobs on a remote, and of records.
-pub(super) const BLOBS: &str = "cas/";
-pub(super) const RECORDS: &str = "ac/";
-
-pub(super) fn blob_name(d: &Digest) -> String {
-    format!("{BLOBS}{}", d.to_hex())
-}
-
-pub(super) fn record_name(fp: &Fingerprint) -> String {
-    format!("{RECORDS}{}", fp.to_hex())
-}
-
-/// A remote's record for a key, as read and checked.
-pub(super) enum RemoteRecord {
-    /// The remote has none.
-    Absent,
-    /// It parses, has this cache format and belongs to its key.
-    Valid(Box<Record>),
-    /// It is of another cache format (another `pipe`'s): why, for messages.
-    OtherFormat(String),
-    /// It cannot be served: why.
-    Broken(String),
-}
-
-/// Reads and checks the record `remote` holds for `fp`.
-pub(super) fn read_record(
-    remote: &dyn Remote,
-    fp: &Fingerprint,
-) -> Result<RemoteRecord, RemoteError> {
-    let name = record_name(fp);
-    let mut bytes = Vec::new();
-    match remote.get(&name, &mut bytes, MAX_METADATA_BYTES) {
-        Ok(true) => {}
-        Ok(false) => return Ok(RemoteRecord::Absent),
-        Err(e @ RemoteError::TooLarge { .. }) => return Ok(RemoteRecord::Broken(e.to_string())),
-        Err(e) => return Err(e),
-    }
-    let value: serde_json::Value = match serde_json::from_slice(&bytes) {
-        Ok(v) => v,
-        Err(e) => {
-            return Ok(RemoteRecord::Broken(format!(
-                "record {name} is not JSON: {e}"
-            )));
-        }
-    };
-    let schema = value.get("schema").and_then(serde_json::Value::as_u64);
-    if schema != Some(u64::from(RECORD_SCHEMA)) {
-        return Ok(RemoteRecord::OtherFormat(format!(
-            "record {name} is of another cache format (schema {}; this pipe reads {RECORD_SCHEMA})",
-            schema.map_or_else(|| "none".to_string(), |s| s.to_string())
-        )));
-    }
-    let record: Record = match serde_json::from_value(value) {
-        Ok(r) => r,
-        Err(e) => {
-            return Ok(RemoteRecord::Broken(format!(
-                "record {name} does not parse: {e}"
-            )));
-        }
-    };
-    if record.fingerprint != *fp || record.key.fingerprint() != *fp {
-        return Ok(RemoteRecord::Broken(format!(
-            "record {name} does not belong to its key"
-        )));
-    }
-    Ok(RemoteRecord::Valid(Box::new(record)))
-}
-
 /// What a pull of one key found.
 #[derive(Debug)]
 pub enum Pulled {
-    /// The result is in the local cache now (or already was), with the bytes downloaded.
+    /// The result is in the local cache now, with the bytes downloaded (inlined ones apart).
     Got(Box<Artifact>, u64),
+    /// It already was (another process put it there).
+    Local(Box<Artifact>),
     /// The remote does not have it.
     Absent,
     /// The remote's copy is wrong: the message names remote and object; nothing of it
@@ -176,68 +112,150 @@ fn fetch_blob(
     Ok(Ok(()))
 }
 
-/// Pulls the result `fp` from `remote` into `store`, verified (see the module notes).
+/// Puts blob `digest` of `served` at `to`: from the record when inlined there (its digest was
+/// checked on reading), else downloaded and checked.
+fn stage_blob(
+    remote: &dyn Remote,
+    served: &Served,
+    digest: &Digest,
+    size: Size,
+    to: &Path,
+) -> Result<Result<(), String>, RemoteError> {
+    let Some(bytes) = served.inline.get(digest) else {
+        return fetch_blob(remote, digest, size, to);
+    };
+    if let Size::Exactly(n) = size
+        && n != bytes.len() as u64
+    {
+        return Ok(Err(format!(
+            "inline part {} has {} bytes, its record says {n}",
+            digest.short(),
+            bytes.len()
+        )));
+    }
+    fs::write(to, bytes).map_err(|e| RemoteError::Object {
+        remote: remote.describe(),
+        action: "stage",
+        name: blob_name(digest),
+        detail: e.to_string(),
+    })?;
+    Ok(Ok(()))
+}
+
+/// Pulls the result `fp` from `remote` into `store`, verified (see the module notes): one
+/// request for the record (which carries the small blobs), then the other blobs, up to the
+/// remote's `transfers` at once.
 pub fn pull(
     store: &LocalStore,
     remote: &dyn Remote,
     fp: &Fingerprint,
 ) -> Result<Pulled, RemoteError> {
+    pull_with(store, remote, fp, remote.policy().transfers)
+}
+
+/// [`pull`] with at most `transfers` of its blobs in flight (several pulls at once share the
+/// remote's bound).
+pub(super) fn pull_with(
+    store: &LocalStore,
+    remote: &dyn Remote,
+    fp: &Fingerprint,
+    transfers: usize,
+) -> Result<Pulled, RemoteError> {
     let reservation = match store.reserve(fp)? {
-        Lookup::Hit(a) => return Ok(Pulled::Got(a, 0)),
+        Lookup::Hit(a) => return Ok(Pulled::Local(a)),
         Lookup::Miss(r) => r,
     };
     let reject = |why: String| Ok(Pulled::Rejected(format!("{}: {why}", remote.describe())));
-    let record = match read_record(remote, fp)? {
+    let served = match read_record(remote, fp)? {
         RemoteRecord::Absent => return Ok(Pulled::Absent),
         RemoteRecord::Valid(r) => *r,
         RemoteRecord::OtherFormat(why) | RemoteRecord::Broken(why) => return reject(why),
     };
+    let record = &served.record;
     let staging = reservation.out_dir().with_file_name("pulled");
     fs::create_dir_all(&staging).map_err(crate::engine::store::io_err("create", &staging))?;
-    let mut downloaded = 0u64;
     let manifest_path = staging.join("manifest");
-    if let Err(why) = fetch_blob(
+    let manifest_size = Size::AtMost(MAX_METADATA_BYTES);
+    if let Err(why) = stage_blob(
         remote,
+        &served,
         &record.outputs,
-        Size::AtMost(MAX_METADATA_BYTES),
+        manifest_size,
         &manifest_path,
     )? {
         return reject(why);
     }
-    let manifest: Manifest = match fs::read(&manifest_path)
+    let Some(manifest) = fs::read(&manifest_path)
         .ok()
-        .and_then(|b| serde_json::from_slice(&b).ok())
-    {
-        Some(m) => m,
-        None => {
-            return reject(format!(
-                "manifest {} does not parse",
-                blob_name(&record.outputs)
-            ));
-        }
+        .and_then(|b| serde_json::from_slice::<Manifest>(&b).ok())
+    else {
+        return reject(format!(
+            "manifest {} does not parse",
+            blob_name(&record.outputs)
+        ));
     };
-    let mut blobs: Vec<(Digest, PathBuf)> = vec![(record.outputs, manifest_path)];
-    let log_path = staging.join("log");
-    if let Err(why) = fetch_blob(remote, &record.log, Size::AtMost(MAX_LOG_BYTES), &log_path)? {
-        return reject(why);
+    if let Err(why) = served.check_inline(&manifest) {
+        return reject(format!("record {}: {why}", record_name(fp)));
     }
-    blobs.push((record.log, log_path));
+    // Every other blob once: the log, then the files (a digest may recur).
+    let mut wanted: Vec<(Digest, Size, PathBuf, bool)> = vec![(
+        record.log,
+        Size::AtMost(MAX_LOG_BYTES),
+        staging.join("log"),
+        false,
+    )];
     for (k, entry) in manifest.files.values().enumerate() {
-        if blobs.iter().any(|(d, _)| *d == entry.digest) {
+        if entry.digest == record.outputs || wanted.iter().any(|w| w.0 == entry.digest) {
             continue;
         }
         let to = staging.join(format!("file-{k}"));
-        if let Err(why) = fetch_blob(remote, &entry.digest, Size::Exactly(entry.size), &to)? {
-            return reject(why);
-        }
-        if entry.executable {
-            let _ = fs::set_permissions(&to, fs::Permissions::from_mode(0o755));
-        }
-        downloaded += entry.size;
-        blobs.push((entry.digest, to));
+        wanted.push((
+            entry.digest,
+            Size::Exactly(entry.size),
+            to,
+            entry.executable,
+        ));
     }
-    let artifact = store.import(reservation, record, &manifest, &blobs)?;
+    let fetched = parallel::each(&wanted, transfers, |(d, size, to, exec)| {
+        let got = stage_blob(remote, &served, d, *size, to)?;
+        if got.is_ok() && *exec {
+            let _ = fs::set_permissions(to, fs::Permissions::from_mode(0o755));
+        }
+        // A wrong blob stops the others as an error would.
+        got.map_err(Stop::Rejected)
+    });
+    let mut downloaded = 0u64;
+    for (w, r) in wanted.iter().zip(fetched) {
+        match r {
+            Some(Ok(())) => {}
+            Some(Err(Stop::Rejected(why))) => return reject(why),
+            Some(Err(Stop::Failed(e))) => return Err(e),
+            None => continue, // skipped after another's failure, which is returned above
+        }
+        if let Size::Exactly(n) = w.1
+            && !served.inline.contains_key(&w.0)
+        {
+            downloaded += n;
+        }
+    }
+    let mut blobs: Vec<(Digest, PathBuf)> = vec![(record.outputs, manifest_path)];
+    blobs.extend(wanted.into_iter().map(|(d, _, to, _)| (d, to)));
+    let artifact = store.import(reservation, served.record, &manifest, &blobs)?;
     Ok(Pulled::Got(Box::new(artifact), downloaded))
+}
+
+/// Why a transfer among several stopped the rest.
+enum Stop {
+    /// The remote's bytes are wrong: why.
+    Rejected(String),
+    /// The remote or the local cache failed.
+    Failed(RemoteError),
+}
+
+impl From<RemoteError> for Stop {
+    fn from(e: RemoteError) -> Stop {
+        Stop::Failed(e)
+    }
 }
 
 /// What a push of one result did.
@@ -249,15 +267,34 @@ pub struct Pushed {
     pub bytes: u64,
 }
 
-/// Pushes the result `fp` of `store` to `remote`: blobs it lacks, then the record.
+/// Pushes the result `fp` of `store` to `remote`: the blobs too large to inline that it
+/// lacks (up to its `transfers` at once), then the record, which carries the small ones and
+/// is signed where this client has a key.
 pub fn push(
     store: &LocalStore,
     remote: &dyn Remote,
     fp: &Fingerprint,
 ) -> Result<Pushed, RemoteError> {
+    push_with(store, remote, fp, remote.policy().transfers)
+}
+
+/// [`push`] with at most `transfers` of its blobs in flight.
+pub(super) fn push_with(
+    store: &LocalStore,
+    remote: &dyn Remote,
+    fp: &Fingerprint,
+    transfers: usize,
+) -> Result<Pushed, RemoteError> {
     if !remote.writable() {
         return Err(RemoteError::ReadOnly {
             remote: remote.describe(),
+        });
+    }
+    let signing = &remote.policy().signing;
+    if let Some(why) = signing.push_refusal(&remote.describe()) {
+        return Err(RemoteError::Denied {
+            remote: remote.describe(),
+            detail: why,
         });
     }
     let artifact = match store.check(fp)? {
@@ -271,30 +308,66 @@ pub fn push(
             });
         }
     };
-    let mut pushed = Pushed::default();
+    let mut blobs: Vec<(Digest, PathBuf, u64)> = Vec::new();
     for d in artifact.blobs() {
-        let name = blob_name(&d);
+        if blobs.iter().any(|b| b.0 == d) {
+            continue;
+        }
         let path = store.blob_path(&d);
         let len = fs::metadata(&path)
             .map_err(crate::engine::store::io_err("read", &path))?
             .len();
+        blobs.push((d, path, len));
+    }
+    // The smallest blobs inline, within the record's bound; the rest are uploaded.
+    blobs.sort_by_key(|b| b.2);
+    let mut inline: Vec<(Digest, Vec<u8>)> = Vec::new();
+    let mut inlined = 0u64;
+    let mut upload = Vec::new();
+    for (d, path, len) in blobs {
+        if len <= INLINE_MAX && inlined + len <= INLINE_TOTAL {
+            inline.push((d, store.read_blob(&d)?));
+            inlined += len;
+        } else {
+            upload.push((d, path, len));
+        }
+    }
+    let sent = parallel::each(&upload, transfers, |(d, path, len)| {
+        let name = blob_name(d);
         // A blob of its size is taken as there (blobs are content-addressed); one of another
         // size (truncated, replaced) is uploaded again.
-        if remote.size(&name)? == Some(len) {
-            continue;
+        if remote.size(&name)? == Some(*len) {
+            return Ok(None);
         }
-        remote.put(&name, &path)?;
-        pushed.blobs += 1;
-        pushed.bytes += len;
+        remote.put(&name, path)?;
+        Ok::<_, RemoteError>(Some(*len))
+    });
+    let mut pushed = Pushed::default();
+    for r in sent.into_iter().flatten() {
+        if let Some(len) = r? {
+            pushed.blobs += 1;
+            pushed.bytes += len;
+        }
     }
-    remote.put(&record_name(fp), &store.record_path(fp))?;
+    let record = &artifact.record;
+    let signature = signing.sign(fp, &record.outputs, &record.log);
+    let bytes = encode(record, &inline, signature.as_ref());
+    let staged = store
+        .root()
+        .join("tmp")
+        .join(format!("push-{}", crate::engine::store::local::unique()));
+    fs::write(&staged, bytes).map_err(crate::engine::store::io_err("write", &staged))?;
+    let put = remote.put(&record_name(fp), &staged);
+    let _ = fs::remove_file(&staged);
+    put?;
     Ok(pushed)
 }
 
-/// The record `remote` holds for `fp`, if it has one that parses and belongs to its key.
+/// The record `remote` holds for `fp`, if it has one that parses, belongs to its key and
+/// passes the remote's rules (its signature).
 pub fn remote_record(remote: &dyn Remote, fp: &Fingerprint) -> Result<Option<Record>, RemoteError> {
     Ok(match read_record(remote, fp)? {
-        RemoteRecord::Valid(r) => Some(*r),
+        RemoteRecord::Valid(r) => Some(r.record),
         _ => None,
     })
 }

@@ -95,7 +95,7 @@ pub fn run_job(
     };
     let end = match local.execute(job, &store, observer) {
         Outcome::Ran(_, secs) => JobEnd::Ran(secs),
-        Outcome::Cached(_) => JobEnd::Cached,
+        Outcome::Cached(_) | Outcome::Pulled(_) => JobEnd::Cached,
         Outcome::Failed(message) => return Err(message),
     };
     Ok(JobReport {

@@ -32,7 +32,7 @@ pub fn serve(registry: &StageRegistry, cache_dir: &Path) -> anyhow::Result<()> {
             serde_json::from_str(&line).context("the planner sent a malformed request")?;
         let reply = match run(registry, &store, &request, &replies) {
             Outcome::Ran(_, duration_s) => Reply::Ran { duration_s },
-            Outcome::Cached(_) => Reply::Cached,
+            Outcome::Cached(_) | Outcome::Pulled(_) => Reply::Cached,
             Outcome::Failed(message) => Reply::Failed { message },
         };
         replies.send(&reply)?;

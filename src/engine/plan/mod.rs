@@ -15,7 +15,7 @@ use serde::Serialize;
 pub use reason::{FileChange, Reason};
 pub use wall::wall_estimate;
 
-use crate::engine::fingerprint::{DepKey, Digest, InputKey, KeyComponents};
+use crate::engine::fingerprint::{DepKey, Digest, Fingerprint, InputKey, KeyComponents};
 use crate::engine::instance_key::instance_key;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::plan::cost::History;
@@ -27,10 +27,29 @@ use crate::engine::store::{Check, Journal, Store, StoreError};
 pub enum PlanStatus {
     /// Its result is in the cache.
     Cached,
+    /// Its result is on the shared cache: a run would pull it.
+    WillPull,
     /// It would run now.
     WillRun,
     /// It would run after an upstream that will run (its key is not known yet).
     Waiting,
+}
+
+impl PlanStatus {
+    /// Whether a run would compute it (now or after an upstream).
+    pub fn computes(self) -> bool {
+        matches!(self, PlanStatus::WillRun | PlanStatus::Waiting)
+    }
+}
+
+/// A result the shared cache holds, as a plan sees it: what a run would pull instead of
+/// computing.
+#[derive(Clone, Copy, Debug)]
+pub struct Elsewhere {
+    /// Its manifest's digest (which keys its consumers).
+    pub outputs: Digest,
+    /// The bytes of its files.
+    pub bytes: u64,
 }
 
 /// One instance of a plan.
@@ -50,6 +69,9 @@ pub struct PlanEntry {
     pub waits_for: Option<String>,
     /// What it would take, from the durations of earlier runs (for what would run).
     pub estimate_s: Option<f64>,
+    /// The bytes a run would pull (for what it would pull).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pull_bytes: Option<u64>,
 }
 
 /// A whole plan.
@@ -68,10 +90,7 @@ impl Plan {
     /// The estimated stage time of everything that would run, and how many of those
     /// instances have no history to estimate them by.
     pub fn cost(&self) -> (f64, usize) {
-        let to_run = self
-            .entries
-            .iter()
-            .filter(|e| e.status != PlanStatus::Cached);
+        let to_run = self.entries.iter().filter(|e| e.status.computes());
         to_run.fold((0.0, 0), |(secs, unknown), e| match e.estimate_s {
             Some(s) => (secs + s, unknown),
             None => (secs, unknown + 1),
@@ -90,7 +109,7 @@ pub fn estimate_from(plan: &mut Plan, pipeline: &Pipeline, recorded: &[(usize, f
     }
     let mut filled = 0;
     for (e, inst) in plan.entries.iter_mut().zip(&pipeline.instances) {
-        if e.status != PlanStatus::Cached && e.estimate_s.is_none() {
+        if e.status.computes() && e.estimate_s.is_none() {
             e.estimate_s = history.estimate(&e.name, &e.stage, &inst.kind);
             filled += usize::from(e.estimate_s.is_some());
         }
@@ -98,11 +117,13 @@ pub fn estimate_from(plan: &mut Plan, pipeline: &Pipeline, recorded: &[(usize, f
     filled
 }
 
-/// Plans a run of `pipeline` against `store`; `last` is the pipeline's latest run.
+/// Plans a run of `pipeline` against `store`; `last` is the pipeline's latest run;
+/// `elsewhere` says which results missing here the shared cache holds.
 pub fn plan(
     pipeline: &Pipeline,
     store: &dyn Store,
     last: Option<&Journal>,
+    elsewhere: &dyn Fn(&Fingerprint) -> Option<Elsewhere>,
 ) -> Result<Plan, StoreError> {
     let mut outputs: Vec<Option<Digest>> = vec![None; pipeline.instances.len()];
     // Durations (and kinds) of the records the checks below read, for the cost estimate.
@@ -116,6 +137,7 @@ pub fn plan(
     for (i, inst) in pipeline.instances.iter().enumerate() {
         let previous_key = previous.get(inst.name.as_str()).copied();
         let mut waits_for = None;
+        let mut pull_bytes = None;
         let (status, fingerprint, mut reasons) = match instance_key(pipeline, i, &outputs) {
             Err(u) => {
                 waits_for = Some(pipeline.instances[u].name.clone());
@@ -131,7 +153,17 @@ pub fn plan(
             }
             Ok(key) => {
                 let fp = key.fingerprint();
-                match store.check(&fp)? {
+                let check = store.check(&fp)?;
+                let pulled = match check {
+                    Check::Hit(_) => None,
+                    Check::Miss | Check::Corrupt(_) => elsewhere(&fp),
+                };
+                if let Some(hit) = pulled {
+                    outputs[i] = Some(hit.outputs);
+                    pull_bytes = Some(hit.bytes);
+                }
+                match check {
+                    _ if pulled.is_some() => (PlanStatus::WillPull, Some(fp), Vec::new()),
                     Check::Hit(a) => {
                         outputs[i] = Some(a.record.outputs);
                         seen.insert(fp, (a.record.duration_s, a.record.key.kind));
@@ -160,13 +192,14 @@ pub fn plan(
             reasons,
             waits_for,
             estimate_s: None,
+            pull_bytes,
         });
     }
     // Records are read only when something would run.
-    if entries.iter().any(|e| e.status != PlanStatus::Cached) {
+    if entries.iter().any(|e| e.status.computes()) {
         let history = History::of(store, last, &seen);
         for (e, inst) in entries.iter_mut().zip(&pipeline.instances) {
-            if e.status != PlanStatus::Cached {
+            if e.status.computes() {
                 e.estimate_s = history.estimate(&e.name, &e.stage, &inst.kind);
             }
         }

@@ -15,8 +15,8 @@ pub fn wall_estimate(pipeline: &Pipeline, plan: &Plan, jobs: usize) -> f64 {
         .entries
         .iter()
         .map(|e| match e.status {
-            PlanStatus::Cached => 0.0,
-            _ => e.estimate_s.unwrap_or(0.0),
+            PlanStatus::Cached | PlanStatus::WillPull => 0.0,
+            PlanStatus::WillRun | PlanStatus::Waiting => e.estimate_s.unwrap_or(0.0),
         })
         .collect();
     let mut waiting: Vec<usize> = pipeline.instances.iter().map(|i| i.deps().len()).collect();

@@ -1,6 +1,7 @@
 //! A folder as the remote (a shared filesystem), and what a project's remotes say of themselves.
 
 use super::scenarios::*;
+use super::trust::signed;
 use super::*;
 
 #[test]
@@ -119,4 +120,9 @@ fn a_users_own_file_adds_a_remote_and_overrides_the_projects_choice() {
         "{}",
         unknown.stderr
     );
+}
+
+#[test]
+fn a_dir_remote_that_requires_signatures_serves_only_records_its_trusted_key_signed() {
+    signed(dir_remote);
 }

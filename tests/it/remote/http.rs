@@ -1,6 +1,7 @@
 //! nginx (WebDAV) as the remote, over HTTP and HTTPS.
 
 use super::scenarios::*;
+use super::trust::signed;
 use super::*;
 
 #[test]
@@ -82,4 +83,11 @@ fn https_with_the_servers_ca_shares_results_and_without_it_says_why() {
     assert!(run.stderr.contains("certificate"), "{}", run.stderr);
     let push = c.pipe(&["cache", "push", "pipelines/two.yaml"]);
     assert_eq!(push.code, 6, "{}", push.stderr);
+}
+
+#[test]
+fn nginx_requiring_signatures_serves_only_records_its_trusted_key_signed() {
+    if http_remote().is_some() {
+        signed(|| http_remote().unwrap());
+    }
 }

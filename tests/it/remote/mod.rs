@@ -1,12 +1,14 @@
 //! Shared caches on each kind of remote — `dir` (a folder standing in for a shared
 //! filesystem), `http` (a real nginx) and `s3` (a real S3 server that checks signatures),
 //! one file each; the scenarios they share (the team, poisoned remotes, concurrent and
-//! killed pushes, credentials, gc) are in `scenarios.rs`, the remotes and helpers here.
+//! killed pushes, credentials, gc) are in `scenarios.rs`, signed records in `trust.rs`, the
+//! remotes and helpers here.
 
 mod dir;
 mod http;
 mod s3;
 mod scenarios;
+mod trust;
 
 use std::path::{Path, PathBuf};
 
@@ -151,11 +153,51 @@ pub(super) fn two() -> String {
         .replace("SHB", &sh("cat {inputs.x}/x > {out}/x"))
 }
 
+/// [`TWO`] with `a` also writing `pad`, a file too large to travel inline (so its result has
+/// a blob of its own on the remote, apart from the record).
+pub(super) fn padded() -> String {
+    TWO.replace(
+        "SHA",
+        &sh("echo honest > {out}/x && head -c 100000 /dev/zero | tr '\\0' p > {out}/pad"),
+    )
+    .replace("outputs: [x] }\n  b", "outputs: [x, pad] }\n  b")
+    .replace("SHB", &sh("cat {inputs.x}/x > {out}/x"))
+}
+
 /// `a`'s record on the remote, parsed, and its path.
 pub(super) fn record_of_a(p: &TestProject, remote: &Path) -> (PathBuf, Value) {
-    let path = remote.join("ac").join(fingerprint_of(p, "two", "a"));
+    record_of(p, "two", "a", remote)
+}
+
+/// `instance`'s record in pipeline `name` on the remote, parsed, and its path.
+pub(super) fn record_of(
+    p: &TestProject,
+    name: &str,
+    instance: &str,
+    remote: &Path,
+) -> (PathBuf, Value) {
+    let path = remote.join("ac").join(fingerprint_of(p, name, instance));
     let v = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
     (path, v)
+}
+
+/// Blob `digest` of record `rec`: inlined in it, else the remote's file (`None`: neither).
+pub(super) fn blob_of(remote: &Path, rec: &Value, digest: &str) -> Option<Vec<u8>> {
+    use base64::Engine as _;
+    match rec["inline"][digest].as_str() {
+        Some(b64) => Some(
+            base64::engine::general_purpose::STANDARD
+                .decode(b64)
+                .unwrap(),
+        ),
+        None => std::fs::read(remote.join("cas").join(digest)).ok(),
+    }
+}
+
+/// The manifest record `rec` names, parsed.
+pub(super) fn manifest_of(remote: &Path, rec: &Value) -> Value {
+    let bytes = blob_of(remote, rec, rec["outputs"].as_str().unwrap()).unwrap();
+    serde_json::from_slice(&bytes).unwrap()
 }
 
 /// The file `x` of `instance`'s cached result in `two`.
@@ -177,7 +219,7 @@ pub(super) fn x_of(p: &TestProject, name: &str, instance: &str) -> Vec<u8> {
     std::fs::read(Path::new(folder).join("x")).unwrap()
 }
 
-/// Every record on `remote` has all its blobs there.
+/// Every record on `remote` has all its blobs there (inlined in it or beside it).
 pub(super) fn consistent(remote: &Path) -> Result<usize, String> {
     let Ok(records) = std::fs::read_dir(remote.join("ac")) else {
         return Ok(0);
@@ -186,19 +228,18 @@ pub(super) fn consistent(remote: &Path) -> Result<usize, String> {
     for e in records {
         let rec: Value = serde_json::from_slice(&std::fs::read(e.unwrap().path()).unwrap())
             .map_err(|e| format!("a partial record: {e}"))?;
-        let blob = |d: &str| remote.join("cas").join(d);
-        let outputs = rec["outputs"].as_str().unwrap();
+        let has = |d: &Value| blob_of(remote, &rec, d.as_str().unwrap()).is_some();
         let manifest: Value = serde_json::from_slice(
-            &std::fs::read(blob(outputs))
-                .map_err(|_| "a record without its manifest".to_string())?,
+            &blob_of(remote, &rec, rec["outputs"].as_str().unwrap())
+                .ok_or_else(|| "a record without its manifest".to_string())?,
         )
         .map_err(|e| format!("a partial manifest: {e}"))?;
         for f in manifest["files"].as_object().unwrap().values() {
-            if !blob(f["digest"].as_str().unwrap()).is_file() {
+            if !has(&f["digest"]) {
                 return Err("a record without one of its blobs".into());
             }
         }
-        if !blob(rec["log"].as_str().unwrap()).is_file() {
+        if !has(&rec["log"]) {
             return Err("a record without its log".into());
         }
         n += 1;

@@ -1,6 +1,7 @@
 //! An S3 server that checks signatures as the remote.
 
 use super::scenarios::*;
+use super::trust::signed;
 use super::*;
 
 #[test]
@@ -76,5 +77,12 @@ fn s3_with_wrong_credentials_or_none_or_no_server_says_which() {
 fn gc_on_s3_removes_only_what_no_record_names() {
     if let Some(r) = s3_remote() {
         remote_gc(&r);
+    }
+}
+
+#[test]
+fn s3_requiring_signatures_serves_only_records_its_trusted_key_signed() {
+    if s3_remote().is_some() {
+        signed(|| s3_remote().unwrap());
     }
 }

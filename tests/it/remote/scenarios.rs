@@ -21,7 +21,8 @@ pub(super) fn team_shares_pendulum_quick(remote: &TestRemote) {
     b.pipeline("pendulum-quick", &pendulum_quick());
     let pulled = b.run("pendulum-quick", &["--jobs", "2"]).success();
     assert!(pulled.ran().is_empty(), "B computed {:?}", pulled.ran());
-    assert_eq!(pulled.summary()["counts"]["cached"], 37);
+    assert_eq!(pulled.summary()["counts"]["pulled"], 37);
+    assert_eq!(pulled.summary()["counts"]["cached"], 0);
     let report = |p: &TestProject| files_under(&p.path().join("reports/pendulum-quick"));
     assert_eq!(report(&a), report(&b), "B's reports differ from A's");
     // B changes one α: only what depends on it runs, and B pushes it.
@@ -56,45 +57,61 @@ pub(super) fn team_shares_pendulum_quick(remote: &TestRemote) {
 
 pub(super) fn poisoned(fresh: fn() -> TestRemote) {
     type Poison = fn(&Path, &Path, &Value);
-    let poisons: [(&str, Poison); 4] = [
+    let poisons: [(&str, Poison); 7] = [
         ("a blob's bytes altered", |remote, _, rec| {
-            let manifest: Value = serde_json::from_slice(
-                &std::fs::read(remote.join("cas").join(rec["outputs"].as_str().unwrap())).unwrap(),
-            )
-            .unwrap();
+            let manifest = manifest_of(remote, rec);
             let blob = remote
                 .join("cas")
-                .join(manifest["files"]["x"]["digest"].as_str().unwrap());
+                .join(manifest["files"]["pad"]["digest"].as_str().unwrap());
             writable(&blob);
             // Of another size, so that an honest push replaces it (one of the same size is
             // caught by every pull, but a push takes it as there).
             std::fs::write(&blob, "evil, and longer\n").unwrap();
         }),
         ("a blob deleted", |remote, _, rec| {
-            std::fs::remove_file(remote.join("cas").join(rec["log"].as_str().unwrap())).unwrap();
+            let manifest = manifest_of(remote, rec);
+            let pad = manifest["files"]["pad"]["digest"].as_str().unwrap();
+            std::fs::remove_file(remote.join("cas").join(pad)).unwrap();
         }),
         ("a record pointing at a missing blob", |_, path, rec| {
             let mut rec = rec.clone();
             rec["outputs"] = Value::String("ab".repeat(32));
-            writable(path);
-            std::fs::write(path, serde_json::to_vec(&rec).unwrap()).unwrap();
+            rewrite(path, &rec);
         }),
         ("a garbage record", |_, path, _| {
             writable(path);
             std::fs::write(path, b"{\"schema\": 1, \"garbage\": tru").unwrap();
+        }),
+        ("an inline blob's bytes altered", |remote, path, rec| {
+            let x = manifest_of(remote, rec)["files"]["x"]["digest"].clone();
+            let mut rec = rec.clone();
+            rec["inline"][x.as_str().unwrap()] = Value::String(base64_of(b"evil!!\n"));
+            rewrite(path, &rec);
+        }),
+        ("an inline part above the bound", |_, path, rec| {
+            let big = vec![b'p'; 70_000];
+            let mut rec = rec.clone();
+            rec["inline"][blake3::hash(&big).to_hex().as_str()] = Value::String(base64_of(&big));
+            rewrite(path, &rec);
+        }),
+        ("an inline blob the record does not name", |_, path, rec| {
+            let other = b"another result's bytes\n";
+            let mut rec = rec.clone();
+            rec["inline"][blake3::hash(other).to_hex().as_str()] = Value::String(base64_of(other));
+            rewrite(path, &rec);
         }),
     ];
     for (what, poison) in poisons {
         let r = fresh();
         let remote = r.root.clone();
         let a = member(&r, "");
-        a.pipeline("two", &two());
+        a.pipeline("two", &padded());
         a.run("two", &["--push"]).success();
         let (path, rec) = record_of_a(&a, &remote);
         poison(&remote, &path, &rec);
         // A run recomputes `a` locally, warning about the remote's copy.
         let b = member(&r, "");
-        b.pipeline("two", &two());
+        b.pipeline("two", &padded());
         let run = b.run("two", &[]).success();
         assert!(
             run.ran().contains(&"a".to_string()),
@@ -110,7 +127,7 @@ pub(super) fn poisoned(fresh: fn() -> TestRemote) {
         );
         // A pull fails, naming the remote and the object; nothing of it is kept.
         let c = member(&r, "");
-        c.pipeline("two", &two());
+        c.pipeline("two", &padded());
         let pull = c.pipe(&["cache", "pull", "pipelines/two.yaml"]);
         assert_eq!(pull.code, 6, "{what}: {}{}", pull.stdout, pull.stderr);
         assert!(
@@ -126,7 +143,7 @@ pub(super) fn poisoned(fresh: fn() -> TestRemote) {
         // uploaded again, the record rewritten): a fresh member then computes nothing.
         a.pipe(&["cache", "push", "pipelines/two.yaml"]).success();
         let d = member(&r, "");
-        d.pipeline("two", &two());
+        d.pipeline("two", &padded());
         let healed = d.run("two", &[]).success();
         assert!(healed.ran().is_empty(), "{what}: {:?}", healed.ran());
         assert!(
@@ -330,11 +347,12 @@ pub(super) fn credentials(fresh: fn() -> TestRemote, wrong: &[(&str, &str)], sta
 pub(super) fn remote_gc(r: &TestRemote) {
     let remote = r.root.clone();
     let a = member(r, "");
-    a.pipeline("two", &two());
+    a.pipeline("two", &padded());
     a.run("two", &["--push"]).success();
     let (record, rec) = record_of_a(&a, &remote);
-    // `a` and `b` write the same file, so they share their manifest: `a`'s log is its own.
-    let log = remote.join("cas").join(rec["log"].as_str().unwrap());
+    // `a`'s `pad` is the one blob of it beside its record (the rest is inlined there).
+    let pad = manifest_of(&remote, &rec)["files"]["pad"]["digest"].clone();
+    let pad = remote.join("cas").join(pad.as_str().unwrap());
     writable(&record);
     std::fs::remove_file(&record).unwrap();
     let garbage = remote.join("ac").join("cd".repeat(32));
@@ -352,7 +370,7 @@ pub(super) fn remote_gc(r: &TestRemote) {
         dry.stdout
     );
     assert!(
-        log.is_file() && garbage.is_file(),
+        pad.is_file() && garbage.is_file(),
         "a dry run removed something"
     );
     // The broken record goes at once; young blobs stay (a push in flight may have just
@@ -360,7 +378,7 @@ pub(super) fn remote_gc(r: &TestRemote) {
     let young = gc(&[]).success();
     assert!(!garbage.exists(), "{}", young.stdout);
     assert!(
-        log.is_file()
+        pad.is_file()
             && young
                 .stdout
                 .contains("unreferenced blobs younger than 24h kept"),
@@ -368,11 +386,11 @@ pub(super) fn remote_gc(r: &TestRemote) {
         young.stdout
     );
     let done = gc(&["--min-age", "0s"]).success();
-    assert!(!log.exists(), "{}", done.stdout);
+    assert!(!pad.exists(), "{}", done.stdout);
     assert_eq!(consistent(&remote).unwrap(), 1);
     // `b` is still served: a fresh member recomputes only `a`, whose record is gone.
     let b = member(r, "");
-    b.pipeline("two", &two());
+    b.pipeline("two", &padded());
     assert_eq!(b.run("two", &[]).success().ran(), vec!["a".to_string()]);
     // A second gc finds nothing more; a read-only remote refuses one (exit 6).
     let again = gc(&["--min-age", "0s"]).success();
@@ -390,4 +408,15 @@ pub(super) fn remote_gc(r: &TestRemote) {
             .code,
         2
     );
+}
+
+/// `rec` written over the record at `path`.
+fn rewrite(path: &Path, rec: &Value) {
+    writable(path);
+    std::fs::write(path, serde_json::to_vec(rec).unwrap()).unwrap();
+}
+
+fn base64_of(bytes: &[u8]) -> String {
+    use base64::Engine as _;
+    base64::engine::general_purpose::STANDARD.encode(bytes)
 }

@@ -39,6 +39,8 @@ pub struct S3Remote {
     creds: Option<Credentials>,
     writable: bool,
     part_size: u64,
+    /// Parts of one multipart upload in flight at once.
+    parts_at_once: usize,
     agent: ureq::Agent,
 }
 
@@ -77,8 +79,15 @@ impl S3Remote {
             creds,
             writable,
             part_size: part_size.max(1),
+            parts_at_once: 1,
             agent,
         }
+    }
+
+    /// This remote with up to `n` parts of a multipart upload in flight at once.
+    pub fn with_parts_at_once(mut self, n: usize) -> S3Remote {
+        self.parts_at_once = n.max(1);
+        self
     }
 
     fn path(&self, name: &str) -> String {
@@ -341,7 +350,7 @@ impl Remote for S3Remote {
         }
         let (mut file, len) = self.open(from)?;
         if len > self.part_size {
-            return self.put_multipart(name, from, file, len);
+            return self.put_multipart(name, from, len);
         }
         let a = self.put_range(name, &[], &mut file, 0, len, from)?;
         match a.status {

@@ -1,5 +1,5 @@
-//! Objects above the part size go up as an S3 multipart upload: created, sent a part at a
-//! time (each signed with its own SHA-256), then completed; a failed upload is aborted, and
+//! Objects above the part size go up as an S3 multipart upload: created, sent in parts (up
+//! to the remote's `transfers` at once, each signed with its own SHA-256), then completed; a failed upload is aborted, and
 //! S3 shows the object only once it completes.
 
 use std::fs::File;
@@ -8,16 +8,15 @@ use std::path::Path;
 use ureq::SendBody;
 
 use super::S3Remote;
-use crate::backends::remote::RemoteError;
 use crate::backends::remote::sigv4::{self, EMPTY_SHA256};
 use crate::backends::remote::xml;
+use crate::backends::remote::{RemoteError, parallel};
 
 impl S3Remote {
     pub(super) fn put_multipart(
         &self,
         name: &str,
         from: &Path,
-        mut file: File,
         len: u64,
     ) -> Result<(), RemoteError> {
         let created = self.answer(
@@ -35,7 +34,7 @@ impl S3Remote {
                 self.object_error("start the upload of", name, "no UploadId in the answer")
             })?
             .to_string();
-        let result = self.upload_parts(name, from, &mut file, len, &upload_id);
+        let result = self.upload_parts(name, from, len, &upload_id);
         if result.is_err() {
             // Best effort: an upload left open is invisible, and bucket lifecycle rules
             // (AbortIncompleteMultipartUpload) clear what a killed client leaves.
@@ -59,32 +58,39 @@ impl S3Remote {
         &self,
         name: &str,
         from: &Path,
-        file: &mut File,
         len: u64,
         upload_id: &str,
     ) -> Result<(), RemoteError> {
-        let mut parts = String::new();
-        let mut offset = 0;
-        let mut number = 1u32;
-        while offset < len {
-            let n = self.part_size.min(len - offset);
+        // (number, offset, length) of each part; up to `parts_at_once` go up together, each
+        // from a handle of its own.
+        let ranges: Vec<(u32, u64, u64)> = (0..len.div_ceil(self.part_size))
+            .map(|k| {
+                let offset = k * self.part_size;
+                let number = u32::try_from(k + 1).expect("S3 allows 10,000 parts");
+                (number, offset, self.part_size.min(len - offset))
+            })
+            .collect();
+        let sent = parallel::each(&ranges, self.parts_at_once, |&(number, offset, n)| {
+            let mut file =
+                File::open(from).map_err(|e| self.object_error("read", name, &e.to_string()))?;
             let q = [
                 ("partNumber", number.to_string()),
                 ("uploadId", upload_id.to_string()),
             ];
-            let a = self.put_range(name, &q, file, offset, n, from)?;
+            let a = self.put_range(name, &q, &mut file, offset, n, from)?;
             if a.status != 200 {
                 return Err(self.status_error("write", name, &a));
             }
-            let etag = a
-                .etag
-                .ok_or_else(|| self.object_error("write", name, "a part's answer has no ETag"))?;
+            a.etag
+                .ok_or_else(|| self.object_error("write", name, "a part's answer has no ETag"))
+        });
+        let mut parts = String::new();
+        for (&(number, ..), etag) in ranges.iter().zip(sent) {
+            let etag = etag.expect("every part was sent unless one failed, which returns")?;
             parts.push_str(&format!(
                 "<Part><PartNumber>{number}</PartNumber><ETag>{}</ETag></Part>",
                 xml::escape(&etag)
             ));
-            offset += n;
-            number += 1;
         }
         let body = format!("<CompleteMultipartUpload>{parts}</CompleteMultipartUpload>");
         let sha = sigv4::sha256_hex(body.as_bytes());

@@ -1,0 +1,64 @@
+//! What a project's remote holds of a pipeline's results that the local cache lacks
+//! (`pipe plan`, `pipe cache status`): keys walked in waves through local results and the
+//! remote's records, so what a colleague's results feed is keyed too, each wave looked up
+//! with the remote's `transfers` requests in flight.
+
+use std::collections::BTreeMap;
+
+use crate::backends::remote::{Remote, RemoteError, RemoteHit, look_up_all};
+use crate::cli::project::Project;
+use crate::engine::store::{Check, Store as _};
+use crate::engine::{Fingerprint, walk_keys_in_waves};
+
+/// Where a pipeline's results are.
+pub(crate) struct Holdings {
+    /// Each instance's fingerprint, where its inputs are somewhere.
+    pub(crate) fingerprints: Vec<Option<Fingerprint>>,
+    /// Whether each is in the local cache.
+    pub(crate) local: Vec<bool>,
+    /// What the remote holds of the rest, by instance.
+    pub(crate) remote: BTreeMap<usize, RemoteHit>,
+}
+
+/// Where `project`'s results are, between its cache and `remote`.
+pub(crate) fn holdings(project: &Project, remote: &dyn Remote) -> Result<Holdings, RemoteError> {
+    let mut local = vec![false; project.pipeline.instances.len()];
+    let mut held = BTreeMap::new();
+    let mut failure = None;
+    let fingerprints = walk_keys_in_waves(&project.pipeline, |wave| {
+        let mut known = vec![None; wave.len()];
+        let mut ask = Vec::new();
+        for (k, &(i, fp)) in wave.iter().enumerate() {
+            if let Ok(Check::Hit(a)) = project.store.check(&fp) {
+                local[i] = true;
+                known[k] = Some(a.record.outputs);
+            } else {
+                ask.push(k);
+            }
+        }
+        if failure.is_some() || ask.is_empty() {
+            return known;
+        }
+        let fps: Vec<Fingerprint> = ask.iter().map(|&k| wave[k].1).collect();
+        match look_up_all(remote, &fps) {
+            Ok(found) => {
+                for (k, hit) in ask.into_iter().zip(found) {
+                    if let Some(hit) = hit {
+                        known[k] = Some(hit.record.outputs);
+                        held.insert(wave[k].0, hit);
+                    }
+                }
+            }
+            Err(e) => failure = Some(e),
+        }
+        known
+    });
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(Holdings {
+            fingerprints,
+            local,
+            remote: held,
+        }),
+    }
+}
