@@ -21,6 +21,7 @@ use std::time::Duration;
 use crate::engine::deps::DepRun;
 use crate::engine::events::{Event, Observer};
 use crate::engine::executor::{Executor, InputSource, Job, Outcome};
+use crate::engine::fingerprint::Fingerprint;
 use crate::engine::ledger::{Executed, Found, Ledger};
 use crate::engine::pipeline::Pipeline;
 use crate::engine::store::{Artifact, Store};
@@ -257,7 +258,25 @@ pub(crate) fn execute_pipeline(
     let mut fetching = 0usize;
     let mut held: BTreeMap<usize, (usize, bool)> = BTreeMap::new();
 
+    // Fetches go to `fetch_limit` threads kept for the run (a thread per lookup would cost
+    // more than a local lookup does).
+    let (to_fetchers, fetches) = mpsc::channel::<(usize, &str, Fingerprint)>();
+    let fetches = std::sync::Mutex::new(fetches);
     std::thread::scope(|scope| {
+        for k in 0..fetch_limit {
+            let (fetches, tx) = (&fetches, tx.clone());
+            std::thread::Builder::new()
+                .name(format!("pipe-fetch-{k}"))
+                .spawn_scoped(scope, move || {
+                    loop {
+                        let next = fetches.lock().expect("the fetch queue").recv();
+                        let Ok((i, name, fp)) = next else { return };
+                        let found = executor.fetch(name, &fp, observer);
+                        let _ = tx.send(Report::Fetched(i, found));
+                    }
+                })
+                .expect("a fetch thread");
+        }
         loop {
             if crate::process::interrupt::requested().is_some() {
                 run.stopping = true;
@@ -268,14 +287,8 @@ pub(crate) fn execute_pipeline(
                 };
                 fetching += 1;
                 run.state[i] = State::Running;
-                let (name, fp, tx) = (run.ledger.name(i), run.ledger.fingerprint(i), tx.clone());
-                std::thread::Builder::new()
-                    .name(format!("pipe-fetch-{i}"))
-                    .spawn_scoped(scope, move || {
-                        let found = executor.fetch(name, &fp, observer);
-                        let _ = tx.send(Report::Fetched(i, found));
-                    })
-                    .expect("a fetch thread");
+                let job = (i, run.ledger.name(i), run.ledger.fingerprint(i));
+                to_fetchers.send(job).expect("fetch threads wait for work");
             }
             // Start what fits, in dependency order. Every instance needs a slot, so the scan
             // ends when none is free: a completion costs what it starts, not the queue length.
@@ -334,6 +347,7 @@ pub(crate) fn execute_pipeline(
                 }
             }
         }
+        drop(to_fetchers);
     });
     run.finish()
 }

@@ -13,6 +13,7 @@
 #      against computing them and against the run on local hits.
 #   bash tests/benches/remote.sh          # PIPE_BENCH_PIPELINE=pendulum-quick for a short one
 #   PIPE=/path/to/pipe bash tests/benches/remote.sh   # another build (e.g. an older commit's)
+#   PIPE_BENCH_KEEP=DIR keeps the computed cache in DIR; PIPE_BENCH_CACHE=DIR starts from it
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 . "$ROOT/scripts/env.sh"
@@ -88,6 +89,7 @@ curl_down() { # curl_down REMOTE: every object, 16 at a time, through this RTT's
     secs curl -sf --parallel --parallel-max 16 -K "$W/down.curl"
   else
     secs curl -sf --parallel --parallel-max 16 --aws-sigv4 "aws:amz:us-east-1:s3" \
+      -H "x-amz-content-sha256: e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855" \
       -u "$AWS_ACCESS_KEY_ID:$AWS_SECRET_ACCESS_KEY" -K "$W/down.curl"
   fi
 }
@@ -95,8 +97,17 @@ curl_down() { # curl_down REMOTE: every object, 16 at a time, through this RTT's
 at 0
 project "$W/a"
 cd "$W/a"
-compute=$(secs env PIPE_REMOTE=none "$PIPE" run "pipelines/$PIPELINE.yaml")
-echo "compute: pipe run pipelines/$PIPELINE.yaml, fresh cache: ${compute} s"
+if [ -n "${PIPE_BENCH_CACHE:-}" ]; then
+  # A cache the pipeline already ran into (e.g. an earlier run of this bench's): copied, and
+  # run once more so its journal is this project's.
+  cp -r "$PIPE_BENCH_CACHE" cache
+  secs env PIPE_REMOTE=none "$PIPE" run "pipelines/$PIPELINE.yaml" >/dev/null
+  echo "compute: skipped (the cache of $PIPE_BENCH_CACHE)"
+else
+  compute=$(secs env PIPE_REMOTE=none "$PIPE" run "pipelines/$PIPELINE.yaml")
+  echo "compute: pipe run pipelines/$PIPELINE.yaml, fresh cache: ${compute} s"
+  [ -z "${PIPE_BENCH_KEEP:-}" ] || cp -r cache "$PIPE_BENCH_KEEP"
+fi
 records=$(find cache/v1/ac -type f | wc -l)
 echo "cache: $records results, $(find cache/v1/cas -type f | wc -l) blobs"
 for R in http s3; do

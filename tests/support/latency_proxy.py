@@ -5,8 +5,8 @@
 
 listens on 127.0.0.1 (LISTEN_PORT, or any free port), prints the port it listens on, and
 forwards each connection to 127.0.0.1:UPSTREAM_PORT, holding every chunk for half the round
-trip in each direction: a request and its answer cost RTT_MS more, streams keep their
-bandwidth. Loopback only; bounded: at most MAX_CONNECTIONS at once (the rest wait in the
+trip in each direction: a request and its answer cost RTT_MS more, a new connection one
+RTT_MS more again (its handshake), streams keep their bandwidth. Loopback only; bounded: at most MAX_CONNECTIONS at once (the rest wait in the
 listen backlog) and at most BUFFER bytes held per direction of each.
 """
 import collections
@@ -69,6 +69,8 @@ def pump(src, dst, delay, finished):
 
 
 def serve(client, upstream_port, delay, slots):
+    # The handshake's round trip, before anything the client sent moves on.
+    time.sleep(2 * delay)
     try:
         upstream = socket.create_connection(("127.0.0.1", upstream_port))
     except OSError:

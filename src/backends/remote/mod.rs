@@ -220,6 +220,10 @@ fn agent(https: bool, allow_webdav: bool) -> ureq::Agent {
         .http_status_as_error(false)
         .timeout_connect(Some(std::time::Duration::from_secs(5)))
         .timeout_recv_response(Some(std::time::Duration::from_secs(60)))
+        // Every request in flight keeps its connection for the next (a new one costs a round
+        // trip more, TLS two).
+        .max_idle_connections(policy::MAX_TRANSFERS)
+        .max_idle_connections_per_host(policy::MAX_TRANSFERS)
         .allow_non_standard_methods(allow_webdav); // WebDAV's PROPFIND, for `gc --remote`
     if https {
         config = config.tls_config(tls_config());

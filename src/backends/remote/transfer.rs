@@ -124,14 +124,8 @@ fn stage_blob(
     let Some(bytes) = served.inline.get(digest) else {
         return fetch_blob(remote, digest, size, to);
     };
-    if let Size::Exactly(n) = size
-        && n != bytes.len() as u64
-    {
-        return Ok(Err(format!(
-            "inline part {} has {} bytes, its record says {n}",
-            digest.short(),
-            bytes.len()
-        )));
+    if let Err(why) = size_fits(digest, size, bytes) {
+        return Ok(Err(why));
     }
     fs::write(to, bytes).map_err(|e| RemoteError::Object {
         remote: remote.describe(),
@@ -161,7 +155,7 @@ pub(super) fn pull_with(
     fp: &Fingerprint,
     transfers: usize,
 ) -> Result<Pulled, RemoteError> {
-    let reservation = match store.reserve(fp)? {
+    let reservation = match store.reserve_import(fp)? {
         Lookup::Hit(a) => return Ok(Pulled::Local(a)),
         Lookup::Miss(r) => r,
     };
@@ -172,23 +166,25 @@ pub(super) fn pull_with(
         RemoteRecord::OtherFormat(why) | RemoteRecord::Broken(why) => return reject(why),
     };
     let record = &served.record;
+    // Downloads go to a folder of the reservation, made only if something is downloaded.
     let staging = reservation.out_dir().with_file_name("pulled");
-    fs::create_dir_all(&staging).map_err(crate::engine::store::io_err("create", &staging))?;
-    let manifest_path = staging.join("manifest");
-    let manifest_size = Size::AtMost(MAX_METADATA_BYTES);
-    if let Err(why) = stage_blob(
-        remote,
-        &served,
-        &record.outputs,
-        manifest_size,
-        &manifest_path,
-    )? {
-        return reject(why);
-    }
-    let Some(manifest) = fs::read(&manifest_path)
-        .ok()
-        .and_then(|b| serde_json::from_slice::<Manifest>(&b).ok())
-    else {
+    let stage =
+        || fs::create_dir_all(&staging).map_err(crate::engine::store::io_err("create", &staging));
+    let mut files: Vec<(Digest, PathBuf)> = Vec::new();
+    let manifest_bytes = match served.inline.get(&record.outputs) {
+        Some(bytes) => bytes.clone(),
+        None => {
+            stage()?;
+            let to = staging.join("manifest");
+            let size = Size::AtMost(MAX_METADATA_BYTES);
+            if let Err(why) = fetch_blob(remote, &record.outputs, size, &to)? {
+                return reject(why);
+            }
+            files.push((record.outputs, to.clone()));
+            fs::read(&to).map_err(crate::engine::store::io_err("read", &to))?
+        }
+    };
+    let Ok(manifest) = serde_json::from_slice::<Manifest>(&manifest_bytes) else {
         return reject(format!(
             "manifest {} does not parse",
             blob_name(&record.outputs)
@@ -197,26 +193,35 @@ pub(super) fn pull_with(
     if let Err(why) = served.check_inline(&manifest) {
         return reject(format!("record {}: {why}", record_name(fp)));
     }
-    // Every other blob once: the log, then the files (a digest may recur).
-    let mut wanted: Vec<(Digest, Size, PathBuf, bool)> = vec![(
-        record.log,
-        Size::AtMost(MAX_LOG_BYTES),
-        staging.join("log"),
-        false,
-    )];
-    for (k, entry) in manifest.files.values().enumerate() {
-        if entry.digest == record.outputs || wanted.iter().any(|w| w.0 == entry.digest) {
-            continue;
+    // Every other blob once: the log, then the files (a digest may recur). Inlined ones are
+    // published from the record's bytes (an executable one through a file, for its mode).
+    let mut wanted: Vec<(Digest, Size, bool)> =
+        vec![(record.log, Size::AtMost(MAX_LOG_BYTES), false)];
+    for entry in manifest.files.values() {
+        if entry.digest != record.outputs && wanted.iter().all(|w| w.0 != entry.digest) {
+            wanted.push((entry.digest, Size::Exactly(entry.size), entry.executable));
         }
-        let to = staging.join(format!("file-{k}"));
-        wanted.push((
-            entry.digest,
-            Size::Exactly(entry.size),
-            to,
-            entry.executable,
-        ));
     }
-    let fetched = parallel::each(&wanted, transfers, |(d, size, to, exec)| {
+    let mut inline: Vec<(Digest, &[u8])> = Vec::new();
+    if served.inline.contains_key(&record.outputs) {
+        inline.push((record.outputs, &served.inline[&record.outputs]));
+    }
+    let mut fetch: Vec<(Digest, Size, PathBuf, bool)> = Vec::new();
+    for (d, size, exec) in wanted {
+        match served.inline.get(&d) {
+            Some(bytes) if !exec => {
+                if let Err(why) = size_fits(&d, size, bytes) {
+                    return reject(why);
+                }
+                inline.push((d, bytes));
+            }
+            _ => fetch.push((d, size, staging.join(format!("blob-{}", fetch.len())), exec)),
+        }
+    }
+    if !fetch.is_empty() {
+        stage()?;
+    }
+    let fetched = parallel::each(&fetch, transfers, |(d, size, to, exec)| {
         let got = stage_blob(remote, &served, d, *size, to)?;
         if got.is_ok() && *exec {
             let _ = fs::set_permissions(to, fs::Permissions::from_mode(0o755));
@@ -225,7 +230,7 @@ pub(super) fn pull_with(
         got.map_err(Stop::Rejected)
     });
     let mut downloaded = 0u64;
-    for (w, r) in wanted.iter().zip(fetched) {
+    for (w, r) in fetch.iter().zip(fetched) {
         match r {
             Some(Ok(())) => {}
             Some(Err(Stop::Rejected(why))) => return reject(why),
@@ -238,10 +243,31 @@ pub(super) fn pull_with(
             downloaded += n;
         }
     }
-    let mut blobs: Vec<(Digest, PathBuf)> = vec![(record.outputs, manifest_path)];
-    blobs.extend(wanted.into_iter().map(|(d, _, to, _)| (d, to)));
-    let artifact = store.import(reservation, served.record, &manifest, &blobs)?;
+    files.extend(fetch.into_iter().map(|(d, _, to, _)| (d, to)));
+    let artifact = store.import(
+        reservation,
+        served.record.clone(),
+        &manifest,
+        &files,
+        &inline,
+    )?;
     Ok(Pulled::Got(Box::new(artifact), downloaded))
+}
+
+/// Why inlined `bytes` cannot be blob `d` of `size`, if they cannot.
+fn size_fits(d: &Digest, size: Size, bytes: &[u8]) -> Result<(), String> {
+    match size {
+        Size::Exactly(n) if n != bytes.len() as u64 => Err(format!(
+            "inline part {} has {} bytes, its record says {n}",
+            d.short(),
+            bytes.len()
+        )),
+        Size::AtMost(n) if bytes.len() as u64 > n => Err(format!(
+            "inline part {} is larger than {n} bytes",
+            d.short()
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Why a transfer among several stopped the rest.

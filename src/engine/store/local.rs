@@ -247,34 +247,7 @@ impl Store for LocalStore {
     }
 
     fn reserve(&self, key: &Fingerprint) -> Result<Lookup, StoreError> {
-        let lock_path = self.root.join("locks").join(key.to_hex());
-        let lock = self
-            .lock_file(&lock_path)?
-            .ok_or_else(|| self.read_only("compute a result"))?;
-        lock.lock().map_err(io_err("lock", &lock_path))?;
-        match self.check(key)? {
-            Check::Hit(a) => return Ok(Lookup::Hit(a)),
-            Check::Corrupt(_) => self.quarantine(key)?,
-            Check::Miss => {}
-        }
-        let dir = self
-            .root
-            .join("tmp")
-            .join(format!("{}-{}", key.short(), unique()));
-        let out = dir.join("out");
-        match fs::create_dir_all(&out) {
-            Ok(()) => {}
-            Err(e) if is_read_only(&e) => return Err(self.read_only("compute a result")),
-            Err(e) => return Err(io_err("create", &out)(e)),
-        }
-        let log = dir.join("log");
-        File::create(&log).map_err(io_err("create", &log))?;
-        Ok(Lookup::Miss(Reservation {
-            key: *key,
-            dir,
-            layout: Layout::default(),
-            _lock: Box::new(lock),
-        }))
+        self.reserve_folder(key, true)
     }
 
     fn lay_out(
@@ -359,5 +332,48 @@ impl Store for LocalStore {
 
     fn record(&self, key: &Fingerprint) -> Result<Option<Record>, StoreError> {
         Ok(self.read_record(key)?.and_then(Result::ok))
+    }
+}
+
+impl LocalStore {
+    /// A reservation for a result pulled from a remote: locked and checked as
+    /// [`reserve`](Store::reserve)'s, its folder not made (a pull makes it only when it
+    /// downloads blobs into it).
+    pub(crate) fn reserve_import(&self, key: &Fingerprint) -> Result<Lookup, StoreError> {
+        self.reserve_folder(key, false)
+    }
+
+    /// [`reserve`](Store::reserve), with its folder, `out/` and `log` made when `make`.
+    fn reserve_folder(&self, key: &Fingerprint, make: bool) -> Result<Lookup, StoreError> {
+        let lock_path = self.root.join("locks").join(key.to_hex());
+        let lock = self
+            .lock_file(&lock_path)?
+            .ok_or_else(|| self.read_only("compute a result"))?;
+        lock.lock().map_err(io_err("lock", &lock_path))?;
+        match self.check(key)? {
+            Check::Hit(a) => return Ok(Lookup::Hit(a)),
+            Check::Corrupt(_) => self.quarantine(key)?,
+            Check::Miss => {}
+        }
+        let dir = self
+            .root
+            .join("tmp")
+            .join(format!("{}-{}", key.short(), unique()));
+        if make {
+            let out = dir.join("out");
+            match fs::create_dir_all(&out) {
+                Ok(()) => {}
+                Err(e) if is_read_only(&e) => return Err(self.read_only("compute a result")),
+                Err(e) => return Err(io_err("create", &out)(e)),
+            }
+            let log = dir.join("log");
+            File::create(&log).map_err(io_err("create", &log))?;
+        }
+        Ok(Lookup::Miss(Reservation {
+            key: *key,
+            dir,
+            layout: Layout::default(),
+            _lock: Box::new(lock),
+        }))
     }
 }

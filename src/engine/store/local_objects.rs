@@ -115,6 +115,26 @@ impl LocalStore {
         })
     }
 
+    /// Publishes `bytes`, already checked to have `digest`, as that blob; nothing is written
+    /// when an intact copy is there.
+    fn put_checked_bytes(&self, digest: &Digest, bytes: &[u8]) -> Result<(), StoreError> {
+        let dest = self.blob_path(digest);
+        if self.known_good(digest, &dest) {
+            return Ok(());
+        }
+        if self.verify_blob(digest, Some(bytes.len() as u64)).is_ok() {
+            self.remember(digest, &dest);
+            return Ok(());
+        }
+        if self.put_bytes(bytes)? != *digest {
+            return Err(StoreError::Corrupt {
+                path: dest,
+                reason: "a pulled blob's bytes do not have its digest".into(),
+            });
+        }
+        Ok(())
+    }
+
     pub(super) fn put_bytes(&self, bytes: &[u8]) -> Result<Digest, StoreError> {
         let tmp = self.root.join("tmp").join(format!("blob-{}", unique()));
         fs::write(&tmp, bytes).map_err(io_err("write", &tmp))?;
@@ -308,15 +328,21 @@ impl LocalStore {
         Ok(())
     }
 
-    /// Publishes a result pulled from a remote: each verified blob file into `cas/`, then
-    /// `record`, as a commit does.
+    /// Publishes a result pulled from a remote: each verified blob — downloaded to a file,
+    /// or checked bytes (`inline`) — into `cas/`, then `record`, as a commit does.
     pub(crate) fn import(
         &self,
         reservation: Reservation,
         record: Record,
         manifest: &Manifest,
         blobs: &[(Digest, PathBuf)],
+        inline: &[(Digest, &[u8])],
     ) -> Result<Artifact, StoreError> {
+        for (digest, bytes) in inline {
+            self.put_checked_bytes(digest, bytes)?;
+        }
+        // A pull's reservation makes its folder only when it downloads into it.
+        fs::create_dir_all(&reservation.dir).map_err(io_err("create", &reservation.dir))?;
         for (digest, path) in blobs {
             let (got, _) = self.put_file(path)?;
             if got != *digest {

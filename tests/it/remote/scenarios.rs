@@ -57,7 +57,7 @@ pub(super) fn team_shares_pendulum_quick(remote: &TestRemote) {
 
 pub(super) fn poisoned(fresh: fn() -> TestRemote) {
     type Poison = fn(&Path, &Path, &Value);
-    let poisons: [(&str, Poison); 7] = [
+    let poisons: [(&str, Poison); 8] = [
         ("a blob's bytes altered", |remote, _, rec| {
             let manifest = manifest_of(remote, rec);
             let blob = remote
@@ -86,6 +86,12 @@ pub(super) fn poisoned(fresh: fn() -> TestRemote) {
             let x = manifest_of(remote, rec)["files"]["x"]["digest"].clone();
             let mut rec = rec.clone();
             rec["inline"][x.as_str().unwrap()] = Value::String(base64_of(b"evil!!\n"));
+            rewrite(path, &rec);
+        }),
+        ("an inline log altered", |_, path, rec| {
+            let log = rec["log"].as_str().unwrap().to_string();
+            let mut rec = rec.clone();
+            rec["inline"][log.as_str()] = Value::String(base64_of(b"a forged log\n"));
             rewrite(path, &rec);
         }),
         ("an inline part above the bound", |_, path, rec| {
