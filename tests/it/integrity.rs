@@ -371,6 +371,13 @@ fn alive(pid: u32) -> bool {
     })
 }
 
+/// Gives `pipe` time to register the stage it just spawned with its watchdog: a `pipe`
+/// killed between a spawn and its registration leaves that process running (see
+/// `src/process/watchdog.rs`), a window a loaded machine can stretch past the stage's start.
+fn registered() {
+    std::thread::sleep(Duration::from_millis(300));
+}
+
 fn wait_for_pid(file: &Path) -> u32 {
     let start = Instant::now();
     loop {
@@ -406,6 +413,7 @@ fn stage_processes_die_with_pipe_and_a_signal_stops_the_run_cleanly() {
             .spawn()
             .unwrap();
         let stage = wait_for_pid(&pidfile);
+        registered();
         std::process::Command::new("kill")
             .args([format!("-{signal}"), child.id().to_string()])
             .status()
@@ -436,6 +444,7 @@ fn stage_processes_die_with_pipe_and_a_signal_stops_the_run_cleanly() {
             .spawn()
             .unwrap();
         let stage = wait_for_pid(&pidfile);
+        registered();
         let mut again = again;
         again.kill().unwrap();
         again.wait().unwrap();
