@@ -56,9 +56,11 @@ pub(crate) fn unique() -> String {
     let nanos = SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos());
+    // The process id once (a system call each time otherwise, several per pulled result).
+    static PID: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
     format!(
         "{}-{}-{}",
-        std::process::id(),
+        PID.get_or_init(std::process::id),
         nanos,
         NONCE.fetch_add(1, Ordering::Relaxed)
     )

@@ -4,7 +4,8 @@
 
 use std::fs::{self};
 use std::io::ErrorKind;
-use std::os::unix::fs::{MetadataExt as _, PermissionsExt as _};
+use std::io::Write as _;
+use std::os::unix::fs::{MetadataExt as _, OpenOptionsExt as _, PermissionsExt as _};
 use std::path::{Path, PathBuf};
 
 use crate::engine::fingerprint::{Digest, Fingerprint};
@@ -65,19 +66,29 @@ impl LocalStore {
         let mode = if executable { 0o555 } else { 0o444 };
         fs::set_permissions(staged, fs::Permissions::from_mode(mode))
             .map_err(io_err("chmod", staged))?;
-        let dest = self.blob_path(&digest);
+        self.link_blob(staged, &digest, size)?;
+        if staged != file {
+            let _ = fs::remove_file(staged);
+        }
+        Ok((digest, size))
+    }
+
+    /// Publishes the read-only file `staged`, of `digest` and `size`, as that blob (an intact
+    /// copy already there stays; a damaged one is set aside).
+    fn link_blob(&self, staged: &Path, digest: &Digest, size: u64) -> Result<(), StoreError> {
+        let dest = self.blob_path(digest);
         for _ in 0..3 {
             match fs::hard_link(staged, &dest) {
                 Ok(()) => {
-                    self.remember(&digest, &dest);
+                    self.remember(digest, &dest);
                     break;
                 }
                 Err(e) if e.kind() == ErrorKind::AlreadyExists => {
-                    if self.known_good(&digest, &dest) {
+                    if self.known_good(digest, &dest) {
                         break;
                     }
-                    if self.verify_blob(&digest, Some(size)).is_ok() {
-                        self.remember(&digest, &dest);
+                    if self.verify_blob(digest, Some(size)).is_ok() {
+                        self.remember(digest, &dest);
                         break;
                     }
                     self.set_aside(&dest, "corrupt")?;
@@ -86,10 +97,7 @@ impl LocalStore {
                 Err(e) => return Err(io_err("publish", &dest)(e)),
             }
         }
-        if staged != file {
-            let _ = fs::remove_file(staged);
-        }
-        Ok((digest, size))
+        Ok(())
     }
 
     /// Notes the stamp of a blob this process just published or verified.
@@ -118,21 +126,23 @@ impl LocalStore {
     /// Publishes `bytes`, already checked to have `digest`, as that blob; nothing is written
     /// when an intact copy is there.
     fn put_checked_bytes(&self, digest: &Digest, bytes: &[u8]) -> Result<(), StoreError> {
-        let dest = self.blob_path(digest);
-        if self.known_good(digest, &dest) {
+        if self.known_good(digest, &self.blob_path(digest)) {
             return Ok(());
         }
-        if self.verify_blob(digest, Some(bytes.len() as u64)).is_ok() {
-            self.remember(digest, &dest);
-            return Ok(());
+        let tmp = self.root.join("tmp").join(format!("blob-{}", unique()));
+        let written = fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o444)
+            .open(&tmp)
+            .and_then(|mut f| f.write_all(bytes));
+        if let Err(e) = written {
+            let _ = fs::remove_file(&tmp);
+            return Err(io_err("write", &tmp)(e));
         }
-        if self.put_bytes(bytes)? != *digest {
-            return Err(StoreError::Corrupt {
-                path: dest,
-                reason: "a pulled blob's bytes do not have its digest".into(),
-            });
-        }
-        Ok(())
+        let linked = self.link_blob(&tmp, digest, bytes.len() as u64);
+        let _ = fs::remove_file(&tmp);
+        linked
     }
 
     pub(super) fn put_bytes(&self, bytes: &[u8]) -> Result<Digest, StoreError> {
@@ -315,11 +325,13 @@ impl LocalStore {
         reservation: &Reservation,
         record: &Record,
     ) -> Result<(), StoreError> {
-        let tmp = reservation.dir.join("record");
+        let tmp = self.root.join("tmp").join(format!("record-{}", unique()));
         let bytes = serde_json::to_vec_pretty(record).expect("records serialize");
         fs::write(&tmp, bytes).map_err(io_err("write", &tmp))?;
         let dest = self.record_path(&reservation.key);
-        match fs::hard_link(&tmp, &dest) {
+        let linked = fs::hard_link(&tmp, &dest);
+        let _ = fs::remove_file(&tmp);
+        match linked {
             Ok(()) => {}
             Err(e) if e.kind() == ErrorKind::AlreadyExists => {}
             Err(e) => return Err(io_err("publish", &dest)(e)),
@@ -341,8 +353,6 @@ impl LocalStore {
         for (digest, bytes) in inline {
             self.put_checked_bytes(digest, bytes)?;
         }
-        // A pull's reservation makes its folder only when it downloads into it.
-        fs::create_dir_all(&reservation.dir).map_err(io_err("create", &reservation.dir))?;
         for (digest, path) in blobs {
             let (got, _) = self.put_file(path)?;
             if got != *digest {
