@@ -7,8 +7,8 @@ use std::collections::BTreeMap;
 
 use crate::backends::remote::{Remote, RemoteError, RemoteHit, look_up_all};
 use crate::cli::project::Project;
-use crate::engine::store::{Check, Store as _};
-use crate::engine::{Fingerprint, walk_keys_in_waves};
+use crate::engine::store::{Check, LocalStore, Store as _};
+use crate::engine::{Digest, Fingerprint, walk_keys_in_waves};
 
 /// Where a pipeline's results are.
 pub(crate) struct Holdings {
@@ -26,15 +26,9 @@ pub(crate) fn holdings(project: &Project, remote: &dyn Remote) -> Result<Holding
     let mut held = BTreeMap::new();
     let mut failure = None;
     let fingerprints = walk_keys_in_waves(&project.pipeline, |wave| {
-        let mut known = vec![None; wave.len()];
-        let mut ask = Vec::new();
-        for (k, &(i, fp)) in wave.iter().enumerate() {
-            if let Ok(Check::Hit(a)) = project.store.check(&fp) {
-                local[i] = true;
-                known[k] = Some(a.record.outputs);
-            } else {
-                ask.push(k);
-            }
+        let (mut known, ask) = local_first(&project.store, wave);
+        for (k, &(i, _)) in wave.iter().enumerate() {
+            local[i] = known[k].is_some();
         }
         if failure.is_some() || ask.is_empty() {
             return known;
@@ -61,4 +55,21 @@ pub(crate) fn holdings(project: &Project, remote: &dyn Remote) -> Result<Holding
             remote: held,
         }),
     }
+}
+
+/// Of a wave of keys, what `store` holds intact: the outputs of those (by place in the wave)
+/// and the places of the rest, to ask a remote about.
+pub(crate) fn local_first(
+    store: &LocalStore,
+    wave: &[(usize, Fingerprint)],
+) -> (Vec<Option<Digest>>, Vec<usize>) {
+    let mut known = vec![None; wave.len()];
+    let mut ask = Vec::new();
+    for (k, (_, fp)) in wave.iter().enumerate() {
+        match store.check(fp) {
+            Ok(Check::Hit(a)) => known[k] = Some(a.record.outputs),
+            _ => ask.push(k),
+        }
+    }
+    (known, ask)
 }

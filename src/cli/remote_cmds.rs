@@ -7,12 +7,12 @@ use std::path::Path;
 
 use crate::backends::remote::{Pulled, Pushed, pull_all, push_all};
 use crate::cli::error::CliError;
-use crate::cli::holdings::holdings;
+use crate::cli::holdings::{holdings, local_first};
 use crate::cli::project::{open, open_store};
 use crate::cli::remotes::{Chosen, choose};
 use crate::cli::{err_line, out};
-use crate::engine::store::{Check, LocalStore};
-use crate::engine::{Fingerprint, Store as _, walk_keys_in_waves};
+use crate::engine::store::LocalStore;
+use crate::engine::{Fingerprint, walk_keys_in_waves};
 
 fn folder_of(file: &Path) -> &Path {
     file.parent()
@@ -125,17 +125,8 @@ pub(crate) fn pull_cmd(
     let mut rejected = Vec::new();
     let mut failure = None;
     walk_keys_in_waves(&project.pipeline, |wave| {
-        let mut known = vec![None; wave.len()];
-        let mut ask = Vec::new();
-        for (k, (_, fp)) in wave.iter().enumerate() {
-            match project.store.check(fp) {
-                Ok(Check::Hit(a)) => {
-                    local += 1;
-                    known[k] = Some(a.record.outputs);
-                }
-                _ => ask.push(k),
-            }
-        }
+        let (mut known, ask) = local_first(&project.store, wave);
+        local += known.iter().flatten().count();
         if failure.is_some() {
             return known;
         }

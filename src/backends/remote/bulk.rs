@@ -4,11 +4,11 @@
 //! record), so a killed batch leaves what a killed single push would.
 
 use crate::backends::remote::parallel;
-use crate::backends::remote::transfer::{Pulled, Pushed, pull_with, push_with};
-use crate::backends::remote::wire::{MAX_METADATA_BYTES, RemoteRecord, blob_name, read_record};
+use crate::backends::remote::transfer::{Pulled, Pushed, pull, push};
+use crate::backends::remote::wire::{RemoteRecord, read_record};
 use crate::backends::remote::{Remote, RemoteError};
-use crate::engine::fingerprint::{Digest, Fingerprint};
-use crate::engine::store::{LocalStore, Manifest, Record};
+use crate::engine::fingerprint::Fingerprint;
+use crate::engine::store::{LocalStore, Record};
 
 /// A result a remote holds, as a pull would take it (its record checked, its manifest read).
 #[derive(Debug)]
@@ -29,35 +29,24 @@ pub fn look_up_all(
     found.into_iter().map(|r| r.unwrap_or(Ok(None))).collect()
 }
 
-/// The remote's result for `fp`, if its record is valid and its manifest is there.
+/// The remote's result for `fp`, if its record and manifest would be served to a pull.
 fn look_up(remote: &dyn Remote, fp: &Fingerprint) -> Result<Option<RemoteHit>, RemoteError> {
     let served = match read_record(remote, fp)? {
         RemoteRecord::Valid(s) => *s,
         _ => return Ok(None),
     };
-    let outputs = served.record.outputs;
-    let bytes = match served.inline.get(&outputs) {
-        Some(b) => b.clone(),
-        None => {
-            let mut b = Vec::new();
-            match remote.get(&blob_name(&outputs), &mut b, MAX_METADATA_BYTES) {
-                Ok(true) if Digest::of(&b) == outputs => b,
-                Ok(_) | Err(RemoteError::TooLarge { .. }) => return Ok(None),
-                Err(e) => return Err(e),
-            }
-        }
-    };
-    let Ok(manifest) = serde_json::from_slice::<Manifest>(&bytes) else {
+    let Ok((manifest, _)) = served.manifest(remote)? else {
         return Ok(None);
     };
+    let bytes = manifest.files.values().map(|f| f.size).sum();
     Ok(Some(RemoteHit {
         record: served.record,
-        bytes: manifest.files.values().map(|f| f.size).sum(),
+        bytes,
     }))
 }
 
 /// Pulls each of `fps` from `remote` into `store` (see
-/// [`pull`](crate::backends::remote::pull)), in order of `fps`, the remote's `transfers`
+/// [`pull`]), in order of `fps`, the remote's `transfers`
 /// shared among them; `None` where an earlier failure stopped the rest.
 pub fn pull_all(
     store: &LocalStore,
@@ -65,10 +54,10 @@ pub fn pull_all(
     fps: &[Fingerprint],
 ) -> Vec<Option<Result<Pulled, RemoteError>>> {
     let (at_once, each) = shares(remote, fps.len());
-    parallel::each(fps, at_once, |fp| pull_with(store, remote, fp, each))
+    parallel::each(fps, at_once, |fp| pull(store, remote, fp, each))
 }
 
-/// Pushes each of `fps` of `store` to `remote` (see [`push`](crate::backends::remote::push)),
+/// Pushes each of `fps` of `store` to `remote` (see [`push`]),
 /// the remote's `transfers` shared among them, telling `done` of each; the first failure.
 pub fn push_all(
     store: &LocalStore,
@@ -78,7 +67,7 @@ pub fn push_all(
 ) -> Result<Pushed, RemoteError> {
     let (at_once, each) = shares(remote, fps.len());
     let pushed = parallel::each(fps, at_once, |fp| {
-        let p = push_with(store, remote, fp, each)?;
+        let p = push(store, remote, fp, each)?;
         done(p);
         Ok::<_, RemoteError>(p)
     });

@@ -11,12 +11,10 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::str::FromStr as _;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use crate::backends::remote::wire::{
-    BLOBS, MAX_METADATA_BYTES, RECORDS, RemoteRecord, blob_name, read_record,
-};
+use crate::backends::remote::wire::{BLOBS, RECORDS, RemoteRecord, blob_name, read_record};
 use crate::backends::remote::{Listed, Remote, RemoteError};
 use crate::engine::fingerprint::Digest;
-use crate::engine::store::{Manifest, blobs_of};
+use crate::engine::store::blobs_of;
 
 /// What a remote gc found and did.
 #[derive(Debug, Default)]
@@ -135,31 +133,12 @@ fn record_refs(remote: &dyn Remote, fp: &Digest) -> Result<Refs, RemoteError> {
         RemoteRecord::OtherFormat(_) => return Ok(Refs::OtherFormat),
         RemoteRecord::Broken(why) => return Ok(Refs::Broken(why)),
     };
-    let record = &served.record;
-    let name = blob_name(&record.outputs);
-    let manifest_bytes = match served.inline.get(&record.outputs) {
-        Some(b) => b.clone(),
-        None => {
-            let mut b = Vec::new();
-            if !remote.get(&name, &mut b, MAX_METADATA_BYTES)? {
-                return Ok(Refs::Broken(format!("its manifest {name} is missing")));
-            }
-            b
-        }
+    let manifest = match served.manifest(remote)? {
+        Ok((manifest, _)) => manifest,
+        Err(why) => return Ok(Refs::Broken(why)),
     };
-    if Digest::of(&manifest_bytes) != record.outputs {
-        return Ok(Refs::Broken(format!(
-            "its manifest {name} does not match its digest"
-        )));
-    }
-    let Ok(manifest) = serde_json::from_slice::<Manifest>(&manifest_bytes) else {
-        return Ok(Refs::Broken(format!("its manifest {name} does not parse")));
-    };
-    if let Err(why) = served.check_inline(&manifest) {
-        return Ok(Refs::Broken(why));
-    }
     Ok(Refs::Served(
-        blobs_of(record, &manifest)
+        blobs_of(&served.record, &manifest)
             .filter(|d| !served.inline.contains_key(d))
             .collect(),
     ))

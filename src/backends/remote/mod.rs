@@ -44,9 +44,8 @@ use crate::engine::fingerprint::Fingerprint;
 
 pub use bulk::{RemoteHit, look_up_all, pull_all, push_all};
 pub use gc::{RemoteGc, gc};
-pub use policy::{DEFAULT_POLICY, Policy, WithPolicy};
-pub use transfer::{Pulled, Pushed, pull, push, remote_record};
-pub use wire::INLINE_MAX;
+pub use policy::{Policy, WithPolicy};
+pub use transfer::{Pulled, Pushed, pull, push};
 
 /// A shared cache, as [`pull`] and [`push`] use it. Implementations write each object
 /// atomically (readers see all of it or none).
@@ -68,7 +67,7 @@ pub trait Remote: Send + Sync {
     /// This client's rules for it (signatures, requests in flight): `pipe.toml`'s, through
     /// [`WithPolicy`]; the defaults otherwise.
     fn policy(&self) -> &Policy {
-        &DEFAULT_POLICY
+        &policy::DEFAULT_POLICY
     }
 }
 
@@ -337,7 +336,7 @@ impl RemoteUse {
         }
         let remote = self.settings.remote.as_ref();
         let at_once = self.pulling.fetch_add(1, Ordering::Relaxed) + 1;
-        let pulled = transfer::pull_with(
+        let pulled = pull(
             &self.local,
             remote,
             fp,
@@ -372,7 +371,8 @@ impl RemoteUse {
         if !self.settings.push || self.push_down.load(Ordering::Relaxed) {
             return None;
         }
-        match push(&self.local, self.settings.remote.as_ref(), fp) {
+        let remote = self.settings.remote.as_ref();
+        match push(&self.local, remote, fp, remote.policy().transfers) {
             Ok(_) => None,
             Err(e) if self.settings.require => Some(Outcome::Failed(format!(
                 "its result is kept locally, but pushing it failed: {e}"

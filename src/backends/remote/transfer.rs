@@ -8,12 +8,11 @@ use std::path::{Path, PathBuf};
 
 use crate::backends::remote::parallel;
 use crate::backends::remote::wire::{
-    INLINE_MAX, INLINE_TOTAL, MAX_METADATA_BYTES, RemoteRecord, Served, blob_name, encode,
-    read_record, record_name,
+    INLINE_MAX, INLINE_TOTAL, RemoteRecord, Served, blob_name, encode, read_record, record_name,
 };
 use crate::backends::remote::{Remote, RemoteError};
 use crate::engine::fingerprint::{Digest, Fingerprint};
-use crate::engine::store::{Artifact, Check, LocalStore, Lookup, Manifest, Record, Store};
+use crate::engine::store::{Artifact, Check, LocalStore, Lookup, Store};
 
 /// The largest log taken from a remote.
 const MAX_LOG_BYTES: u64 = 1 << 30;
@@ -137,19 +136,9 @@ fn stage_blob(
 }
 
 /// Pulls the result `fp` from `remote` into `store`, verified (see the module notes): one
-/// request for the record (which carries the small blobs), then the other blobs, up to the
-/// remote's `transfers` at once.
+/// request for the record (which carries the small blobs), then the other blobs, up to
+/// `transfers` at once (pulls running together share the remote's bound).
 pub fn pull(
-    store: &LocalStore,
-    remote: &dyn Remote,
-    fp: &Fingerprint,
-) -> Result<Pulled, RemoteError> {
-    pull_with(store, remote, fp, remote.policy().transfers)
-}
-
-/// [`pull`] with at most `transfers` of its blobs in flight (several pulls at once share the
-/// remote's bound).
-pub(super) fn pull_with(
     store: &LocalStore,
     remote: &dyn Remote,
     fp: &Fingerprint,
@@ -166,33 +155,12 @@ pub(super) fn pull_with(
         RemoteRecord::OtherFormat(why) | RemoteRecord::Broken(why) => return reject(why),
     };
     let record = &served.record;
+    let (manifest, manifest_bytes) = match served.manifest(remote)? {
+        Ok(m) => m,
+        Err(why) => return reject(format!("record {}: {why}", record_name(fp))),
+    };
     // Downloads go to a folder of the reservation, made only if something is downloaded.
     let staging = reservation.out_dir().with_file_name("pulled");
-    let stage =
-        || fs::create_dir_all(&staging).map_err(crate::engine::store::io_err("create", &staging));
-    let mut files: Vec<(Digest, PathBuf)> = Vec::new();
-    let manifest_bytes = match served.inline.get(&record.outputs) {
-        Some(bytes) => bytes.clone(),
-        None => {
-            stage()?;
-            let to = staging.join("manifest");
-            let size = Size::AtMost(MAX_METADATA_BYTES);
-            if let Err(why) = fetch_blob(remote, &record.outputs, size, &to)? {
-                return reject(why);
-            }
-            files.push((record.outputs, to.clone()));
-            fs::read(&to).map_err(crate::engine::store::io_err("read", &to))?
-        }
-    };
-    let Ok(manifest) = serde_json::from_slice::<Manifest>(&manifest_bytes) else {
-        return reject(format!(
-            "manifest {} does not parse",
-            blob_name(&record.outputs)
-        ));
-    };
-    if let Err(why) = served.check_inline(&manifest) {
-        return reject(format!("record {}: {why}", record_name(fp)));
-    }
     // Every other blob once: the log, then the files (a digest may recur). Inlined ones are
     // published from the record's bytes (an executable one through a file, for its mode).
     let mut wanted: Vec<(Digest, Size, bool)> =
@@ -202,10 +170,8 @@ pub(super) fn pull_with(
             wanted.push((entry.digest, Size::Exactly(entry.size), entry.executable));
         }
     }
-    let mut inline: Vec<(Digest, &[u8])> = Vec::new();
-    if served.inline.contains_key(&record.outputs) {
-        inline.push((record.outputs, &served.inline[&record.outputs]));
-    }
+    // The manifest's bytes are checked against its digest already, inlined or not.
+    let mut inline: Vec<(Digest, &[u8])> = vec![(record.outputs, &manifest_bytes)];
     let mut fetch: Vec<(Digest, Size, PathBuf, bool)> = Vec::new();
     for (d, size, exec) in wanted {
         match served.inline.get(&d) {
@@ -219,7 +185,7 @@ pub(super) fn pull_with(
         }
     }
     if !fetch.is_empty() {
-        stage()?;
+        fs::create_dir_all(&staging).map_err(crate::engine::store::io_err("create", &staging))?;
     }
     let fetched = parallel::each(&fetch, transfers, |(d, size, to, exec)| {
         let got = stage_blob(remote, &served, d, *size, to)?;
@@ -243,7 +209,7 @@ pub(super) fn pull_with(
             downloaded += n;
         }
     }
-    files.extend(fetch.into_iter().map(|(d, _, to, _)| (d, to)));
+    let files: Vec<(Digest, PathBuf)> = fetch.into_iter().map(|(d, _, to, _)| (d, to)).collect();
     let artifact = store.import(
         reservation,
         served.record.clone(),
@@ -294,18 +260,9 @@ pub struct Pushed {
 }
 
 /// Pushes the result `fp` of `store` to `remote`: the blobs too large to inline that it
-/// lacks (up to its `transfers` at once), then the record, which carries the small ones and
+/// lacks (up to `transfers` at once), then the record, which carries the small ones and
 /// is signed where this client has a key.
 pub fn push(
-    store: &LocalStore,
-    remote: &dyn Remote,
-    fp: &Fingerprint,
-) -> Result<Pushed, RemoteError> {
-    push_with(store, remote, fp, remote.policy().transfers)
-}
-
-/// [`push`] with at most `transfers` of its blobs in flight.
-pub(super) fn push_with(
     store: &LocalStore,
     remote: &dyn Remote,
     fp: &Fingerprint,
@@ -387,13 +344,4 @@ pub(super) fn push_with(
     let _ = fs::remove_file(&staged);
     put?;
     Ok(pushed)
-}
-
-/// The record `remote` holds for `fp`, if it has one that parses, belongs to its key and
-/// passes the remote's rules (its signature).
-pub fn remote_record(remote: &dyn Remote, fp: &Fingerprint) -> Result<Option<Record>, RemoteError> {
-    Ok(match read_record(remote, fp)? {
-        RemoteRecord::Valid(r) => Some(r.record),
-        _ => None,
-    })
 }

@@ -5,6 +5,7 @@
 //! is used: the format, the key, the signature where the remote's rules ask for one, and each
 //! inlined part against its digest and bound.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::str::FromStr as _;
 
@@ -20,7 +21,7 @@ use crate::engine::store::{Manifest, RECORD_SCHEMA, Record};
 /// The largest record or manifest taken from a remote.
 pub(super) const MAX_METADATA_BYTES: u64 = 64 << 20;
 /// The largest blob a record carries inline.
-pub const INLINE_MAX: u64 = 64 << 10;
+pub(super) const INLINE_MAX: u64 = 64 << 10;
 /// The most inlined bytes a push puts in one record (larger results upload more blobs).
 pub(super) const INLINE_TOTAL: u64 = 1 << 20;
 
@@ -36,6 +37,9 @@ pub(super) fn record_name(fp: &Fingerprint) -> String {
     format!("{RECORDS}{}", fp.to_hex())
 }
 
+/// A record's manifest as served, and its bytes (borrowed from the record when inlined).
+pub(super) type ServedManifest<'a> = (Manifest, Cow<'a, [u8]>);
+
 /// A record a remote serves, checked, with its inlined blobs.
 #[derive(Debug)]
 pub(super) struct Served {
@@ -44,9 +48,47 @@ pub(super) struct Served {
 }
 
 impl Served {
+    /// The manifest the record names — inlined, else read from `remote` (bounded) and checked
+    /// against its digest — with the inline parts checked against it, and its bytes.
+    /// `Ok(Err(why))` when it cannot be served.
+    pub(super) fn manifest(
+        &self,
+        remote: &dyn Remote,
+    ) -> Result<Result<ServedManifest<'_>, String>, RemoteError> {
+        let outputs = self.record.outputs;
+        let name = blob_name(&outputs);
+        let bytes = match self.inline.get(&outputs) {
+            Some(b) => Cow::Borrowed(b.as_slice()),
+            None => {
+                let mut b = Vec::new();
+                match remote.get(&name, &mut b, MAX_METADATA_BYTES) {
+                    Ok(true) => {}
+                    Ok(false) => return Ok(Err(format!("its manifest {name} is missing"))),
+                    Err(e @ RemoteError::TooLarge { .. }) => {
+                        return Ok(Err(format!("its manifest: {e}")));
+                    }
+                    Err(e) => return Err(e),
+                }
+                if Digest::of(&b) != outputs {
+                    return Ok(Err(format!(
+                        "its manifest {name} does not match its digest"
+                    )));
+                }
+                Cow::Owned(b)
+            }
+        };
+        let Ok(manifest) = serde_json::from_slice::<Manifest>(&bytes) else {
+            return Ok(Err(format!("its manifest {name} does not parse")));
+        };
+        if let Err(why) = self.check_inline(&manifest) {
+            return Ok(Err(why));
+        }
+        Ok(Ok((manifest, bytes)))
+    }
+
     /// Why the inlined parts do not fit `manifest`, if they do not: each must be the
     /// manifest, the log or one of its files (of that file's size).
-    pub(super) fn check_inline(&self, manifest: &Manifest) -> Result<(), String> {
+    fn check_inline(&self, manifest: &Manifest) -> Result<(), String> {
         for (d, bytes) in &self.inline {
             if *d == self.record.outputs || *d == self.record.log {
                 continue;
@@ -108,7 +150,7 @@ enum Refused {
 }
 
 fn parse(bytes: &[u8], fp: &Fingerprint, remote: &dyn Remote) -> Result<Served, Refused> {
-    let broken = |why: String| Refused::Broken(why);
+    let broken = Refused::Broken;
     let mut value: Value =
         serde_json::from_slice(bytes).map_err(|e| broken(format!("it is not JSON: {e}")))?;
     let schema = value.get("schema").and_then(Value::as_u64);
@@ -155,23 +197,22 @@ fn decode_inline(v: Value) -> Result<BTreeMap<Digest, Vec<u8>>, String> {
         let text = text
             .as_str()
             .ok_or_else(|| format!("its inline part {} is not a string", d.short()))?;
-        // base64's length bounds the bytes before decoding them.
-        if text.len() as u64 > INLINE_MAX.div_ceil(3) * 4 {
-            return Err(format!(
+        let too_large = || {
+            format!(
                 "its inline part {} is larger than {} KiB",
                 d.short(),
                 INLINE_MAX >> 10
-            ));
+            )
+        };
+        // base64's length bounds the bytes before decoding them.
+        if text.len() as u64 > INLINE_MAX.div_ceil(3) * 4 {
+            return Err(too_large());
         }
         let bytes = BASE64
             .decode(text)
             .map_err(|_| format!("its inline part {} is not base64", d.short()))?;
         if bytes.len() as u64 > INLINE_MAX {
-            return Err(format!(
-                "its inline part {} is larger than {} KiB",
-                d.short(),
-                INLINE_MAX >> 10
-            ));
+            return Err(too_large());
         }
         if Digest::of(&bytes) != d {
             return Err(format!(

@@ -146,10 +146,8 @@ impl LocalStore {
     }
 
     pub(super) fn put_bytes(&self, bytes: &[u8]) -> Result<Digest, StoreError> {
-        let tmp = self.root.join("tmp").join(format!("blob-{}", unique()));
-        fs::write(&tmp, bytes).map_err(io_err("write", &tmp))?;
-        let digest = self.put_file(&tmp)?.0;
-        let _ = fs::remove_file(&tmp);
+        let digest = Digest::of(bytes);
+        self.put_checked_bytes(&digest, bytes)?;
         Ok(digest)
     }
 
