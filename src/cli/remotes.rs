@@ -56,6 +56,20 @@ struct Config {
     cache: CacheSection,
     #[serde(default)]
     remotes: BTreeMap<String, RemoteDef>,
+    #[serde(default)]
+    slurm: SlurmSection,
+}
+
+/// `[slurm]`: how `pipe run --executor slurm` uses the cluster.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct SlurmSection {
+    /// The most of a run's jobs (array elements count) pending or running at once.
+    pub(crate) max_queued: Option<usize>,
+    /// With `--remote`: the cache folder on each node (default `$TMPDIR/pipe-cache`).
+    pub(crate) node_cache: Option<PathBuf>,
+    /// The `pipe` program on the nodes (default: this one's path).
+    pub(crate) pipe: Option<PathBuf>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -130,6 +144,7 @@ struct Merged {
     push: bool,
     transfers: Option<(usize, PathBuf)>,
     remotes: BTreeMap<String, (RemoteDef, PathBuf)>,
+    slurm: SlurmSection,
 }
 
 fn merged(start: &Path) -> Result<Option<Merged>, CliError> {
@@ -143,6 +158,7 @@ fn merged(start: &Path) -> Result<Option<Merged>, CliError> {
         push: false,
         transfers: None,
         remotes: BTreeMap::new(),
+        slurm: SlurmSection::default(),
     };
     for file in files {
         let c = read(&file)?;
@@ -152,8 +168,24 @@ fn merged(start: &Path) -> Result<Option<Merged>, CliError> {
         for (name, def) in c.remotes {
             m.remotes.insert(name, (def, file.clone()));
         }
+        if c.slurm.max_queued == Some(0) {
+            return Err(CliError::Usage(format!(
+                "`{}`: `[slurm] max_queued` must be at least 1",
+                file.display()
+            )));
+        }
+        m.slurm = SlurmSection {
+            max_queued: c.slurm.max_queued.or(m.slurm.max_queued),
+            node_cache: c.slurm.node_cache.or(m.slurm.node_cache),
+            pipe: c.slurm.pipe.or(m.slurm.pipe),
+        };
     }
     Ok(Some(m))
+}
+
+/// The `[slurm]` settings of the files for a command started at `start`.
+pub(crate) fn slurm(start: &Path) -> Result<SlurmSection, CliError> {
+    Ok(merged(start)?.map(|m| m.slurm).unwrap_or_default())
 }
 
 /// The remote for a command started at `start` (the pipeline's folder): `name` (from

@@ -53,6 +53,11 @@ pub(crate) struct RunArgs {
     /// (`--sbatch=--partition=gpu`; repeatable; after the pipeline's `slurm:` options).
     #[arg(long = "sbatch", value_name = "OPTION", allow_hyphen_values = true)]
     sbatch: Vec<String>,
+    /// With `--executor slurm`: never more than N of this run's jobs (array elements count)
+    /// pending or running; the rest go out as earlier ones end (default: `[slurm] max_queued`
+    /// of `pipe.toml`, else no limit).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    max_queued: Option<u64>,
     /// The shared cache to pull results from before computing them (default: `cache.remote`
     /// of `pipe.toml`, or $PIPE_REMOTE).
     #[arg(long, value_name = "NAME")]
@@ -80,9 +85,13 @@ pub(crate) enum Executor {
 /// The Slurm options of a run: the jobs run this very `pipe`, polled every
 /// `PIPE_SLURM_POLL_S` seconds (default 1).
 fn slurm_options(args: &RunArgs) -> Result<SlurmOptions, CliError> {
-    let program = std::env::current_exe().map_err(|e| {
-        CliError::Internal(anyhow::Error::new(e).context("failed to find the pipe program"))
-    })?;
+    let config = crate::cli::remotes::slurm(pipeline_folder(&args.pipeline))?;
+    let program = match config.pipe {
+        Some(p) => p,
+        None => std::env::current_exe().map_err(|e| {
+            CliError::Internal(anyhow::Error::new(e).context("failed to find the pipe program"))
+        })?,
+    };
     let poll = match std::env::var("PIPE_SLURM_POLL_S") {
         Ok(v) => v
             .parse::<f64>()
@@ -108,13 +117,16 @@ fn slurm_options(args: &RunArgs) -> Result<SlurmOptions, CliError> {
         detach: args.detach,
         poll,
         sbatch: args.sbatch.clone(),
+        max_queued: args.max_queued.map(|n| n as usize).or(config.max_queued),
     })
 }
 
 pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> {
-    if args.executor == Executor::Local && (args.detach || !args.sbatch.is_empty()) {
+    if args.executor == Executor::Local
+        && (args.detach || !args.sbatch.is_empty() || args.max_queued.is_some())
+    {
         return Err(CliError::Usage(
-            "`--detach` and `--sbatch` need `--executor slurm`".to_string(),
+            "`--detach`, `--sbatch` and `--max-queued` need `--executor slurm`".to_string(),
         ));
     }
     let project = open_with(&args.pipeline, cache, &args.sets, args.strict_deps)?;
@@ -126,12 +138,8 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
     let remote = if args.offline {
         None
     } else {
-        let start = args
-            .pipeline
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        match crate::cli::remotes::choose(start, args.remote.as_deref())? {
+        match crate::cli::remotes::choose(pipeline_folder(&args.pipeline), args.remote.as_deref())?
+        {
             Some(chosen) => Some(std::sync::Arc::new(RemoteSettings {
                 remote: chosen.remote,
                 push: args.push || chosen.push,
@@ -180,6 +188,14 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
             summary.counts.failed, summary.counts.total
         )))
     }
+}
+
+/// The folder `pipe.toml` is looked for from: the pipeline's.
+fn pipeline_folder(pipeline: &Path) -> &Path {
+    pipeline
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
 }
 
 /// Makes SIGINT and SIGTERM stop the run cleanly (stage processes get 5 s between SIGTERM

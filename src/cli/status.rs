@@ -80,17 +80,27 @@ pub(crate) fn run(args: &StatusArgs, cache: Option<&Path>) -> Result<(), CliErro
 pub(crate) struct SlurmJobArgs {
     /// The submission's spec file.
     spec: PathBuf,
-    /// The instance's index in the pipeline.
-    index: usize,
+    /// The instance's index in the pipeline (a plain job).
+    #[arg(required_unless_present = "elements", conflicts_with = "elements")]
+    index: Option<usize>,
+    /// An array job's elements, `task:instance[+n],…`: the job runs the instance of its
+    /// `SLURM_ARRAY_TASK_ID`.
+    #[arg(long)]
+    elements: Option<String>,
 }
 
 pub(crate) fn slurm_job(args: &SlurmJobArgs, cache: Option<&Path>) -> Result<(), CliError> {
     let Some(cache) = cache else {
         return Err(CliError::Usage("`__slurm-job` needs `--cache`".to_string()));
     };
+    let index = match (&args.elements, args.index) {
+        (Some(elements), _) => slurm::array_element(elements).map_err(CliError::Usage)?,
+        (None, Some(i)) => i,
+        (None, None) => unreachable!("clap requires one"),
+    };
     let worker = crate::backends::worker::program();
     let lines = Lines { verbose: true };
-    let report = slurm::run_job(&registry(), cache, &args.spec, args.index, &worker, &lines)
+    let report = slurm::run_job(&registry(), cache, &args.spec, index, &worker, &lines)
         .map_err(CliError::StageFailed)?;
     err_line(&match report.end {
         JobEnd::Ran(secs) => format!(

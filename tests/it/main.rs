@@ -24,6 +24,7 @@ mod risk; // the distributional DP against Monte Carlo
 mod risk_tables; // pipelines/risk-tables.yaml end to end
 mod robustness; // SIGKILL, concurrent runs, corrupt blobs
 mod slurm; // --executor slurm on a real single-node Slurm: reports, failures, detach, kills
+mod slurm_scale; // job arrays, aftercorr chains, max_queued, refused submissions
 mod soak; // random kills and concurrent runs against clean runs
 mod support;
 mod worker_build; // the libtorch worker built on first need ($PIPE_WORKER_BUILD)

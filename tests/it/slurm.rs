@@ -11,7 +11,7 @@ use serde_json::Value;
 use crate::support::{Ran, TestProject, files_under, finish, pendulum_quick, sh};
 
 /// Whether a Slurm cluster is there to test against.
-fn slurm() -> bool {
+pub(crate) fn slurm() -> bool {
     let up = std::env::var_os("SLURM_CONF").is_some();
     assert!(
         up || std::env::var_os("PIPE_TEST_SLURM").is_none(),
@@ -27,7 +27,7 @@ fn slurm() -> bool {
     up
 }
 
-fn on_slurm(p: &TestProject, args: &[&str]) -> Command {
+pub(crate) fn on_slurm(p: &TestProject, args: &[&str]) -> Command {
     let mut c = p.command(args);
     c.env("PIPE_SLURM_POLL_S", "0.2");
     c
@@ -41,7 +41,7 @@ fn run_slurm(p: &TestProject, name: &str, extra: &[&str]) -> Ran {
 }
 
 /// Every job line of every submission of the project, as (run, instance, job).
-fn submissions(p: &TestProject) -> Vec<(String, String, String)> {
+pub(crate) fn submissions(p: &TestProject) -> Vec<(String, String, String)> {
     let mut out = Vec::new();
     for dir in p.cache_entries("slurm") {
         let Ok(text) = std::fs::read_to_string(dir.join("jobs.jsonl")) else {
@@ -60,8 +60,17 @@ fn submissions(p: &TestProject) -> Vec<(String, String, String)> {
     out
 }
 
-/// `JobState` of `job` as `scontrol` shows it.
-fn job_field(job: &str, field: &str) -> String {
+/// Field `field` of `job` as `scontrol` shows it (for an element of an array that has no
+/// record of its own — the array was cancelled before it started — the array's).
+pub(crate) fn job_field(job: &str, field: &str) -> String {
+    let own = job_field_of(job, field);
+    match job.split_once('_') {
+        Some((array, _)) if own.is_empty() => job_field_of(array, field),
+        _ => own,
+    }
+}
+
+fn job_field_of(job: &str, field: &str) -> String {
     let out = Command::new("scontrol")
         .args(["show", "job", "-o", job])
         .output()

@@ -1,13 +1,15 @@
-//! The client of a Slurm run: plan against the cache, submit every instance that is not
-//! cached as one job (its upstream jobs as `afterok` dependencies), then poll the queue
-//! and the cache until every job has ended, reporting the same [`Event`]s as a local run.
+//! The client of a Slurm run: plan against the cache, submit the instances that are not
+//! cached (as arrays, after their upstream jobs: [`submit`]), then poll the queue and the
+//! cache until every job has ended, submitting the rest as room frees, and reporting the
+//! same [`Event`]s as a local run.
 //!
 //! The cache is the only channel between jobs and the one source of truth: a job succeeded
 //! when its result is in the cache under the key the client computes, whatever the queue
 //! says. A failure cancels the jobs downstream of it (whether or not the cluster sets
 //! `kill_invalid_depend`); without `--keep-going` it also cancels every job still pending.
 
-use crate::backends::slurm::submit::submit;
+use crate::backends::slurm::arrays::{self, Group};
+use crate::backends::slurm::submit::{Submission, begin};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::PathBuf;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -32,6 +34,8 @@ pub struct SlurmOptions {
     pub poll: Duration,
     /// `sbatch` options for every job (from the command line), after the pipeline's own.
     pub sbatch: Vec<String>,
+    /// The most of this run's jobs (array elements count) pending or running at once.
+    pub max_queued: Option<usize>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -51,6 +55,8 @@ pub(super) struct Client<'a> {
     pub(super) pipeline: &'a Pipeline,
     pub(super) store: &'a LocalStore,
     pub(super) observer: &'a dyn Observer,
+    /// The `pipe-worker` the jobs start.
+    pub(super) worker: &'a std::path::Path,
     pub(super) st: Vec<St>,
     pub(super) jobs: BTreeMap<usize, Submitted>,
     pub(super) started: BTreeSet<usize>,
@@ -136,7 +142,7 @@ impl Client<'_> {
         let mut cancel = Vec::new();
         for i in 0..self.st.len() {
             let pending = match self.jobs.get(&i) {
-                Some(s) => !matches!(states.get(&s.job), Some(JobState::Running)),
+                Some(s) => !matches!(queue::state_of(states, &s.job), Some(JobState::Running)),
                 None => self.st[i] == St::ToRun,
             };
             if pending && matches!(self.st[i], St::Queued | St::ToRun) {
@@ -204,7 +210,7 @@ impl Client<'_> {
                 Ok(Check::Miss) | Err(_) => {}
             }
         }
-        let log = state::log_path(self.store, &s.run, i);
+        let log = state::log_path(self.store, &s);
         let text = std::fs::read_to_string(&log).unwrap_or_default();
         let mut message = format!(
             "Slurm job {} ended {state} without a result in the cache (its log: {})",
@@ -218,23 +224,12 @@ impl Client<'_> {
         self.fail(i, &message);
     }
 
-    pub(super) fn sbatch_args(
-        &self,
-        i: usize,
-        run: &str,
-        deps: &[JobId],
-        slurm: &SlurmOptions,
-    ) -> Vec<String> {
+    /// What `i`'s job asks of the cluster, apart from what each job differs in: its
+    /// resources and its stage's `slurm:` options.
+    fn wishes(&self, i: usize) -> Vec<String> {
         let inst = &self.pipeline.instances[i];
         let res = inst.resources;
-        let log = state::log_path(self.store, run, i);
-        let mut args = vec![
-            format!("--job-name={}", job_name(&inst.name)),
-            format!("--output={}", log.display()),
-            format!("--chdir={}", self.pipeline.dir.display()),
-            format!("--cpus-per-task={}", res.threads.max(1)),
-            "--kill-on-invalid-dep=yes".to_string(),
-        ];
+        let mut args = vec![format!("--cpus-per-task={}", res.threads.max(1))];
         if res.gpu {
             args.push("--gres=gpu:1".to_string());
         }
@@ -244,10 +239,40 @@ impl Client<'_> {
         if let Some(s) = res.time_s {
             args.push(format!("--time={}", slurm_time(s)));
         }
-        if !deps.is_empty() {
-            args.push(format!("--dependency=afterok:{}", deps.join(":")));
-        }
         args.extend(self.pipeline.stages[inst.stage].slurm.sbatch_args());
+        args
+    }
+
+    /// Instances of one class can share a job script (one array).
+    pub(super) fn class(&self, i: usize) -> String {
+        let stage = self.pipeline.instances[i].stage;
+        format!("{stage}\0{}", self.wishes(i).join("\0"))
+    }
+
+    /// The `sbatch` options of group `g` of submission `run`.
+    pub(super) fn sbatch_args(&self, g: &Group, run: &str, slurm: &SlurmOptions) -> Vec<String> {
+        let first = g.elements[0].1;
+        let inst = &self.pipeline.instances[first];
+        let logs = state::logs_dir(self.store, run);
+        let (name, log) = if g.is_array() {
+            let stage = &self.pipeline.stages[inst.stage].id;
+            (stage.as_str(), logs.join("%A_%a.log"))
+        } else {
+            (inst.name.as_str(), logs.join("%j.log"))
+        };
+        let mut args = vec![
+            format!("--job-name={}", job_name(name)),
+            format!("--output={}", log.display()),
+            format!("--chdir={}", self.pipeline.dir.display()),
+            "--kill-on-invalid-dep=yes".to_string(),
+        ];
+        if g.is_array() {
+            args.push(format!("--array={}", arrays::task_list(&g.elements)));
+        }
+        if let Some(d) = g.after.dependency() {
+            args.push(format!("--dependency={d}"));
+        }
+        args.extend(self.wishes(first));
         args.extend(slurm.sbatch.iter().cloned());
         args
     }
@@ -275,6 +300,7 @@ pub(crate) fn execute_pipeline(
         pipeline,
         store,
         observer,
+        worker,
         st: vec![St::ToRun; n],
         jobs: BTreeMap::new(),
         started: BTreeSet::new(),
@@ -292,10 +318,13 @@ pub(crate) fn execute_pipeline(
         }
     }
     let to_run: Vec<usize> = (0..n).filter(|&i| c.st[i] == St::ToRun).collect();
-    if !to_run.is_empty() {
-        submit(&mut c, &to_run, keep_going, worker, slurm);
-        if !slurm.detach || crate::process::interrupt::requested().is_some() {
-            poll(&mut c, keep_going, slurm.poll);
+    if !to_run.is_empty()
+        && let Some(mut submission) = begin(&mut c, &to_run, worker, slurm)
+    {
+        submission.submit_ready(&mut c, keep_going, slurm);
+        let detached = slurm.detach && !Submission::waiting(&c);
+        if !detached || crate::process::interrupt::requested().is_some() {
+            poll(&mut c, &mut submission, keep_going, slurm);
         }
     }
     let status = if slurm.detach {
@@ -310,15 +339,26 @@ pub(crate) fn execute_pipeline(
     c.ledger.finish(queued)
 }
 
-fn poll(c: &mut Client<'_>, keep_going: bool, every: Duration) {
+/// Polls until every job has ended (with `detach`, until everything is submitted): one
+/// `squeue` per poll, less often while nothing changes.
+fn poll(c: &mut Client<'_>, submission: &mut Submission, keep_going: bool, slurm: &SlurmOptions) {
+    let most = (slurm.poll * 16).clamp(slurm.poll, Duration::from_secs(60).max(slurm.poll));
+    let mut every = slurm.poll;
     let mut failures = 0u32;
     let mut stopped = false;
-    while !c.jobs.is_empty() {
+    loop {
+        let mut changed = !stopped && submission.submit_ready(c, keep_going, slurm);
+        let waiting = Submission::waiting(c);
+        if (slurm.detach || c.jobs.is_empty()) && !waiting {
+            return;
+        }
         if crate::process::interrupt::requested().is_some() {
             let all: Vec<JobId> = c.jobs.values().map(|s| s.job.clone()).collect();
             c.cancel(&all);
-            for i in c.jobs.keys().copied().collect::<Vec<_>>() {
-                c.st[i] = St::NotRun;
+            for i in 0..c.st.len() {
+                if matches!(c.st[i], St::Queued | St::ToRun) {
+                    c.st[i] = St::NotRun;
+                }
             }
             c.jobs.clear();
             return;
@@ -341,52 +381,77 @@ fn poll(c: &mut Client<'_>, keep_going: bool, every: Duration) {
                 continue;
             }
         };
-        let left: Vec<JobId> = c
-            .jobs
-            .values()
-            .filter(|s| !states.contains_key(&s.job))
-            .map(|s| s.job.clone())
-            .collect();
-        let accounted = if left.is_empty() {
-            HashMap::new()
-        } else {
-            queue::accounted(&left).unwrap_or_default()
-        };
-        let ids: Vec<usize> = c.jobs.keys().copied().collect();
-        for i in ids {
-            let Some(s) = c.jobs.get(&i).cloned() else {
-                continue;
-            };
-            match states.get(&s.job) {
-                Some(st) if st.never_satisfied() => {
-                    c.cancel(std::slice::from_ref(&s.job));
-                    let because = c.failed_upstream(i);
-                    c.jobs.remove(&i);
-                    match because {
-                        Some(b) => c.skip(i, b),
-                        None => c.fail(i, &format!("Slurm job {} can never start: an upstream job failed outside this run", s.job)),
-                    }
-                }
-                Some(JobState::Pending(_)) => {}
-                Some(JobState::Running) => {
-                    if c.started.insert(i) {
-                        let name = c.name(i).to_string();
-                        c.observer.on_event(&Event::Started { instance: &name });
-                    }
-                }
-                Some(JobState::Ended(state)) => c.ended(i, state),
-                None => {
-                    let state = accounted
-                        .get(&s.job)
-                        .cloned()
-                        .unwrap_or_else(|| "and left the queue".to_string());
-                    c.ended(i, &state);
-                }
-            }
-        }
+        changed |= observe(c, &states);
         if !keep_going && !stopped && c.st.contains(&St::Failed) {
             stopped = true;
+            changed = true;
             c.stop(&states);
         }
+        every = if changed {
+            slurm.poll
+        } else {
+            every.mul_f64(1.5).min(most)
+        };
     }
+}
+
+/// Takes in what the queue says of the run's jobs; whether any of them moved.
+fn observe(c: &mut Client<'_>, states: &HashMap<JobId, JobState>) -> bool {
+    let left: Vec<JobId> = c
+        .jobs
+        .values()
+        .filter(|s| queue::state_of(states, &s.job).is_none())
+        .map(|s| s.job.clone())
+        .collect();
+    let accounted = if left.is_empty() {
+        HashMap::new()
+    } else {
+        queue::accounted(&left).unwrap_or_default()
+    };
+    let mut changed = false;
+    let ids: Vec<usize> = c.jobs.keys().copied().collect();
+    for i in ids {
+        let Some(s) = c.jobs.get(&i).cloned() else {
+            continue;
+        };
+        match queue::state_of(states, &s.job) {
+            Some(st) if st.never_satisfied() => {
+                changed = true;
+                c.cancel(std::slice::from_ref(&s.job));
+                let because = c.failed_upstream(i);
+                c.jobs.remove(&i);
+                match because {
+                    Some(b) => c.skip(i, b),
+                    None => c.fail(
+                        i,
+                        &format!(
+                            "Slurm job {} can never start: an upstream job failed outside this run",
+                            s.job
+                        ),
+                    ),
+                }
+            }
+            Some(JobState::Pending(_)) => {}
+            Some(JobState::Running) => {
+                if c.started.insert(i) {
+                    changed = true;
+                    let name = c.name(i).to_string();
+                    c.observer.on_event(&Event::Started { instance: &name });
+                }
+            }
+            Some(JobState::Ended(state)) => {
+                changed = true;
+                c.ended(i, state);
+            }
+            None => {
+                changed = true;
+                let state = accounted
+                    .get(&s.job)
+                    .cloned()
+                    .unwrap_or_else(|| "and left the queue".to_string());
+                c.ended(i, &state);
+            }
+        }
+    }
+    changed
 }

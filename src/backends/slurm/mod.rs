@@ -1,15 +1,19 @@
-//! The Slurm executor: every instance of a run that is not cached becomes one `sbatch` job
-//! running `pipe __slurm-job` ([`node`]) on a node, with its upstream jobs as `afterok`
-//! dependencies; the cache (which the nodes must share with the client) is the only channel
-//! between jobs. Plan, keys, cache and events are those of a local run; only where an
+//! The Slurm executor: the instances of a run that are not cached go out as `sbatch` jobs
+//! running `pipe __slurm-job` ([`node`]) on a node — the instances of a stage that wait on
+//! the same upstream jobs as one job array, after those jobs (`afterok`, or `aftercorr` for
+//! chains of per-point stages); the cache (which the nodes must share with the client) is the
+//! only channel between jobs. Plan, keys, cache and events are those of a local run; only where an
 //! instance executes changes.
 //!
-//! - [`client`]: submit, poll, cancel; the run's [`Event`](crate::engine::Event)s.
+//! - [`client`]: poll, cancel; the run's [`Event`](crate::engine::Event)s.
+//! - [`submit`]: what goes out when, within `max_queued`, retrying refusals.
+//! - [`arrays`]: which instances share one `sbatch --array`, after what.
 //! - [`spec`]: the keys a submission freezes for its jobs.
 //! - [`state`]: what a submission leaves under `cache/v1/slurm/` (jobs, logs, latest).
 //! - [`queue`]: `sbatch`, `squeue`, `sacct`, `scancel`.
 //! - [`status`]: where the latest submission of a pipeline stands (`pipe status`).
 
+mod arrays;
 mod client;
 mod node;
 mod queue;
@@ -20,7 +24,7 @@ mod submit;
 
 pub use client::SlurmOptions;
 pub(crate) use client::execute_pipeline;
-pub use node::{ARG, JobEnd, JobReport, run_job};
+pub use node::{ARG, JobEnd, JobReport, array_element, run_job};
 pub use queue::SlurmError;
 pub use state::live_runs;
 pub use status::{InstanceState, StatusLine, job_log, status};

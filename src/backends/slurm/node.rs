@@ -23,6 +23,18 @@ pub enum JobEnd {
     Cached,
 }
 
+/// The instance of this array element: task `$SLURM_ARRAY_TASK_ID` of `elements` (as
+/// the client wrote them: `task:instance[+n],…`).
+pub fn array_element(elements: &str) -> Result<usize, String> {
+    let task = std::env::var("SLURM_ARRAY_TASK_ID").map_err(|_| {
+        "`--elements` is for array jobs, and SLURM_ARRAY_TASK_ID is not set".to_string()
+    })?;
+    let task: u32 = task
+        .parse()
+        .map_err(|_| format!("SLURM_ARRAY_TASK_ID=`{task}` is not a task number"))?;
+    crate::backends::slurm::arrays::instance_of(elements, task)
+}
+
 /// What a job did, for its log.
 pub struct JobReport {
     /// The instance.

@@ -87,6 +87,43 @@ fn run(mut cmd: Command) -> Result<Output, SlurmError> {
     }
 }
 
+impl SlurmError {
+    /// Whether Slurm refused for a limit or a passing state (a per-user or QOS submission
+    /// limit, a full job table, a busy controller): the same submission can succeed later.
+    pub(crate) fn is_passing(&self) -> bool {
+        const PASSING: [&str; 8] = [
+            "job submit limit",
+            "MaxSubmitJob",
+            "MaxJobCount",
+            "temporarily unavailable",
+            "temporarily unable",
+            "Socket timed out",
+            "Unable to contact slurm controller",
+            "queue full",
+        ];
+        matches!(self, SlurmError::Refused { stderr, .. }
+            if PASSING.iter().any(|p| stderr.to_lowercase().contains(&p.to_lowercase())))
+    }
+}
+
+/// The cluster's `MaxArraySize` (an array's task numbers stay below it); Slurm's default,
+/// 1001, when `scontrol` does not say.
+pub(crate) fn max_array_size() -> u32 {
+    let mut cmd = Command::new("scontrol");
+    cmd.args(["show", "config"]);
+    run(cmd)
+        .ok()
+        .and_then(|out| parse_max_array_size(&String::from_utf8_lossy(&out.stdout)))
+        .unwrap_or(1001)
+}
+
+fn parse_max_array_size(config: &str) -> Option<u32> {
+    config.lines().find_map(|l| {
+        let (k, v) = l.split_once('=')?;
+        (k.trim() == "MaxArraySize").then(|| v.trim().parse().ok())?
+    })
+}
+
 /// Quotes `text` for a POSIX shell.
 pub(crate) fn shell_quote(text: &str) -> String {
     format!("'{}'", text.replace('\'', r"'\''"))
@@ -125,9 +162,22 @@ pub(crate) fn submit(
 /// The states of this user's jobs in the queue (ended ones stay listed for `MinJobAge`).
 pub(crate) fn states() -> Result<HashMap<JobId, JobState>, SlurmError> {
     let mut cmd = Command::new("squeue");
-    cmd.args(["--noheader", "--me", "--states=all", "--format=%i|%T|%r"]);
+    // `--array`: one line per element of an array (`123_4`), pending ones too.
+    cmd.args([
+        "--noheader",
+        "--me",
+        "--array",
+        "--states=all",
+        "--format=%i|%T|%r",
+    ]);
     let out = run(cmd)?;
     Ok(parse_squeue(&String::from_utf8_lossy(&out.stdout)))
+}
+
+/// Where job `id` stands in `states`: its own line, or for an element of an array (`123_4`)
+/// that has none, the array's (an array cancelled before any element started is one line).
+pub(crate) fn state_of<'a>(states: &'a HashMap<JobId, JobState>, id: &str) -> Option<&'a JobState> {
+    states.get(id).or_else(|| states.get(id.split_once('_')?.0))
 }
 
 pub(crate) fn parse_squeue(text: &str) -> HashMap<JobId, JobState> {
@@ -200,6 +250,31 @@ mod tests {
         assert_eq!(s["15"], JobState::Ended("COMPLETED".into()));
         assert!(!s["16"].active());
         assert_eq!(s["17"], JobState::Running);
+    }
+
+    #[test]
+    fn limits_and_busy_controllers_pass_and_bad_jobs_do_not() {
+        let refused = |stderr: &str| SlurmError::Refused {
+            command: "sbatch".into(),
+            status: "exit status: 1".into(),
+            stderr: stderr.into(),
+        };
+        assert!(refused("sbatch: error: QOSMaxSubmitJobPerUserLimit\nsbatch: error: Batch job submission failed: Job violates accounting/QOS policy (job submit limit, user's size and/or time limits)").is_passing());
+        assert!(
+            refused("sbatch: error: Batch job submission failed: Resource temporarily unavailable")
+                .is_passing()
+        );
+        assert!(
+            !refused(
+                "sbatch: error: Batch job submission failed: Invalid partition name specified"
+            )
+            .is_passing()
+        );
+        assert_eq!(
+            parse_max_array_size("MaxArraySize            = 1001\nMaxJobCount = 10000\n"),
+            Some(1001)
+        );
+        assert_eq!(parse_max_array_size("MaxJobCount = 10000\n"), None);
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! slurm/<run>/spec.json         the frozen keys its jobs resolve (spec.rs)
 //! slurm/<run>/jobs.jsonl        one line per instance it waits on: index, name, job id, the
 //!                               submission holding the job's spec, the template's digest
-//! slurm/<run>/logs/<index>.log  each job's stdout and stderr
+//! slurm/<run>/logs/<job>.log    each job's stdout and stderr (`123.log`, `123_4.log`)
 //! slurm/latest/<pipeline-tag>   the pipeline's latest submission (`pipe status`, reruns)
 //! ```
 //!
@@ -110,12 +110,22 @@ pub(crate) fn spec_path(store: &LocalStore, run: &str) -> PathBuf {
     slurm_dir(store).join(run).join("spec.json")
 }
 
-/// The log of instance `index`'s job in submission `run`.
-pub(crate) fn log_path(store: &LocalStore, run: &str, index: usize) -> PathBuf {
-    slurm_dir(store)
-        .join(run)
-        .join("logs")
-        .join(format!("{index}.log"))
+/// Where Slurm writes the logs of submission `run`'s jobs.
+pub(crate) fn logs_dir(store: &LocalStore, run: &str) -> PathBuf {
+    slurm_dir(store).join(run).join("logs")
+}
+
+/// The log of a submitted job: `logs/<job>.log` (`123.log`, `123_4.log` for an array's
+/// element); submissions of an older pipe named it by the instance's index.
+pub(crate) fn log_path(store: &LocalStore, s: &Submitted) -> PathBuf {
+    let dir = logs_dir(store, &s.run);
+    let by_index = dir.join(format!("{}.log", s.index));
+    // A job id read from the cache names a file only when it is one (digits and `_`).
+    let valid = !s.job.is_empty() && s.job.chars().all(|c| c.is_ascii_digit() || c == '_');
+    match valid.then(|| dir.join(format!("{}.log", s.job))) {
+        Some(by_job) if by_job.exists() || !by_index.exists() => by_job,
+        _ => by_index,
+    }
 }
 
 /// The jobs the latest submission of `pipeline` waited on (empty when there was none).

@@ -76,7 +76,7 @@ pub fn status(pipeline: &Pipeline, store: &LocalStore) -> Result<Vec<StatusLine>
             continue;
         }
         let job = jobs.get(&i);
-        let listed = job.and_then(|s| queue.get(&s.job));
+        let listed = job.and_then(|s| queue::state_of(&queue, &s.job));
         let upstream_failed = inst.deps().iter().any(|&u| {
             matches!(
                 lines[u].state,
@@ -114,6 +114,6 @@ pub fn job_log(
     let s = state::latest(store, &pipeline.file)
         .into_iter()
         .find(|s| s.instance == instance)?;
-    let bytes = std::fs::read(state::log_path(store, &s.run, s.index)).ok()?;
+    let bytes = std::fs::read(state::log_path(store, &s)).ok()?;
     Some((s.job, bytes))
 }

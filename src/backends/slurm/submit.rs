@@ -1,23 +1,48 @@
-//! Handing a run's uncached instances to Slurm: one job each in dependency order, adopting the
-//! jobs of an earlier submission still queued for the same keys, with their upstream jobs as
-//! `afterok` dependencies.
+//! Handing a run's uncached instances to Slurm: in dependency order, the instances of a stage
+//! that wait on the same upstream jobs as one `sbatch --array` ([`arrays`](super::arrays)),
+//! adopting the jobs of an earlier submission still queued for the same keys; never more of
+//! this run's jobs in the queue than `max_queued` (the rest go out as earlier ones end); a
+//! submission the cluster refuses for a limit is tried again later, smaller, with backoff.
 
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::time::{Duration, Instant};
+
+use crate::backends::slurm::arrays::{self, Group, JobRef, Ready};
 use crate::backends::slurm::client::*;
-use crate::backends::slurm::queue::{self, JobId, JobState, shell_quote};
+use crate::backends::slurm::queue::{self, JobId, JobState};
 use crate::backends::slurm::spec::{Spec, SpecInstance, SpecKey};
 use crate::backends::slurm::state::{self, RunDir, Submitted, template_digest};
 use crate::engine::events::Event;
 use crate::engine::fingerprint::Digest;
 use crate::engine::instance_key::KeyTemplate;
-use std::collections::{BTreeMap, BTreeSet, HashMap};
 
-pub(super) fn submit(
+/// The longest wait between two tries of a refused submission.
+const MOST_BACKOFF: Duration = Duration::from_secs(60);
+
+/// A submission in progress: what is left to submit lives in the client's states (`ToRun`).
+pub(super) struct Submission {
+    run: RunDir,
+    command: JobCommand,
+    templates: BTreeMap<usize, Digest>,
+    /// The cluster's `MaxArraySize`.
+    max_array: u32,
+    /// The elements of each array job of this run.
+    arrays: HashMap<JobId, usize>,
+    /// Elements per `sbatch`, halved by each refusal for a limit and doubled by each success.
+    cap: usize,
+    /// After a refusal: when to try again, and the wait that got there.
+    retry: Option<(Instant, Duration)>,
+    refusals: u32,
+}
+
+/// Builds the worker, freezes the spec, records the submission and adopts the jobs of an
+/// earlier one; `None` when nothing can be submitted (the instances failed, saying why).
+pub(super) fn begin(
     c: &mut Client<'_>,
     to_run: &[usize],
-    keep_going: bool,
     worker: &std::path::Path,
     slurm: &SlurmOptions,
-) {
+) -> Option<Submission> {
     build_worker(c, to_run, worker);
     let pipeline = c.pipeline;
     let templates: BTreeMap<usize, KeyTemplate> = to_run
@@ -25,7 +50,8 @@ pub(super) fn submit(
         .map(|&i| (i, KeyTemplate::of(pipeline, i)))
         .collect();
     let spec = spec_of(c, &templates);
-    let (previous, states) = still_queued(c);
+    // Read before this submission becomes the latest.
+    let earlier = still_queued(c);
     let mut run = match RunDir::create(c.store, &pipeline.file, &spec) {
         Ok(r) => r,
         Err(e) => {
@@ -34,50 +60,55 @@ pub(super) fn submit(
                     c.fail(i, &format!("failed to record the submission: {e}"));
                 }
             }
-            return;
+            return None;
         }
     };
-    let command = JobCommand::of(c, &run.id, worker, slurm);
+    let templates = templates
+        .iter()
+        .map(|(&i, t)| (i, template_digest(t)))
+        .collect();
+    adopt(c, to_run, &templates, earlier, &mut run);
+    Some(Submission {
+        command: JobCommand::of(c, &run.id, slurm),
+        run,
+        templates,
+        max_array: queue::max_array_size(),
+        arrays: HashMap::new(),
+        cap: usize::MAX,
+        retry: None,
+        refusals: 0,
+    })
+}
+
+/// Jobs of the latest submission still queued under the same keys are waited on, not
+/// submitted twice (a client killed mid-run, then rerun).
+fn adopt(
+    c: &mut Client<'_>,
+    to_run: &[usize],
+    templates: &BTreeMap<usize, Digest>,
+    (previous, states): (HashMap<usize, Submitted>, HashMap<JobId, JobState>),
+    run: &mut RunDir,
+) {
     let mut adopted = BTreeSet::new();
     for &i in to_run {
-        if crate::process::interrupt::requested().is_some() {
-            // What was submitted is cancelled by the poll that follows; the rest never is.
-            break;
-        }
         if c.st[i] != St::ToRun {
             continue;
         }
-        let digest = template_digest(&templates[&i]);
-        let upstream: Vec<usize> = pipeline.instances[i]
+        let upstream_adopted = c.pipeline.instances[i]
             .deps()
             .into_iter()
-            .filter(|u| c.jobs.contains_key(u))
-            .collect();
-        let adoptable = previous
-            .get(&i)
-            .filter(|s| s.template == digest && still_active(&states, s))
-            .filter(|_| upstream.iter().all(|u| adopted.contains(u)));
-        let submitted = if let Some(s) = adoptable {
-            adopted.insert(i);
-            s.clone()
-        } else {
-            match sbatch_one(c, i, &run.id, &upstream, digest, &command, slurm) {
-                Ok(s) => s,
-                Err(e) => {
-                    c.fail(i, &format!("failed to submit it: {e}"));
-                    if !keep_going {
-                        c.stop(&HashMap::new());
-                        return;
-                    }
-                    continue;
-                }
-            }
+            .all(|u| c.st[u] == St::Done || adopted.contains(&u));
+        let Some(s) = previous.get(&i).filter(|s| {
+            s.template == templates[&i] && still_active(&states, s) && upstream_adopted
+        }) else {
+            continue;
         };
-        if let Err(e) = run.record(&submitted) {
+        adopted.insert(i);
+        if let Err(e) = run.record(s) {
             c.observer.on_event(&Event::Warning { message: &e });
         }
         c.st[i] = St::Queued;
-        c.jobs.insert(i, submitted);
+        c.jobs.insert(i, s.clone());
     }
     if !adopted.is_empty() {
         c.observer.on_event(&Event::Warning {
@@ -87,6 +118,171 @@ pub(super) fn submit(
             ),
         });
     }
+}
+
+impl Submission {
+    /// Whether instances are left to submit.
+    pub(super) fn waiting(c: &Client<'_>) -> bool {
+        c.st.contains(&St::ToRun)
+    }
+
+    /// Submits what can go out now: every instance whose upstream jobs exist, within
+    /// `max_queued`. Whether anything went out or failed.
+    pub(super) fn submit_ready(
+        &mut self,
+        c: &mut Client<'_>,
+        keep_going: bool,
+        slurm: &SlurmOptions,
+    ) -> bool {
+        if self.retry.is_some_and(|(at, _)| Instant::now() < at) {
+            return false;
+        }
+        let mut changed = false;
+        loop {
+            let room = slurm
+                .max_queued
+                .map_or(usize::MAX, |n| n.saturating_sub(c.jobs.len()));
+            if room == 0 || crate::process::interrupt::requested().is_some() {
+                return changed;
+            }
+            let ready = self.ready(c);
+            if ready.is_empty() {
+                return changed;
+            }
+            let tasks_of = |job: &JobId| self.arrays.get(job).copied();
+            let groups = arrays::group(&ready, tasks_of, self.max_array);
+            let mut room = room;
+            for mut g in groups {
+                while !g.elements.is_empty() && room > 0 {
+                    let part = g.split_off_front(room.min(self.cap));
+                    match self.sbatch(c, &part, slurm) {
+                        Ok(n) => room -= n,
+                        Err(Refusal::Passing) => return true,
+                        Err(Refusal::Failed) if !keep_going => {
+                            c.stop(&HashMap::new());
+                            return true;
+                        }
+                        Err(Refusal::Failed) => {}
+                    }
+                    changed = true;
+                }
+                if room == 0 {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// The instances to submit whose upstream instances are all done or queued.
+    fn ready(&self, c: &Client<'_>) -> Vec<Ready> {
+        let pipeline = c.pipeline;
+        (0..c.st.len())
+            .filter(|&i| c.st[i] == St::ToRun)
+            .filter_map(|i| {
+                let deps = pipeline.instances[i].deps();
+                let mut upstream = Vec::new();
+                for u in deps {
+                    match c.st[u] {
+                        St::Done => {}
+                        St::Queued => upstream.push(JobRef::parse(&c.jobs.get(&u)?.job)),
+                        _ => return None,
+                    }
+                }
+                Some(Ready {
+                    index: i,
+                    class: c.class(i),
+                    upstream,
+                })
+            })
+            .collect()
+    }
+
+    /// One `sbatch` of `g`: the elements submitted, or why none was.
+    fn sbatch(
+        &mut self,
+        c: &mut Client<'_>,
+        g: &Group,
+        slurm: &SlurmOptions,
+    ) -> Result<usize, Refusal> {
+        let args = c.sbatch_args(g, &self.run.id, slurm);
+        let job = match queue::submit(
+            &args,
+            &self.command.line(g),
+            &[(
+                crate::backends::worker::PROGRAM_ENV,
+                &self.command.worker_env,
+            )],
+        ) {
+            Ok(job) => job,
+            Err(e) if e.is_passing() => {
+                self.refused(c, g, &e.to_string());
+                return Err(Refusal::Passing);
+            }
+            Err(e) => {
+                for &(_, i) in &g.elements {
+                    if c.st[i] == St::ToRun {
+                        c.fail(i, &format!("failed to submit it: {e}"));
+                    }
+                }
+                return Err(Refusal::Failed);
+            }
+        };
+        self.retry = None;
+        self.refusals = 0;
+        self.cap = self.cap.saturating_mul(2);
+        if g.is_array() {
+            self.arrays.insert(job.clone(), g.elements.len());
+        }
+        for &(task, i) in &g.elements {
+            let submitted = Submitted {
+                index: i,
+                instance: c.name(i).to_string(),
+                job: if g.is_array() {
+                    format!("{job}_{task}")
+                } else {
+                    job.clone()
+                },
+                run: self.run.id.clone(),
+                template: self.templates[&i],
+            };
+            if let Err(e) = self.run.record(&submitted) {
+                c.observer.on_event(&Event::Warning { message: &e });
+            }
+            c.st[i] = St::Queued;
+            c.jobs.insert(i, submitted);
+        }
+        Ok(g.elements.len())
+    }
+
+    /// Slurm refused `g` for a limit: try again later with half as many elements.
+    fn refused(&mut self, c: &Client<'_>, g: &Group, why: &str) {
+        let wait = self
+            .retry
+            .map_or(Duration::from_secs(1), |(_, w)| (w * 2).min(MOST_BACKOFF));
+        self.retry = Some((Instant::now() + wait, wait));
+        self.cap = (g.elements.len() / 2).max(1);
+        self.refusals += 1;
+        if self.refusals == 1 || self.refusals.is_multiple_of(10) {
+            let first = why.lines().last().unwrap_or(why);
+            c.observer.on_event(&Event::Warning {
+                message: &format!(
+                    "Slurm refused {} job(s) for now ({first}); {} of this run's are queued; trying again in {}s, {} at a time",
+                    g.elements.len(),
+                    c.jobs.len(),
+                    wait.as_secs(),
+                    self.cap
+                ),
+            });
+        }
+    }
+}
+
+/// Why an `sbatch` sent nothing.
+enum Refusal {
+    /// A limit: the same can go out later.
+    Passing,
+    /// The jobs cannot go out; their instances failed.
+    Failed,
 }
 
 /// Builds the worker once when an instance to run needs it; a failed build fails exactly
@@ -112,9 +308,7 @@ fn build_worker(c: &mut Client<'_>, to_run: &[usize], worker: &std::path::Path) 
 
 /// Whether an earlier submission's job is still queued or running and can still start.
 fn still_active(states: &HashMap<JobId, JobState>, s: &Submitted) -> bool {
-    states
-        .get(&s.job)
-        .is_some_and(|st| st.active() && !st.never_satisfied())
+    queue::state_of(states, &s.job).is_some_and(|st| st.active() && !st.never_satisfied())
 }
 
 /// What a submission freezes for its jobs: each instance to run with its key template, and
@@ -156,8 +350,7 @@ fn spec_of(c: &Client<'_>, templates: &BTreeMap<usize, KeyTemplate>) -> Spec {
     spec
 }
 
-/// Jobs of the latest submission still in the queue under the same key are adopted, not
-/// submitted twice (a client killed mid-run, then rerun): those jobs, and the queue's states.
+/// The latest submission's jobs for instances of this pipeline, and the queue's states.
 fn still_queued(c: &Client<'_>) -> (HashMap<usize, Submitted>, HashMap<JobId, JobState>) {
     let pipeline = c.pipeline;
     let previous: HashMap<usize, Submitted> = state::latest(c.store, &pipeline.file)
@@ -175,51 +368,37 @@ fn still_queued(c: &Client<'_>) -> (HashMap<usize, Submitted>, HashMap<JobId, Jo
     (previous, states)
 }
 
-/// One `sbatch` of instance `i` after the jobs of `upstream`.
-/// What every job of submission `run` executes, but its instance number: `pipe __slurm-job`
-/// on the frozen spec, and the worker it starts.
-struct JobCommand {
+/// What every job of a submission executes: `pipe __slurm-job` on the frozen spec with its
+/// instance (or, in an array, the elements' instances), and the worker it starts.
+pub(super) struct JobCommand {
     prefix: String,
     worker_env: String,
 }
 
 impl JobCommand {
-    fn of(c: &Client<'_>, run: &str, worker: &std::path::Path, slurm: &SlurmOptions) -> Self {
+    fn of(c: &Client<'_>, run: &str, slurm: &SlurmOptions) -> Self {
         JobCommand {
             prefix: format!(
                 "exec {} --cache {} {} {}",
-                shell_quote(&slurm.program.display().to_string()),
-                shell_quote(&c.store.cache_dir().display().to_string()),
+                queue::shell_quote(&slurm.program.display().to_string()),
+                queue::shell_quote(&c.store.cache_dir().display().to_string()),
                 crate::backends::slurm::node::ARG,
-                shell_quote(&state::spec_path(c.store, run).display().to_string()),
+                queue::shell_quote(&state::spec_path(c.store, run).display().to_string()),
             ),
-            worker_env: worker.display().to_string(),
+            worker_env: c.worker.display().to_string(),
         }
     }
-}
 
-fn sbatch_one(
-    c: &Client<'_>,
-    i: usize,
-    run: &str,
-    upstream: &[usize],
-    template: Digest,
-    command: &JobCommand,
-    slurm: &SlurmOptions,
-) -> Result<Submitted, String> {
-    let deps: Vec<JobId> = upstream.iter().map(|u| c.jobs[u].job.clone()).collect();
-    let args = c.sbatch_args(i, run, &deps, slurm);
-    let job = queue::submit(
-        &args,
-        &format!("{} {i}", command.prefix),
-        &[(crate::backends::worker::PROGRAM_ENV, &command.worker_env)],
-    )
-    .map_err(|e| e.to_string())?;
-    Ok(Submitted {
-        index: i,
-        instance: c.pipeline.instances[i].name.clone(),
-        job,
-        run: run.to_string(),
-        template,
-    })
+    /// The command of `g`'s job.
+    pub(super) fn line(&self, g: &Group) -> String {
+        if g.is_array() {
+            format!(
+                "{} --elements {}",
+                self.prefix,
+                arrays::element_list(&g.elements)
+            )
+        } else {
+            format!("{} {}", self.prefix, g.elements[0].1)
+        }
+    }
 }

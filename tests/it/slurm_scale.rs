@@ -1,0 +1,247 @@
+//! `--executor slurm` at a cluster's scale, on the single-node Slurm of the tests: a stage's
+//! instances go out as one job array, chains of per-point stages wait element by element
+//! (`aftercorr`), `max_queued` bounds the run's jobs in the queue, and submissions the cluster
+//! refuses for a limit are tried again. Every `sbatch` goes through a shim that logs it.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use crate::slurm::{job_field, on_slurm, slurm, submissions};
+use crate::support::{Ran, TestProject, finish, sh};
+
+/// A folder with an `sbatch` that logs each call to `calls` (one line of arguments), then
+/// refuses like a QOS `MaxSubmitJobsPerUser` of `n` would (array elements count) for the
+/// jobs named `pipe:<stage>`, else hands it to the real one.
+fn sbatch_shim(p: &TestProject, refuse_at: Option<(usize, &str)>) -> PathBuf {
+    let dir = p.path().join("shim");
+    std::fs::create_dir_all(&dir).unwrap();
+    let real = String::from_utf8(
+        Command::new("sh")
+            .args(["-c", "command -v sbatch"])
+            .output()
+            .unwrap()
+            .stdout,
+    )
+    .unwrap();
+    let limit = match refuse_at {
+        Some((n, stage)) => format!(
+            "q=$(squeue -h --me --array -n 'pipe:{stage}' -t PENDING,RUNNING,CONFIGURING | wc -l)\n\
+             new=$(printf '%s\\n' \"$@\" | sed -n 's/^--array=//p' | tr , '\\n' \
+             | awk -F- 'NF {{ n += (NF == 2 ? $2 - $1 + 1 : 1) }} END {{ print n ? n : 1 }}')\n\
+             if [ $((q + new)) -gt {n} ]; then\n\
+             echo 'sbatch: error: QOSMaxSubmitJobPerUserLimit' >&2\n\
+             echo \"sbatch: error: Batch job submission failed: Job violates accounting/QOS policy (job submit limit, user's size and/or time limits)\" >&2\n\
+             echo refused >> '{calls}'\n\
+             exit 1\nfi\n",
+            calls = dir.join("refused").display()
+        ),
+        None => String::new(),
+    };
+    let script = format!(
+        "#!/bin/sh\necho \"$*\" >> '{}'\n{limit}exec '{}' \"$@\"\n",
+        dir.join("calls").display(),
+        real.trim()
+    );
+    let shim = dir.join("sbatch");
+    std::fs::write(&shim, script).unwrap();
+    Command::new("chmod").arg("+x").arg(&shim).status().unwrap();
+    dir
+}
+
+fn lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+fn run_through(p: &TestProject, shim: &Path, name: &str, extra: &[&str]) -> Ran {
+    let file = format!("pipelines/{name}.yaml");
+    let mut args = vec!["run", file.as_str(), "--json", "--executor", "slurm"];
+    args.extend_from_slice(extra);
+    let path = format!("{}:{}", shim.display(), std::env::var("PATH").unwrap());
+    finish(on_slurm(p, &args).env("PATH", path).output().unwrap())
+}
+
+fn matrix(stage: &str, n: usize) -> String {
+    let values: Vec<String> = (0..n).map(|i| i.to_string()).collect();
+    format!(
+        "version: 1\nstages:\n  {stage}:\n    kind: command\n    matrix: {{ vars.i: [{}] }}\n    params: {{ argv: {}, outputs: [x] }}\n",
+        values.join(", "),
+        sh("echo {vars.i} > {out}/x")
+    )
+}
+
+#[test]
+fn a_thousand_instances_go_out_as_one_array_and_a_finished_matrix_submits_nothing() {
+    if !slurm() {
+        return;
+    }
+    // 1,000 instances, held so that they never take the test cluster's two CPUs.
+    let p = TestProject::new();
+    p.pipeline("wide", &matrix("wide", 1000));
+    let shim = sbatch_shim(&p, None);
+    let r = run_through(&p, &shim, "wide", &["--detach", "--sbatch=--hold"]).success();
+    assert_eq!(r.summary()["counts"]["submitted"], 1000);
+    let calls = lines(&shim.join("calls"));
+    assert_eq!(calls.len(), 1, "{calls:?}");
+    assert!(calls[0].contains("--array=0-999"), "{}", calls[0]);
+    let jobs = submissions(&p);
+    assert_eq!(jobs.len(), 1000);
+    let array = jobs[0].2.split('_').next().unwrap().to_string();
+    assert!(jobs.iter().all(|j| j.2.starts_with(&format!("{array}_"))));
+    Command::new("scancel").arg(&array).status().unwrap();
+    // A smaller matrix runs to the end as one array; the rerun submits nothing.
+    let q = TestProject::new();
+    q.pipeline("narrow", &matrix("narrow", 24));
+    let shim = sbatch_shim(&q, None);
+    let r = run_through(&q, &shim, "narrow", &[]).success();
+    assert_eq!(r.ran().len(), 24, "{}", r.stderr);
+    assert_eq!(lines(&shim.join("calls")).len(), 1);
+    let again = run_through(&q, &shim, "narrow", &[]).success();
+    assert_eq!(again.summary()["counts"]["cached"], 24);
+    assert_eq!(
+        lines(&shim.join("calls")).len(),
+        1,
+        "a cached rerun submitted"
+    );
+    // Each element has its own log, named by its job id.
+    let (run, _, job) = submissions(&q).pop().unwrap();
+    let log = q
+        .path()
+        .join("cache/v1/slurm")
+        .join(run)
+        .join("logs")
+        .join(format!("{job}.log"));
+    assert!(
+        std::fs::read_to_string(&log).unwrap().contains("narrow"),
+        "{}",
+        log.display()
+    );
+}
+
+/// Ten chains of four per-point stages; the chain at `vars.c = 3` fails at its second stage.
+fn chains() -> String {
+    let mut text = String::from("version: 1\nstages:\n");
+    for k in 1..=4 {
+        text += &format!(
+            "  s{k}:\n    kind: command\n    matrix: {{ vars.c: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9] }}\n"
+        );
+        let script = match k {
+            1 => sh("echo {vars.c} > {out}/x"),
+            2 => sh(
+                "if [ {vars.c} = 3 ]; then echo chain 3 broke >&2; exit 1; fi; cat {inputs.prev}/x > {out}/x",
+            ),
+            _ => sh("cat {inputs.prev}/x > {out}/x; echo {vars.c} >> {out}/x"),
+        };
+        if k > 1 {
+            text += &format!("    inputs: {{ prev: s{} }}\n", k - 1);
+        }
+        text += &format!("    params: {{ argv: {script}, outputs: [x] }}\n");
+    }
+    text
+}
+
+#[test]
+fn a_failed_element_cancels_its_own_chain_and_the_other_chains_complete() {
+    if !slurm() {
+        return;
+    }
+    let p = TestProject::new();
+    p.pipeline("chains", &chains());
+    let shim = sbatch_shim(&p, None);
+    let r = run_through(&p, &shim, "chains", &["--keep-going"]);
+    assert_eq!(r.code, 4, "{}", r.stderr);
+    assert_eq!(r.with_status("failed"), ["s2[vars.c=3]"]);
+    assert_eq!(r.with_status("skipped"), ["s3[vars.c=3]", "s4[vars.c=3]"]);
+    assert_eq!(r.ran().len(), 37);
+    let calls = lines(&shim.join("calls"));
+    assert_eq!(calls.len(), 4, "one array per stage: {calls:?}");
+    for call in &calls[1..] {
+        assert!(call.contains("--dependency=aftercorr:"), "{call}");
+        assert!(call.contains("--array=0-9"), "{call}");
+    }
+    for (_, instance, job) in submissions(&p) {
+        let state = job_field(&job, "JobState");
+        let want = match instance.as_str() {
+            "s2[vars.c=3]" => "FAILED",
+            "s3[vars.c=3]" | "s4[vars.c=3]" => "CANCELLED",
+            _ => "COMPLETED",
+        };
+        assert_eq!(state, want, "{instance} ({job})");
+    }
+    let show = p
+        .pipe(&["show", "pipelines/chains.yaml", "s2[vars.c=3]"])
+        .success();
+    assert!(show.stdout.contains("chain 3 broke"), "{}", show.stdout);
+}
+
+/// The most jobs named `pipe:<stage>` of this user seen pending or running while `busy`.
+fn sample_queue(stage: &str, busy: &AtomicBool) -> usize {
+    let mut most = 0;
+    while busy.load(Ordering::Relaxed) {
+        let out = Command::new("squeue")
+            .args(["-h", "--me", "--array", "-t", "PENDING,RUNNING,CONFIGURING"])
+            .args(["-n", &format!("pipe:{stage}")])
+            .output()
+            .unwrap();
+        most = most.max(String::from_utf8_lossy(&out.stdout).lines().count());
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    most
+}
+
+#[test]
+fn max_queued_bounds_the_queue_and_submits_the_rest_as_jobs_end() {
+    if !slurm() {
+        return;
+    }
+    let p = TestProject::new();
+    p.pipeline("bounded", &matrix("bounded", 40));
+    std::fs::write(p.path().join("pipe.toml"), "[slurm]\nmax_queued = 6\n").unwrap();
+    let shim = sbatch_shim(&p, None);
+    let busy = AtomicBool::new(true);
+    let (r, most) = std::thread::scope(|s| {
+        let sampler = s.spawn(|| sample_queue("bounded", &busy));
+        let r = run_through(&p, &shim, "bounded", &[]);
+        busy.store(false, Ordering::Relaxed);
+        (r, sampler.join().unwrap())
+    });
+    let r = r.success();
+    assert_eq!(r.ran().len(), 40);
+    assert!(most <= 6, "{most} jobs queued at once");
+    assert!(most >= 2, "the sampler saw nothing ({most})");
+    assert!(lines(&shim.join("calls")).len() >= 7);
+    // `--max-queued` overrides the file; 0 is refused.
+    let r = p.pipe(&[
+        "run",
+        "pipelines/bounded.yaml",
+        "--executor",
+        "slurm",
+        "--max-queued",
+        "0",
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+}
+
+#[test]
+fn submissions_refused_for_a_limit_are_retried_and_the_run_completes() {
+    if !slurm() {
+        return;
+    }
+    let p = TestProject::new();
+    p.pipeline("limited", &matrix("limited", 24));
+    let shim = sbatch_shim(&p, Some((5, "limited")));
+    let r = run_through(&p, &shim, "limited", &[]);
+    let r = r.success();
+    assert_eq!(r.ran().len(), 24, "{}", r.stderr);
+    assert!(
+        !lines(&shim.join("refused")).is_empty(),
+        "the limit never refused"
+    );
+    assert!(r.stderr.contains("Slurm refused"), "{}", r.stderr);
+    assert!(r.stderr.contains("trying again"), "{}", r.stderr);
+}
