@@ -7,7 +7,7 @@ use std::time::Duration;
 use clap::Args;
 
 use crate::backends::remote::RemoteSettings;
-use crate::backends::slurm::SlurmOptions;
+use crate::backends::slurm::{NodeRemote, SlurmOptions};
 use crate::backends::{ExecutorChoice, RunOptions, run as run_pipeline};
 use crate::cli::error::CliError;
 use crate::cli::progress::{Bars, Lines};
@@ -118,6 +118,8 @@ fn slurm_options(args: &RunArgs) -> Result<SlurmOptions, CliError> {
         poll,
         sbatch: args.sbatch.clone(),
         max_queued: args.max_queued.map(|n| n as usize).or(config.max_queued),
+        remote: None,
+        node_cache: config.node_cache,
     })
 }
 
@@ -131,10 +133,6 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
     }
     let project = open_with(&args.pipeline, cache, &args.sets, args.strict_deps)?;
     stop_on_signals()?;
-    let executor = match args.executor {
-        Executor::Local => ExecutorChoice::Local,
-        Executor::Slurm => ExecutorChoice::Slurm(slurm_options(args)?),
-    };
     let remote = if args.offline {
         None
     } else {
@@ -153,6 +151,10 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
             }
             None => None,
         }
+    };
+    let executor = match args.executor {
+        Executor::Local => ExecutorChoice::Local,
+        Executor::Slurm => ExecutorChoice::Slurm(node_remote(slurm_options(args)?, args, &remote)?),
     };
     let options = RunOptions {
         jobs: args.jobs.unwrap_or(RunOptions::default().jobs).max(1),
@@ -188,6 +190,28 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
             summary.counts.failed, summary.counts.total
         )))
     }
+}
+
+/// `--executor slurm --remote NAME`: the nodes share remote NAME instead of the cache.
+fn node_remote(
+    mut slurm: SlurmOptions,
+    args: &RunArgs,
+    remote: &Option<std::sync::Arc<RemoteSettings>>,
+) -> Result<SlurmOptions, CliError> {
+    let (Some(name), Some(settings)) = (&args.remote, remote) else {
+        return Ok(slurm);
+    };
+    if args.detach {
+        return Err(CliError::Usage(
+            "`--detach` with `--remote`: the client pulls each result from the remote as its job ends, so it must stay (run without `--detach`)".to_string(),
+        ));
+    }
+    slurm.remote = Some(NodeRemote {
+        name: name.clone(),
+        settings: settings.clone(),
+        node_cache: slurm.node_cache.take(),
+    });
+    Ok(slurm)
 }
 
 /// The folder `pipe.toml` is looked for from: the pipeline's.

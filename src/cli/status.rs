@@ -78,8 +78,12 @@ pub(crate) fn run(args: &StatusArgs, cache: Option<&Path>) -> Result<(), CliErro
 
 #[derive(Debug, Args)]
 pub(crate) struct SlurmJobArgs {
-    /// The submission's spec file.
-    spec: PathBuf,
+    /// The submission's spec file (with `--remote`, the spec's digest on the remote).
+    spec: String,
+    /// The remote of `pipe.toml` (found from the working folder) that holds the spec and
+    /// the results, where nodes do not share the client's cache.
+    #[arg(long, value_name = "NAME")]
+    remote: Option<String>,
     /// The instance's index in the pipeline (a plain job).
     #[arg(required_unless_present = "elements", conflicts_with = "elements")]
     index: Option<usize>,
@@ -100,7 +104,31 @@ pub(crate) fn slurm_job(args: &SlurmJobArgs, cache: Option<&Path>) -> Result<(),
     };
     let worker = crate::backends::worker::program();
     let lines = Lines { verbose: true };
-    let report = slurm::run_job(&registry(), cache, &args.spec, index, &worker, &lines)
+    let settings = match &args.remote {
+        Some(name) => {
+            if args.spec.len() != 64 || !args.spec.bytes().all(|b| b.is_ascii_hexdigit()) {
+                return Err(CliError::Usage(format!(
+                    "with `--remote`, `{}` should be the spec's digest (64 hex digits)",
+                    args.spec
+                )));
+            }
+            let chosen = crate::cli::remotes::choose(Path::new("."), Some(name))?
+                .ok_or_else(|| CliError::Usage(format!("remote `{name}` is turned off here")))?;
+            Some(std::sync::Arc::new(
+                crate::backends::remote::RemoteSettings {
+                    remote: chosen.remote,
+                    push: true,
+                    require: true,
+                },
+            ))
+        }
+        None => None,
+    };
+    let spec = match &settings {
+        Some(s) => slurm::SpecAt::Remote(s.clone(), &args.spec),
+        None => slurm::SpecAt::File(Path::new(&args.spec)),
+    };
+    let report = slurm::run_job(&registry(), cache, spec, index, &worker, &lines)
         .map_err(CliError::StageFailed)?;
     err_line(&match report.end {
         JobEnd::Ran(secs) => format!(

@@ -245,3 +245,95 @@ fn submissions_refused_for_a_limit_are_retried_and_the_run_completes() {
     assert!(r.stderr.contains("Slurm refused"), "{}", r.stderr);
     assert!(r.stderr.contains("trying again"), "{}", r.stderr);
 }
+
+#[test]
+fn nodes_that_share_only_a_remote_write_the_local_reports_and_never_the_clients_cache() {
+    if !slurm() {
+        return;
+    }
+    let Some(remote) = crate::remote::http_remote() else {
+        return;
+    };
+    let text = crate::support::pendulum_quick();
+    let local = TestProject::new();
+    local.pipeline("pendulum-quick", &text);
+    let node = tempfile::tempdir().unwrap();
+    let cluster = TestProject::new().with_env(&remote.env);
+    cluster.pipeline("pendulum-quick", &text);
+    std::fs::write(
+        cluster.path().join("pipe.toml"),
+        format!(
+            "[remotes.team]\n{}\n[slurm]\nnode_cache = \"{}\"\n",
+            remote.toml,
+            node.path().display()
+        ),
+    )
+    .unwrap();
+    let shim = sbatch_shim(&cluster, None);
+    std::thread::scope(|s| {
+        s.spawn(|| local.run("pendulum-quick", &["--jobs", "2"]).success());
+        let r = run_through(&cluster, &shim, "pendulum-quick", &["--remote", "team"]).success();
+        assert_eq!(r.ran().len(), 37, "{}", r.stderr);
+    });
+    let report =
+        |p: &TestProject| crate::support::files_under(&p.path().join("reports/pendulum-quick"));
+    let (a, b) = (report(&local), report(&cluster));
+    assert!(a.len() >= 4);
+    assert_eq!(
+        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        b.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    for (x, y) in a.iter().zip(&b) {
+        assert!(
+            x.1 == y.1,
+            "{} differs between the local and the Slurm run",
+            x.0
+        );
+    }
+    // The jobs knew only the node's cache: their commands never name the client's, Slurm
+    // wrote no log into it, and the node's cache holds the results and the logs.
+    let client_cache = cluster.path().join("cache").display().to_string();
+    let calls = lines(&shim.join("calls"));
+    assert!(!calls.is_empty());
+    for call in &calls {
+        assert!(!call.contains(&client_cache), "{call}");
+        assert!(call.contains("--output=/dev/null"), "{call}");
+    }
+    for run in cluster.cache_entries("slurm") {
+        let logs = std::fs::read_dir(run.join("logs"))
+            .map(|d| d.count())
+            .unwrap_or(0);
+        assert_eq!(
+            logs,
+            0,
+            "Slurm wrote logs into the client's cache: {}",
+            run.display()
+        );
+    }
+    let node_logs = std::fs::read_dir(node.path().join("slurm-logs"))
+        .unwrap()
+        .count();
+    assert_eq!(node_logs, 37);
+    assert!(node.path().join("v1").is_dir());
+    // A rerun finds everything in the client's cache and submits nothing.
+    let again = run_through(&cluster, &shim, "pendulum-quick", &["--remote", "team"]).success();
+    assert_eq!(again.summary()["counts"]["cached"], 37);
+    assert_eq!(lines(&shim.join("calls")).len(), calls.len());
+    // A fresh client takes every result from the remote without a job.
+    let fresh = TestProject::new().with_env(&remote.env);
+    fresh.pipeline("pendulum-quick", &text);
+    std::fs::copy(
+        cluster.path().join("pipe.toml"),
+        fresh.path().join("pipe.toml"),
+    )
+    .unwrap();
+    let shim = sbatch_shim(&fresh, None);
+    let pulled = run_through(&fresh, &shim, "pendulum-quick", &["--remote", "team"]).success();
+    assert_eq!(
+        pulled.summary()["counts"]["pulled"],
+        37,
+        "{}",
+        pulled.stderr
+    );
+    assert!(lines(&shim.join("calls")).is_empty());
+}

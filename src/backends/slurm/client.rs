@@ -9,6 +9,7 @@
 //! `kill_invalid_depend`); without `--keep-going` it also cancels every job still pending.
 
 use crate::backends::slurm::arrays::{self, Group};
+use crate::backends::slurm::on_remote::NodeRemote;
 use crate::backends::slurm::submit::{Submission, begin};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::PathBuf;
@@ -36,6 +37,10 @@ pub struct SlurmOptions {
     pub sbatch: Vec<String>,
     /// The most of this run's jobs (array elements count) pending or running at once.
     pub max_queued: Option<usize>,
+    /// The remote the nodes share instead of the cache (`--remote` with `--executor slurm`).
+    pub remote: Option<NodeRemote>,
+    /// `[slurm] node_cache`, for [`NodeRemote::node_cache`].
+    pub node_cache: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -61,6 +66,8 @@ pub(super) struct Client<'a> {
     pub(super) jobs: BTreeMap<usize, Submitted>,
     pub(super) started: BTreeSet<usize>,
     pub(super) submitted_unix: u64,
+    /// The remote the nodes share, if they do not share the cache.
+    pub(super) remote: Option<&'a NodeRemote>,
 }
 
 /// The slice of a job's log worth showing with its failure.
@@ -184,7 +191,7 @@ impl Client<'_> {
             return;
         }
         if let Some(fp) = self.key(i) {
-            match self.store.check(&fp) {
+            match self.check(&fp) {
                 Ok(Check::Hit(a)) => {
                     self.jobs.remove(&i);
                     let ran = a.record.started_unix + 1 >= self.submitted_unix;
@@ -210,18 +217,39 @@ impl Client<'_> {
                 Ok(Check::Miss) | Err(_) => {}
             }
         }
-        let log = state::log_path(self.store, &s);
+        let (log, place) = match self.remote {
+            Some(r) => (r.log_on_node(&s.job), "on the remote"),
+            None => (state::log_path(self.store, &s), "in the cache"),
+        };
         let text = std::fs::read_to_string(&log).unwrap_or_default();
         let mut message = format!(
-            "Slurm job {} ended {state} without a result in the cache (its log: {})",
+            "Slurm job {} ended {state} without a result {place} (its log: {}{})",
             s.job,
-            log.display()
+            log.display(),
+            if self.remote.is_some() {
+                " on the node that ran it"
+            } else {
+                ""
+            }
         );
         if !text.trim().is_empty() {
             message.push_str("\nlast lines of the job's log:\n");
             message.push_str(&tail(&text, 25));
         }
         self.fail(i, &message);
+    }
+
+    /// Looks `fp` up in the cache, then (nodes sharing a remote) on the remote, pulling it.
+    fn check(&self, fp: &Fingerprint) -> Result<Check, String> {
+        match self.store.check(fp).map_err(|e| e.to_string())? {
+            Check::Miss => match self.remote {
+                Some(r) => Ok(r
+                    .fetch(self.store, fp)?
+                    .map_or(Check::Miss, |a| Check::Hit(Box::new(a)))),
+                None => Ok(Check::Miss),
+            },
+            found => Ok(found),
+        }
     }
 
     /// What `i`'s job asks of the cluster, apart from what each job differs in: its
@@ -259,6 +287,12 @@ impl Client<'_> {
             (stage.as_str(), logs.join("%A_%a.log"))
         } else {
             (inst.name.as_str(), logs.join("%j.log"))
+        };
+        // Nodes sharing a remote write their logs on the node (`NodeRemote::job_line`).
+        let log = if self.remote.is_some() {
+            "/dev/null".into()
+        } else {
+            log
         };
         let mut args = vec![
             format!("--job-name={}", job_name(name)),
@@ -305,15 +339,16 @@ pub(crate) fn execute_pipeline(
         jobs: BTreeMap::new(),
         started: BTreeSet::new(),
         submitted_unix: now_unix(),
+        remote: slurm.remote.as_ref(),
     };
-    // What the cache already holds.
+    // What the cache (or the remote the nodes share) already holds.
     for i in 0..n {
-        if c.key(i).is_none() {
+        let Some(fp) = c.key(i) else {
             continue;
-        }
+        };
         match c.ledger.look_up(i, store) {
             Found::Cached => c.st[i] = St::Done,
-            Found::Missing => {}
+            Found::Missing => pull_before(&mut c, i, &fp),
             Found::Unreadable(e) => c.fail(i, &e),
         }
     }
@@ -337,6 +372,24 @@ pub(crate) fn execute_pipeline(
         .map(|i| (i, status))
         .collect();
     c.ledger.finish(queued)
+}
+
+/// With nodes sharing a remote: takes `i`'s result from it when it has one.
+fn pull_before(c: &mut Client<'_>, i: usize, fp: &Fingerprint) {
+    let Some(remote) = c.remote else {
+        return;
+    };
+    match remote.fetch(c.store, fp) {
+        Ok(Some(a)) => {
+            let name = c.name(i).to_string();
+            c.observer.on_event(&Event::Cached { instance: &name });
+            c.complete(i, a, Status::Pulled);
+        }
+        Ok(None) => {}
+        Err(e) => c.observer.on_event(&Event::Warning {
+            message: &format!("failed to pull `{}` from the remote: {e}", c.name(i)),
+        }),
+    }
 }
 
 /// Polls until every job has ended (with `detach`, until everything is submitted): one

@@ -9,6 +9,7 @@
 //! - [`submit`]: what goes out when, within `max_queued`, retrying refusals.
 //! - [`arrays`]: which instances share one `sbatch --array`, after what.
 //! - [`spec`]: the keys a submission freezes for its jobs.
+//! - [`on_remote`]: nodes that share a remote instead of the cache.
 //! - [`state`]: what a submission leaves under `cache/v1/slurm/` (jobs, logs, latest).
 //! - [`queue`]: `sbatch`, `squeue`, `sacct`, `scancel`.
 //! - [`status`]: where the latest submission of a pipeline stands (`pipe status`).
@@ -16,6 +17,7 @@
 mod arrays;
 mod client;
 mod node;
+mod on_remote;
 mod queue;
 mod spec;
 mod state;
@@ -24,7 +26,8 @@ mod submit;
 
 pub use client::SlurmOptions;
 pub(crate) use client::execute_pipeline;
-pub use node::{ARG, JobEnd, JobReport, array_element, run_job};
+pub use node::{ARG, JobEnd, JobReport, SpecAt, array_element, run_job};
+pub use on_remote::NodeRemote;
 pub use queue::SlurmError;
 pub use state::live_runs;
 pub use status::{InstanceState, StatusLine, job_log, status};

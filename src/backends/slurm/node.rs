@@ -5,10 +5,13 @@
 use std::path::Path;
 
 use crate::backends::local::Local;
+use crate::backends::remote::{RemoteSettings, RemoteUse};
+use crate::backends::slurm::on_remote::{fetch_spec, push_result};
 use crate::backends::slurm::spec::{Spec, SpecKey};
 use crate::backends::worker::WorkerPool;
 use crate::engine::events::Observer;
 use crate::engine::executor::{Executor as _, Job, Outcome};
+use crate::engine::fingerprint::Fingerprint;
 use crate::engine::registry::StageRegistry;
 use crate::engine::store::LocalStore;
 
@@ -45,21 +48,36 @@ pub struct JobReport {
     pub end: JobEnd,
 }
 
+/// Where a job reads its submission.
+pub enum SpecAt<'a> {
+    /// A file of the shared cache.
+    File(&'a Path),
+    /// The remote the run's nodes share, by the spec's digest: inputs are pulled from it
+    /// and the result pushed to it.
+    Remote(std::sync::Arc<RemoteSettings>, &'a str),
+}
+
 /// Executes instance `index` of the submission frozen in `spec` against the cache at
 /// `cache_dir`; `worker` runs the kinds that need libtorch; `observer` hears the job's
 /// events (its log).
 pub fn run_job(
     registry: &StageRegistry,
     cache_dir: &Path,
-    spec: &Path,
+    spec: SpecAt<'_>,
     index: usize,
     worker: &Path,
     observer: &dyn Observer,
 ) -> Result<JobReport, String> {
-    let bytes = std::fs::read(spec)
-        .map_err(|e| format!("failed to read the submission `{}`: {e}", spec.display()))?;
-    let spec: Spec = serde_json::from_slice(&bytes)
-        .map_err(|e| format!("the submission `{}` is not valid: {e}", spec.display()))?;
+    let (bytes, remote) = match spec {
+        SpecAt::File(path) => (
+            std::fs::read(path)
+                .map_err(|e| format!("failed to read the submission `{}`: {e}", path.display()))?,
+            None,
+        ),
+        SpecAt::Remote(settings, digest) => (fetch_spec(&settings, digest)?, Some(settings)),
+    };
+    let spec: Spec =
+        serde_json::from_slice(&bytes).map_err(|e| format!("the submission is not valid: {e}"))?;
     let store = LocalStore::open(cache_dir).map_err(|e| e.to_string())?;
     // Held like a local run's: `pipe cache gc` waits rather than sweep this job's staging.
     let _guard = store.begin_run().map_err(|e| e.to_string())?;
@@ -83,7 +101,17 @@ pub fn run_job(
     let stage = kind
         .build(template.params.clone())
         .map_err(|e| format!("the params of `{}` do not build: {e:?}", entry.name))?;
-    let resolved = spec.resolve(&store, index)?;
+    let local = Local {
+        workers: WorkerPool::new(worker.to_path_buf(), store.cache_dir()),
+        remote: remote
+            .clone()
+            .map(|settings| RemoteUse::new(settings, store.clone())),
+    };
+    let fetch = |fp: &Fingerprint| match &local.remote {
+        Some(r) => pulled(r.pull("an input", fp, observer)),
+        None => Ok(None),
+    };
+    let resolved = spec.resolve(&store, index, &fetch)?;
     let threads = std::env::var("SLURM_CPUS_PER_TASK")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -100,19 +128,29 @@ pub fn run_job(
         pipeline_dir: &spec.pipeline_dir,
         deps: entry.deps.clone(),
     };
-    let fingerprint = job.fingerprint.to_hex();
-    let local = Local {
-        workers: WorkerPool::new(worker.to_path_buf(), store.cache_dir()),
-        remote: None,
-    };
-    let end = match local.execute(job, &store, observer) {
+    let fingerprint = job.fingerprint;
+    // With a remote, what another job already pushed is taken from it.
+    let fetched = local.fetch(&entry.name, &fingerprint, observer);
+    let end = match fetched.unwrap_or_else(|| local.execute(job, &store, observer)) {
         Outcome::Ran(_, secs) => JobEnd::Ran(secs),
         Outcome::Cached(_) | Outcome::Pulled(_) => JobEnd::Cached,
         Outcome::Failed(message) => return Err(message),
     };
+    if let (Some(settings), JobEnd::Cached) = (&remote, &end) {
+        push_result(settings, &store, &fingerprint)?;
+    }
     Ok(JobReport {
         instance: entry.name.clone(),
-        fingerprint,
+        fingerprint: fingerprint.to_hex(),
         end,
     })
+}
+
+/// What a pull before computing gave, as the spec's resolution wants it.
+fn pulled(outcome: Option<Outcome>) -> Result<Option<crate::engine::store::Artifact>, String> {
+    match outcome {
+        Some(Outcome::Pulled(a) | Outcome::Cached(a)) => Ok(Some(a)),
+        Some(Outcome::Failed(e)) => Err(e),
+        Some(Outcome::Ran(..)) | None => Ok(None),
+    }
 }

@@ -55,8 +55,14 @@ pub(crate) struct Resolved {
 }
 
 impl Spec {
-    /// Resolves the key of instance `target` and its inputs' results from `store`.
-    pub(crate) fn resolve(&self, store: &dyn Store, target: usize) -> Result<Resolved, String> {
+    /// Resolves the key of instance `target` and its inputs' results from `store`; a result
+    /// `store` lacks is asked of `fetch` (a remote), which puts it there.
+    pub(crate) fn resolve(
+        &self,
+        store: &dyn Store,
+        target: usize,
+        fetch: &dyn Fn(&Fingerprint) -> Result<Option<Artifact>, String>,
+    ) -> Result<Resolved, String> {
         let entry = |i: usize| {
             self.instances
                 .get(&i)
@@ -93,7 +99,7 @@ impl Spec {
                     .map_err(|v| format!("input #{v} of `{}` was not resolved", e.name))?
                     .fingerprint(),
             };
-            let artifact = cached_result(store, &e.name, &fingerprint)?;
+            let artifact = cached_result(store, &e.name, &fingerprint, fetch)?;
             results.insert(u, (fingerprint, artifact));
         }
         let mut inputs = BTreeMap::new();
@@ -127,14 +133,19 @@ fn cached_result(
     store: &dyn Store,
     name: &str,
     fingerprint: &Fingerprint,
+    fetch: &dyn Fn(&Fingerprint) -> Result<Option<Artifact>, String>,
 ) -> Result<Artifact, String> {
     match store.check(fingerprint) {
         Ok(Check::Hit(a)) => Ok(*a),
-        Ok(Check::Miss) => Err(format!(
-            "the result of `{name}` ({fingerprint}) is not in the cache at {}: did its job run \
+        Ok(Check::Miss) => match fetch(fingerprint) {
+            Ok(Some(a)) => Ok(a),
+            Ok(None) => Err(format!(
+                "the result of `{name}` ({fingerprint}) is not in the cache at {}: did its job run \
              against another cache?",
-            store.location()
-        )),
+                store.location()
+            )),
+            Err(e) => Err(format!("failed to pull the result of `{name}`: {e}")),
+        },
         Ok(Check::Corrupt(why)) => Err(format!(
             "the result of `{name}` is corrupt in the cache: {why}"
         )),

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use crate::backends::slurm::arrays::{self, Group, JobRef, Ready};
 use crate::backends::slurm::client::*;
+use crate::backends::slurm::on_remote::NodeRemote;
 use crate::backends::slurm::queue::{self, JobId, JobState};
 use crate::backends::slurm::spec::{Spec, SpecInstance, SpecKey};
 use crate::backends::slurm::state::{self, RunDir, Submitted, template_digest};
@@ -67,9 +68,23 @@ pub(super) fn begin(
         .iter()
         .map(|(&i, t)| (i, template_digest(t)))
         .collect();
+    let shared = match &slurm.remote {
+        Some(r) => match r.share(c.store, &spec, &state::spec_path(c.store, &run.id)) {
+            Ok(digest) => Some(digest),
+            Err(e) => {
+                for &i in to_run {
+                    if c.st[i] == St::ToRun {
+                        c.fail(i, &e);
+                    }
+                }
+                return None;
+            }
+        },
+        None => None,
+    };
     adopt(c, to_run, &templates, earlier, &mut run);
     Some(Submission {
-        command: JobCommand::of(c, &run.id, slurm),
+        command: JobCommand::of(c, &run.id, slurm, shared),
         run,
         templates,
         max_array: queue::max_array_size(),
@@ -371,34 +386,47 @@ fn still_queued(c: &Client<'_>) -> (HashMap<usize, Submitted>, HashMap<JobId, Jo
 /// What every job of a submission executes: `pipe __slurm-job` on the frozen spec with its
 /// instance (or, in an array, the elements' instances), and the worker it starts.
 pub(super) struct JobCommand {
-    prefix: String,
+    how: How,
     worker_env: String,
 }
 
+/// Where the jobs find the spec and the cache.
+enum How {
+    /// `exec pipe --cache DIR __slurm-job SPEC`, all on the shared filesystem.
+    Shared(String),
+    /// The spec and results on the remote, the cache on the node.
+    Remote(NodeRemote, String, Digest),
+}
+
 impl JobCommand {
-    fn of(c: &Client<'_>, run: &str, slurm: &SlurmOptions) -> Self {
-        JobCommand {
-            prefix: format!(
+    fn of(c: &Client<'_>, run: &str, slurm: &SlurmOptions, shared: Option<Digest>) -> Self {
+        let program = slurm.program.display().to_string();
+        let how = match (&slurm.remote, shared) {
+            (Some(r), Some(digest)) => How::Remote(r.clone(), program, digest),
+            _ => How::Shared(format!(
                 "exec {} --cache {} {} {}",
-                queue::shell_quote(&slurm.program.display().to_string()),
+                queue::shell_quote(&program),
                 queue::shell_quote(&c.store.cache_dir().display().to_string()),
                 crate::backends::slurm::node::ARG,
                 queue::shell_quote(&state::spec_path(c.store, run).display().to_string()),
-            ),
+            )),
+        };
+        JobCommand {
+            how,
             worker_env: c.worker.display().to_string(),
         }
     }
 
     /// The command of `g`'s job.
     pub(super) fn line(&self, g: &Group) -> String {
-        if g.is_array() {
-            format!(
-                "{} --elements {}",
-                self.prefix,
-                arrays::element_list(&g.elements)
-            )
+        let which = if g.is_array() {
+            format!("--elements {}", arrays::element_list(&g.elements))
         } else {
-            format!("{} {}", self.prefix, g.elements[0].1)
+            g.elements[0].1.to_string()
+        };
+        match &self.how {
+            How::Shared(prefix) => format!("{prefix} {which}"),
+            How::Remote(r, program, digest) => r.job_line(program, digest, &which),
         }
     }
 }
