@@ -44,6 +44,13 @@ pub(crate) struct PlanArgs {
     /// Never touch a remote.
     #[arg(long, conflicts_with = "remote")]
     offline: bool,
+    /// With `slurm`: also list the `sbatch` calls a run would make (the first 5 and how
+    /// many; every one with `--json`), with `--remote` as nodes sharing that remote.
+    #[arg(long, value_enum, default_value_t = crate::cli::run::Executor::Local)]
+    executor: crate::cli::run::Executor,
+    /// With `--executor slurm`: an extra `sbatch` option for every job (as `pipe run`).
+    #[arg(long = "sbatch", value_name = "OPTION", allow_hyphen_values = true)]
+    sbatch: Vec<String>,
 }
 
 /// One row of the stage table.
@@ -129,8 +136,16 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
         jobs,
         wall_s: wall_estimate(&project.pipeline, &p, jobs),
     };
+    let sbatch = match args.executor {
+        crate::cli::run::Executor::Slurm => Some(sbatch_preview(args, &project, &p)?),
+        crate::cli::run::Executor::Local => None,
+    };
     if args.json {
-        let json = serde_json::json!({ "entries": p.entries, "stages": rows, "totals": totals });
+        let mut json =
+            serde_json::json!({ "entries": p.entries, "stages": rows, "totals": totals });
+        if let Some(lines) = &sbatch {
+            json["sbatch"] = serde_json::json!(lines);
+        }
         out(&(serde_json::to_string_pretty(&json).expect("plans serialize") + "\n"));
         return Ok(());
     }
@@ -159,8 +174,61 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
             "({n} of the estimates from the durations the remote `{name}` recorded)"
         );
     }
+    if let Some(lines) = &sbatch {
+        let _ = writeln!(
+            text,
+            "\non Slurm: {} sbatch call(s){}",
+            lines.len(),
+            if lines.len() > 5 {
+                ", the first 5:"
+            } else {
+                ":"
+            }
+        );
+        for l in lines.iter().take(5) {
+            let _ = writeln!(text, "  {l}");
+        }
+    }
     out(&text);
     Ok(())
+}
+
+/// The `sbatch` lines a Slurm run would submit for what `p` computes (what it would pull
+/// too, unless the nodes share the remote it would pull from).
+fn sbatch_preview(args: &PlanArgs, project: &Project, p: &Plan) -> Result<Vec<String>, CliError> {
+    let slurm = crate::cli::run::slurm_settings(&args.pipeline, &args.sbatch, None, false)?;
+    let remote = match (&args.remote, args.offline) {
+        (Some(name), false) => crate::cli::remotes::choose(
+            crate::cli::run::pipeline_folder(&args.pipeline),
+            Some(name),
+        )?
+        .map(|c| {
+            std::sync::Arc::new(crate::backends::remote::RemoteSettings {
+                remote: c.remote,
+                push: false,
+                require: false,
+            })
+        }),
+        _ => None,
+    };
+    let slurm = crate::cli::run::with_node_remote(slurm, args.remote.as_deref(), &remote);
+    let shared = slurm.remote.is_some();
+    let submit: Vec<bool> = p
+        .entries
+        .iter()
+        .map(|e| match e.status {
+            PlanStatus::WillRun | PlanStatus::Waiting => true,
+            PlanStatus::WillPull => !shared,
+            _ => false,
+        })
+        .collect();
+    Ok(crate::backends::slurm::sbatch_lines(
+        &project.pipeline,
+        &project.store,
+        &submit,
+        &slurm,
+        &RunOptions::default().worker,
+    ))
 }
 
 /// The estimated time of what would be computed, and how much of it is unknown.

@@ -82,10 +82,20 @@ pub(crate) enum Executor {
     Slurm,
 }
 
-/// The Slurm options of a run: the jobs run this very `pipe`, polled every
-/// `PIPE_SLURM_POLL_S` seconds (default 1).
+/// The Slurm options of a run: the jobs run this very `pipe` (or `[slurm] pipe`), polled
+/// every `PIPE_SLURM_POLL_S` seconds (default 1).
 fn slurm_options(args: &RunArgs) -> Result<SlurmOptions, CliError> {
-    let config = crate::cli::remotes::slurm(pipeline_folder(&args.pipeline))?;
+    slurm_settings(&args.pipeline, &args.sbatch, args.max_queued, args.detach)
+}
+
+/// The Slurm options for `pipeline` from `pipe.toml` and these flags.
+pub(crate) fn slurm_settings(
+    pipeline: &Path,
+    sbatch: &[String],
+    max_queued: Option<u64>,
+    detach: bool,
+) -> Result<SlurmOptions, CliError> {
+    let config = crate::cli::remotes::slurm(pipeline_folder(pipeline))?;
     let program = match config.pipe {
         Some(p) => p,
         None => std::env::current_exe().map_err(|e| {
@@ -105,7 +115,7 @@ fn slurm_options(args: &RunArgs) -> Result<SlurmOptions, CliError> {
             })?,
         Err(_) => Duration::from_secs(1),
     };
-    for o in &args.sbatch {
+    for o in sbatch {
         if !o.starts_with("--") || o.contains(char::is_whitespace) {
             return Err(CliError::Usage(format!(
                 "`--sbatch {o}`: give one `--name[=value]` sbatch option per `--sbatch`, without spaces"
@@ -114,10 +124,10 @@ fn slurm_options(args: &RunArgs) -> Result<SlurmOptions, CliError> {
     }
     Ok(SlurmOptions {
         program,
-        detach: args.detach,
+        detach,
         poll,
-        sbatch: args.sbatch.clone(),
-        max_queued: args.max_queued.map(|n| n as usize).or(config.max_queued),
+        sbatch: sbatch.to_vec(),
+        max_queued: max_queued.map(|n| n as usize).or(config.max_queued),
         remote: None,
         node_cache: config.node_cache,
     })
@@ -194,28 +204,36 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
 
 /// `--executor slurm --remote NAME`: the nodes share remote NAME instead of the cache.
 fn node_remote(
-    mut slurm: SlurmOptions,
+    slurm: SlurmOptions,
     args: &RunArgs,
     remote: &Option<std::sync::Arc<RemoteSettings>>,
 ) -> Result<SlurmOptions, CliError> {
-    let (Some(name), Some(settings)) = (&args.remote, remote) else {
-        return Ok(slurm);
-    };
-    if args.detach {
+    if args.detach && args.remote.is_some() && remote.is_some() {
         return Err(CliError::Usage(
             "`--detach` with `--remote`: the client pulls each result from the remote as its job ends, so it must stay (run without `--detach`)".to_string(),
         ));
     }
-    slurm.remote = Some(NodeRemote {
-        name: name.clone(),
-        settings: settings.clone(),
-        node_cache: slurm.node_cache.take(),
-    });
-    Ok(slurm)
+    Ok(with_node_remote(slurm, args.remote.as_deref(), remote))
+}
+
+/// `slurm` with remote `name` shared by the nodes, when one was named and is in use.
+pub(crate) fn with_node_remote(
+    mut slurm: SlurmOptions,
+    name: Option<&str>,
+    remote: &Option<std::sync::Arc<RemoteSettings>>,
+) -> SlurmOptions {
+    if let (Some(name), Some(settings)) = (name, remote) {
+        slurm.remote = Some(NodeRemote {
+            name: name.to_string(),
+            settings: settings.clone(),
+            node_cache: slurm.node_cache.take(),
+        });
+    }
+    slurm
 }
 
 /// The folder `pipe.toml` is looked for from: the pipeline's.
-fn pipeline_folder(pipeline: &Path) -> &Path {
+pub(crate) fn pipeline_folder(pipeline: &Path) -> &Path {
     pipeline
         .parent()
         .filter(|p| !p.as_os_str().is_empty())

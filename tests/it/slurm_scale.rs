@@ -337,3 +337,88 @@ fn nodes_that_share_only_a_remote_write_the_local_reports_and_never_the_clients_
     );
     assert!(lines(&shim.join("calls")).is_empty());
 }
+
+#[test]
+fn plan_lists_the_sbatch_calls_a_slurm_run_would_make() {
+    // No cluster needed: the plan submits nothing.
+    let p = TestProject::new();
+    p.pipeline("chains", &chains());
+    let plan = p
+        .pipe(&["plan", "pipelines/chains.yaml", "--executor", "slurm"])
+        .success();
+    assert!(
+        plan.stdout.contains("on Slurm: 4 sbatch call(s)"),
+        "{}",
+        plan.stdout
+    );
+    assert!(
+        plan.stdout.contains("--dependency=aftercorr:$J1"),
+        "{}",
+        plan.stdout
+    );
+    assert!(plan.stdout.contains("--array=0-9"), "{}", plan.stdout);
+    let json = p
+        .pipe(&[
+            "plan",
+            "pipelines/chains.yaml",
+            "--executor",
+            "slurm",
+            "--json",
+            "--sbatch=--qos=low",
+        ])
+        .success();
+    let v: serde_json::Value = serde_json::from_str(&json.stdout).unwrap();
+    let lines = v["sbatch"].as_array().unwrap();
+    assert_eq!(lines.len(), 4);
+    assert!(
+        lines
+            .iter()
+            .all(|l| l.as_str().unwrap().contains("--qos=low"))
+    );
+    // What is cached is not submitted.
+    p.run("chains", &["--keep-going"]);
+    let after = p
+        .pipe(&[
+            "plan",
+            "pipelines/chains.yaml",
+            "--executor",
+            "slurm",
+            "--json",
+        ])
+        .success();
+    let v: serde_json::Value = serde_json::from_str(&after.stdout).unwrap();
+    let lines = v["sbatch"].as_array().unwrap();
+    assert_eq!(lines.len(), 3, "{lines:?}");
+    assert!(
+        lines
+            .iter()
+            .all(|l| !l.as_str().unwrap().contains("--array")),
+        "{lines:?}"
+    );
+}
+
+#[test]
+fn a_stage_that_holds_the_gpu_computes_on_cuda_unless_the_file_says_otherwise() {
+    let registry = pipe::stages::registry();
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/daa-quick.yaml"),
+    )
+    .unwrap();
+    let device = |text: &str| {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("q.yaml");
+        std::fs::write(&file, text).unwrap();
+        let p = pipe::engine::load(&file, &registry, &[]).unwrap();
+        let i = p.instances.iter().find(|i| i.kind == "daa.train").unwrap();
+        (i.params["device"].clone(), i.resources.gpu)
+    };
+    assert_eq!(device(&text), (serde_json::json!("cpu"), false));
+    let gpu = text.replace(
+        "    kind: daa.train\n",
+        "    kind: daa.train\n    resources: { gpu: true }\n",
+    );
+    assert_eq!(device(&gpu), (serde_json::json!("cuda"), true));
+    let chosen = gpu.replace("batch_size: 16,", "batch_size: 16, device: cpu,");
+    assert_ne!(chosen, gpu);
+    assert_eq!(device(&chosen), (serde_json::json!("cpu"), true));
+}

@@ -52,8 +52,9 @@ pub(crate) struct Ready {
 pub(crate) enum After {
     /// Every element after all of these (ids as the queue prints them).
     Ok(Vec<String>),
-    /// Each element after the element with its task number in each of these arrays.
-    Corr(Vec<JobId>),
+    /// Each element after the element with its task number in each of these arrays, and
+    /// after all of the jobs listed second.
+    Corr(Vec<JobId>, Vec<String>),
 }
 
 impl After {
@@ -62,7 +63,14 @@ impl After {
         match self {
             After::Ok(ids) if ids.is_empty() => None,
             After::Ok(ids) => Some(format!("afterok:{}", ids.join(":"))),
-            After::Corr(jobs) => Some(format!("aftercorr:{}", jobs.join(":"))),
+            After::Corr(jobs, all) if all.is_empty() => {
+                Some(format!("aftercorr:{}", jobs.join(":")))
+            }
+            After::Corr(jobs, all) => Some(format!(
+                "aftercorr:{},afterok:{}",
+                jobs.join(":"),
+                all.join(":")
+            )),
         }
     }
 }
@@ -103,13 +111,13 @@ pub(crate) fn group(
     max_array: u32,
 ) -> Vec<Group> {
     let max_array = max_array.max(1);
-    // Corresponding elements: class and upstream arrays → task → instances.
-    type CorrKey = (String, Vec<JobId>);
+    // Corresponding elements: class, upstream arrays and other jobs → task → instances.
+    type CorrKey = (String, Vec<JobId>, Vec<String>);
     let mut corr: BTreeMap<CorrKey, BTreeMap<u32, Vec<usize>>> = BTreeMap::new();
     let mut ok: BTreeMap<(String, Vec<String>), Vec<usize>> = BTreeMap::new();
     for r in ready {
-        if let Some((jobs, task)) = corresponding(&r.upstream) {
-            corr.entry((r.class.clone(), jobs))
+        if let Some((jobs, task, others)) = corresponding(&r.upstream, &tasks_of) {
+            corr.entry((r.class.clone(), jobs, others))
                 .or_default()
                 .entry(task)
                 .or_default()
@@ -122,7 +130,7 @@ pub(crate) fn group(
         }
     }
     let mut groups = Vec::new();
-    for ((class, jobs), by_task) in corr {
+    for ((class, jobs, others), by_task) in corr {
         // The k-th instance of each task goes to the k-th array.
         let rounds = by_task.values().map(Vec::len).max().unwrap_or(0);
         for k in 0..rounds {
@@ -132,9 +140,11 @@ pub(crate) fn group(
                 .collect();
             let after = if elements.len() == 1 {
                 let t = elements[0].0;
-                After::Ok(jobs.iter().map(|j| format!("{j}_{t}")).collect())
+                let mut ids: Vec<String> = jobs.iter().map(|j| format!("{j}_{t}")).collect();
+                ids.extend(others.iter().cloned());
+                After::Ok(ids)
             } else {
-                After::Corr(jobs.clone())
+                After::Corr(jobs.clone(), others.clone())
             };
             groups.push(Group {
                 class: class.clone(),
@@ -161,13 +171,42 @@ pub(crate) fn group(
     groups
 }
 
-/// The upstream arrays and the one task number, when `upstream` is exactly one element of
-/// each of distinct arrays, all with the same task number.
-fn corresponding(upstream: &[JobRef]) -> Option<(Vec<JobId>, u32)> {
-    let task = upstream.first()?.task?;
-    let jobs: BTreeSet<&JobId> = upstream.iter().map(|u| &u.job).collect();
-    (jobs.len() == upstream.len() && upstream.iter().all(|u| u.task == Some(task)))
-        .then(|| (jobs.into_iter().cloned().collect(), task))
+/// The upstream arrays to follow element by element, the task number, and the other jobs to
+/// wait on. The task number is that of the element of the largest upstream array; the
+/// elements with that number in other arrays of its size correspond too (a chain), everything
+/// else is waited on as it is. `None` when no upstream is an array's element.
+fn corresponding(
+    upstream: &[JobRef],
+    tasks_of: &impl Fn(&JobId) -> Option<usize>,
+) -> Option<(Vec<JobId>, u32, Vec<String>)> {
+    let pivot = upstream
+        .iter()
+        .filter(|u| u.task.is_some())
+        .max_by(|a, b| {
+            let size = |u: &JobRef| tasks_of(&u.job).unwrap_or(0);
+            size(a).cmp(&size(b)).then_with(|| b.job.cmp(&a.job))
+        })?;
+    let task = pivot.task?;
+    // An array waited on at several elements is waited on element by element, not followed.
+    let mut refs_of: BTreeMap<&JobId, usize> = BTreeMap::new();
+    for u in upstream {
+        *refs_of.entry(&u.job).or_default() += 1;
+    }
+    let size = tasks_of(&pivot.job);
+    let follows =
+        |u: &JobRef| u.task == Some(task) && refs_of[&u.job] == 1 && tasks_of(&u.job) == size;
+    if !follows(pivot) {
+        return None;
+    }
+    let jobs: Vec<JobId> = upstream
+        .iter()
+        .filter(|u| follows(u))
+        .map(|u| u.job.clone())
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let rest: Vec<JobRef> = upstream.iter().filter(|u| !follows(u)).cloned().collect();
+    Some((jobs, task, waits_on(&rest, tasks_of)))
 }
 
 /// The ids to wait on: an array whose every element is waited on, as the array.
@@ -318,7 +357,36 @@ mod tests {
         assert_eq!(g.len(), 2);
         assert_eq!(g[0].elements, [(0, 20), (1, 22)]);
         assert_eq!(g[1].elements, [(0, 21), (1, 23)]);
-        assert!(g.iter().all(|g| g.after == After::Corr(vec!["5".into()])));
+        assert!(
+            g.iter()
+                .all(|g| g.after == After::Corr(vec!["5".into()], vec![]))
+        );
+    }
+
+    #[test]
+    fn corresponding_elements_also_wait_on_the_plain_jobs_they_share() {
+        let r: Vec<Ready> = (0..6)
+            .map(|t| ready(30 + t, "d", &[&format!("5_{t}"), &format!("6_{t}"), "3"]))
+            .collect();
+        let g = group(&r, |_| Some(6), 1001);
+        assert_eq!(g.len(), 1);
+        assert_eq!(g[0].after.dependency().unwrap(), "aftercorr:5:6,afterok:3");
+        // A cross product (models × blocks) follows the larger array and waits on the other
+        // one's element whole: one array per block.
+        let r: Vec<Ready> = (0..8)
+            .map(|n| {
+                ready(
+                    50 + n,
+                    "l",
+                    &[&format!("5_{}", n % 4), &format!("8_{}", n / 4)],
+                )
+            })
+            .collect();
+        let g = group(&r, |j| Some(if j == "5" { 4 } else { 2 }), 1001);
+        assert_eq!(g.len(), 2);
+        assert_eq!(g[0].after.dependency().unwrap(), "aftercorr:5,afterok:8_0");
+        assert_eq!(g[1].after.dependency().unwrap(), "aftercorr:5,afterok:8_1");
+        assert_eq!(g[1].elements, [(0, 54), (1, 55), (2, 56), (3, 57)]);
     }
 
     #[test]

@@ -10,6 +10,7 @@
 //! - [`arrays`]: which instances share one `sbatch --array`, after what.
 //! - [`spec`]: the keys a submission freezes for its jobs.
 //! - [`on_remote`]: nodes that share a remote instead of the cache.
+//! - [`preview`]: the `sbatch` lines `pipe plan --executor slurm` shows.
 //! - [`state`]: what a submission leaves under `cache/v1/slurm/` (jobs, logs, latest).
 //! - [`queue`]: `sbatch`, `squeue`, `sacct`, `scancel`.
 //! - [`status`]: where the latest submission of a pipeline stands (`pipe status`).
@@ -18,6 +19,7 @@ mod arrays;
 mod client;
 mod node;
 mod on_remote;
+mod preview;
 mod queue;
 mod spec;
 mod state;
@@ -28,6 +30,7 @@ pub use client::SlurmOptions;
 pub(crate) use client::execute_pipeline;
 pub use node::{ARG, JobEnd, JobReport, SpecAt, array_element, run_job};
 pub use on_remote::NodeRemote;
+pub use preview::sbatch_lines;
 pub use queue::SlurmError;
 pub use state::live_runs;
 pub use status::{InstanceState, StatusLine, job_log, status};

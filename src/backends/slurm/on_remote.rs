@@ -63,7 +63,7 @@ impl NodeRemote {
 
     /// The shell command of a job running `pipe __slurm-job` with `args` on its node: the
     /// node's cache and the job's log there (`<node cache>/slurm-logs/<job>.log`).
-    pub(crate) fn job_line(&self, program: &str, digest: &Digest, args: &str) -> String {
+    pub(crate) fn job_line(&self, program: &str, digest: &str, args: &str) -> String {
         let cache = match &self.node_cache {
             Some(p) => shell_quote(&p.display().to_string()),
             None => "\"${TMPDIR:-/tmp}/pipe-cache\"".to_string(),
@@ -75,7 +75,7 @@ impl NodeRemote {
             shell_quote(program),
             crate::backends::slurm::node::ARG,
             shell_quote(&self.name),
-            digest.to_hex(),
+            digest,
         )
     }
 

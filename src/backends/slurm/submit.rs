@@ -84,7 +84,7 @@ pub(super) fn begin(
     };
     adopt(c, to_run, &templates, earlier, &mut run);
     Some(Submission {
-        command: JobCommand::of(c, &run.id, slurm, shared),
+        command: JobCommand::of(c, &run.id, slurm, shared.map(|d| d.to_hex())),
         run,
         templates,
         max_array: queue::max_array_size(),
@@ -160,7 +160,7 @@ impl Submission {
             if room == 0 || crate::process::interrupt::requested().is_some() {
                 return changed;
             }
-            let ready = self.ready(c);
+            let ready = ready(c);
             if ready.is_empty() {
                 return changed;
             }
@@ -186,30 +186,6 @@ impl Submission {
                 }
             }
         }
-    }
-
-    /// The instances to submit whose upstream instances are all done or queued.
-    fn ready(&self, c: &Client<'_>) -> Vec<Ready> {
-        let pipeline = c.pipeline;
-        (0..c.st.len())
-            .filter(|&i| c.st[i] == St::ToRun)
-            .filter_map(|i| {
-                let deps = pipeline.instances[i].deps();
-                let mut upstream = Vec::new();
-                for u in deps {
-                    match c.st[u] {
-                        St::Done => {}
-                        St::Queued => upstream.push(JobRef::parse(&c.jobs.get(&u)?.job)),
-                        _ => return None,
-                    }
-                }
-                Some(Ready {
-                    index: i,
-                    class: c.class(i),
-                    upstream,
-                })
-            })
-            .collect()
     }
 
     /// One `sbatch` of `g`: the elements submitted, or why none was.
@@ -290,6 +266,30 @@ impl Submission {
             });
         }
     }
+}
+
+/// The instances to submit whose upstream instances are all done or queued.
+pub(super) fn ready(c: &Client<'_>) -> Vec<Ready> {
+    let pipeline = c.pipeline;
+    (0..c.st.len())
+        .filter(|&i| c.st[i] == St::ToRun)
+        .filter_map(|i| {
+            let deps = pipeline.instances[i].deps();
+            let mut upstream = Vec::new();
+            for u in deps {
+                match c.st[u] {
+                    St::Done => {}
+                    St::Queued => upstream.push(JobRef::parse(&c.jobs.get(&u)?.job)),
+                    _ => return None,
+                }
+            }
+            Some(Ready {
+                index: i,
+                class: c.class(i),
+                upstream,
+            })
+        })
+        .collect()
 }
 
 /// Why an `sbatch` sent nothing.
@@ -394,12 +394,17 @@ pub(super) struct JobCommand {
 enum How {
     /// `exec pipe --cache DIR __slurm-job SPEC`, all on the shared filesystem.
     Shared(String),
-    /// The spec and results on the remote, the cache on the node.
-    Remote(NodeRemote, String, Digest),
+    /// The spec (by its digest) and results on the remote, the cache on the node.
+    Remote(NodeRemote, String, String),
 }
 
 impl JobCommand {
-    fn of(c: &Client<'_>, run: &str, slurm: &SlurmOptions, shared: Option<Digest>) -> Self {
+    pub(super) fn of(
+        c: &Client<'_>,
+        run: &str,
+        slurm: &SlurmOptions,
+        shared: Option<String>,
+    ) -> Self {
         let program = slurm.program.display().to_string();
         let how = match (&slurm.remote, shared) {
             (Some(r), Some(digest)) => How::Remote(r.clone(), program, digest),

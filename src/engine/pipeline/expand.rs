@@ -341,6 +341,16 @@ impl<'n> Expander<'_, 'n, '_> {
                 ok = false;
             }
         }
+        // `gpu: true` computes on the GPU it holds, where the kind has a `device` param that
+        // neither the file nor its matrix sets.
+        let info = self.registry.get(stage.kind).expect("kind checked in load");
+        if stage.resources.and_then(|r| r.gpu) == Some(true)
+            && !own.contains("device")
+            && get_path(&base, "device").is_none()
+            && (info.schema)()["properties"].get("device").is_some()
+        {
+            let _ = set_path(&mut base, "device", serde_json::json!("cuda"));
+        }
         ok.then_some(base)
     }
 
