@@ -19,6 +19,7 @@
 # More λ: add values to `lambda` (only the new trainings, their evaluations and the report
 # run). More encounters: raise `range` of `encounters` (only the new blocks run).
 # The world's parameters are frozen at their calibrated defaults (README, "Calibration").
+# Resources (for `--executor slurm`; no key): see pipelines/daa.yaml.
 version: 1
 stages:
   controller_300:
@@ -60,6 +61,8 @@ stages:
       { data: data, controller: controller_300, tables: risk_tables_300, weights: risk_weights_300 }
   detector:
     kind: daa.train
+    resources: { memory: 2G, time: 10m }
+    # resources: { gpu: true, memory: 2G, time: 10m }   # a GPU partition: device: cuda
     inputs: { world: world, data: data, risk: risk_labels }
     params: { epochs: 5, batch_size: 16, max_lr: 0.01 }
     matrix: { seed: *trials, lambda: [0, 0.1] }
@@ -92,6 +95,7 @@ stages:
     params: { sampler: state, size: 600, seed: 21 }
   error_model:
     kind: daa.error_model
+    resources: { memory: 3G, time: 10m }
     inputs:
       world: world
       model: { pick: detector, where: { sampler: fov, lambda: 0, seed: 1 } }

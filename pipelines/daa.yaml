@@ -12,6 +12,9 @@
 # More λ: add values to `lambda` (only the new trainings, their evaluations and the report
 # run). More encounters: raise `range` of `encounters` (only the new blocks run).
 # The world's parameters are frozen at their calibrated defaults (README, "Calibration").
+# Resources (for `--executor slurm`; none of them joins a key): measured on a 2-core AMD EPYC
+# under the default pin, one instance at a time — a detector 1.0 GiB and 388-741 s, the
+# error model 2.4 GiB and 116 s, a closed-loop block 22 s, scores 11 s; asked with margin.
 version: 1
 stages:
   controller_300:
@@ -50,11 +53,14 @@ stages:
       { data: data, controller: controller_300, tables: risk_tables_300, weights: risk_weights_300 }
   detector:
     kind: daa.train
+    resources: { memory: 3G, time: 30m }
+    # resources: { gpu: true, memory: 3G, time: 30m }   # a GPU partition: device: cuda
     inputs: { world: world, data: data, risk: risk_labels }
     params: { epochs: 5, batch_size: 32 }
     matrix: { seed: *trials, lambda: [0, 0.1] }
   scores:
     kind: daa.precision_recall
+    resources: { memory: 2G, time: 10m }
     inputs: { world: world, model: detector, data: validation }
 
   encounters:
@@ -63,10 +69,12 @@ stages:
     matrix: { block: { range: 10 } }
   loop:
     kind: daa.simulate
+    resources: { memory: 2G, time: 10m }
     inputs:
       { encounters: encounters, controller: controller, tables: risk_tables, model: detector, world: world }
   references:
     kind: daa.simulate
+    resources: { memory: 2G, time: 10m }
     inputs: { encounters: encounters, controller: controller, tables: risk_tables }
     matrix:
       include:
@@ -82,6 +90,7 @@ stages:
     params: { sampler: state, size: 10000, seed: 21 }
   error_model:
     kind: daa.error_model
+    resources: { memory: 4G, time: 20m }
     inputs:
       world: world
       model: { pick: detector, where: { sampler: fov, lambda: 0, seed: 1 } }

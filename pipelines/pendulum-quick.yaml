@@ -3,13 +3,16 @@
 # A smoke test of the whole chain in a few minutes on 2 cores; its numbers are not the
 # paper's experiment.
 #   pipe run pipelines/pendulum-quick.yaml   # report under reports/pendulum-quick/report/
+# Resources (for `--executor slurm`; no key): see pipelines/pendulum.yaml.
 version: 1
 stages:
   tables:
     kind: pendulum.risk_solve
+    resources: { memory: 1G, time: 5m }
     params: { error_grid: default }
   tables_nominal:
     kind: pendulum.risk_solve
+    resources: { memory: 1G, time: 5m }
     params: { error_grid: nominal }
   risk_function:
     kind: pendulum.risk_function
@@ -23,11 +26,13 @@ stages:
     matrix: { seed: &trials [1, 2] }
   loss_baseline:
     kind: pendulum.train
+    resources: { memory: 1G, time: 5m }
     inputs: { data: loss_data }
     params: { epochs: 40, batch_size: 256 }
     matrix: { seed: *trials }
   loss_risk:
     kind: pendulum.train
+    resources: { memory: 1G, time: 5m }
     inputs: { data: loss_data, risk: risk_function }
     params: { epochs: 40, batch_size: 256, lambda: 1.0 }
     matrix: { seed: *trials }
@@ -52,11 +57,13 @@ stages:
     matrix: { alpha: *alphas, seed: *trials }
   data_baseline:
     kind: pendulum.train
+    resources: { memory: 1G, time: 5m }
     inputs: { data: data_uniform }
     params: { epochs: 40, batch_size: 10 }
     matrix: { seed: *trials }
   data_designs:
     kind: pendulum.train
+    resources: { memory: 1G, time: 5m }
     inputs: { data: data_risk }
     params: { epochs: 40, batch_size: 10 }
     matrix: { seed: *trials }

@@ -11,13 +11,18 @@
 # rejection-sampled by w_α with baseline 0.05 on the default 11 × 21 tables; MSE, 100
 # epochs (the authors' code; the paper says 200), batch 10; evaluated on clean images.
 # Every evaluation uses the same 100 episodes (episode_seed).
+# Resources (for `--executor slurm`; none of them joins a key): pendulum-quick measured
+# 0.2-0.6 GiB per instance on a 2-core AMD EPYC, this file's trainings 33-43 s each under the
+# default pin; asked with margin.
 version: 1
 stages:
   tables:
     kind: pendulum.risk_solve
+    resources: { memory: 2G, time: 10m }
     params: { error_grid: default }
   tables_nominal:
     kind: pendulum.risk_solve
+    resources: { memory: 2G, time: 10m }
     params: { error_grid: nominal }
   risk_function:
     kind: pendulum.risk_function
@@ -31,11 +36,13 @@ stages:
     matrix: { seed: &trials [1, 2, 3, 4, 5] }
   loss_baseline:
     kind: pendulum.train
+    resources: { memory: 1G, time: 10m }
     inputs: { data: loss_data }
     params: { epochs: 400, batch_size: 1024 }
     matrix: { seed: *trials }
   loss_risk:
     kind: pendulum.train
+    resources: { memory: 1G, time: 10m }
     inputs: { data: loss_data, risk: risk_function }
     params: { epochs: 400, batch_size: 1024, lambda: 1.0 }
     matrix: { seed: *trials }
@@ -60,11 +67,13 @@ stages:
     matrix: { alpha: *alphas, seed: *trials }
   data_baseline:
     kind: pendulum.train
+    resources: { memory: 1G, time: 10m }
     inputs: { data: data_uniform }
     params: { epochs: 100, batch_size: 10 }
     matrix: { seed: *trials }
   data_designs:
     kind: pendulum.train
+    resources: { memory: 1G, time: 10m }
     inputs: { data: data_risk }
     params: { epochs: 100, batch_size: 10 }
     matrix: { seed: *trials }
