@@ -96,11 +96,23 @@ pub(crate) fn slurm_settings(
     detach: bool,
 ) -> Result<SlurmOptions, CliError> {
     let config = crate::cli::remotes::slurm(pipeline_folder(pipeline))?;
-    let program = match config.pipe {
-        Some(p) => p,
-        None => std::env::current_exe().map_err(|e| {
-            CliError::Internal(anyhow::Error::new(e).context("failed to find the pipe program"))
-        })?,
+    // `[slurm] pipe` names the program on the nodes, its worker beside it (unless
+    // $PIPE_WORKER says where the worker is).
+    let (program, worker) = match config.pipe {
+        Some(p) => {
+            let worker = std::env::var_os(crate::backends::worker::PROGRAM_ENV)
+                .is_none()
+                .then(|| p.with_file_name("pipe-worker"));
+            (p, worker)
+        }
+        None => (
+            std::env::current_exe().map_err(|e| {
+                CliError::Internal(
+                    anyhow::Error::new(e).context("failed to find the pipe program"),
+                )
+            })?,
+            None,
+        ),
     };
     let poll = match std::env::var("PIPE_SLURM_POLL_S") {
         Ok(v) => v
@@ -124,6 +136,7 @@ pub(crate) fn slurm_settings(
     }
     Ok(SlurmOptions {
         program,
+        worker,
         detach,
         poll,
         sbatch: sbatch.to_vec(),

@@ -1,32 +1,41 @@
 #!/usr/bin/env bash
-# The Slurm executor's overhead on the single-node Slurm of scripts/slurm/up.sh: a
-# 100-instance matrix of trivial `command` stages (and the same as 10 chains of 10, which
-# exercises afterok dependencies), run
-#   locally (`pipe run --jobs 2`),
-#   on Slurm (`pipe run --executor slurm`), split into submission (`--detach`) and the rest,
-#   and as the physical limit here: a shell loop of 100 `sbatch --wrap true` and a wait for
-#   the queue to drain (no pipe at all).
-# Each figure is the best of $REPS runs, fresh cache each time.
-#   bash tests/benches/slurm.sh            # REPS=3 by default
+# The Slurm executor at scale on the single-node Slurm of scripts/slurm/up.sh, for this build
+# and (with PIPE_BEFORE=path/to/an/older/pipe) another one side by side:
+#   submission of a 1,000-instance matrix of trivial `command` stages (`--detach`, the jobs
+#     held so that none runs, then cancelled): wall time and `sbatch` calls (counted by a
+#     shim on PATH);
+#   the whole run of 100 and of 1,000 such instances (`pipe run --executor slurm`), and of
+#     10 chains of 10 per-point stages (`aftercorr`), with their `sbatch` calls;
+#   a cached rerun of the 1,000 (wall, `sbatch` calls: none);
+#   and the cluster alone: 100 x `sbatch --wrap true` drained.
+# Submission figures are the best of $REPS; whole runs are run once (a 1,000-instance run
+# takes ~8 min here: Slurm starts about two trivial jobs a second on 2 CPUs).
+#   bash tests/benches/slurm.sh
+#   PIPE_BEFORE=/tmp/pipe-old bash tests/benches/slurm.sh
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 . "$ROOT/scripts/env.sh"
 REPS=${REPS:-3}
 eval "$(bash "$ROOT/scripts/slurm/up.sh")"
 cargo build --release --workspace --locked --quiet --manifest-path "$ROOT/Cargo.toml"
-PIPE="$CARGO_TARGET_DIR/release/pipe"
+AFTER="$CARGO_TARGET_DIR/release/pipe"
 export PIPE_SLURM_POLL_S=${PIPE_SLURM_POLL_S:-0.5}
 W=$(mktemp -d)
-trap 'rm -rf "$W"' EXIT
-mkdir -p "$W/pipelines"
-cat > "$W/pipelines/flat.yaml" <<'YAML'
-version: 1
-stages:
-  s:
-    kind: command
-    matrix: { vars.i: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9] , vars.j: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9] }
-    params: { argv: [sh, -c, "echo {vars.i}{vars.j} > {out}/x"], outputs: [x] }
-YAML
+trap 'scancel --me --name=pipe:wide >/dev/null 2>&1 || true; rm -rf "$W"' EXIT
+mkdir -p "$W/pipelines" "$W/shim"
+REAL_SBATCH=$(command -v sbatch)
+cat > "$W/shim/sbatch" <<SH
+#!/bin/sh
+echo x >> "$W/calls"
+exec "$REAL_SBATCH" "\$@"
+SH
+chmod +x "$W/shim/sbatch"
+matrix() { # name count
+  local values; values=$(seq -s, 0 $(($2 - 1)))
+  printf 'version: 1\nstages:\n  %s:\n    kind: command\n    matrix: { vars.i: [%s] }\n    params: { argv: [sh, -c, "echo {vars.i} > {out}/x"], outputs: [x] }\n' "$1" "$values"
+}
+matrix wide 1000 > "$W/pipelines/wide.yaml"
+matrix hundred 100 > "$W/pipelines/hundred.yaml"
 {
   echo "version: 1"; echo "stages:"
   for k in $(seq 1 10); do
@@ -44,33 +53,51 @@ YAML
 now() { date +%s%N; }
 secs() { awk -v ns="$1" 'BEGIN { printf "%.2f", ns / 1e9 }'; }
 drain() { while [ -n "$(squeue -h --me -t PENDING,RUNNING,COMPLETING 2>/dev/null)" ]; do sleep 0.2; done; }
+calls() { [ -f "$W/calls" ] && wc -l < "$W/calls" || echo 0; }
 
-best_of() { # label command...
-  local label=$1; shift
-  local b=
-  for _ in $(seq "$REPS"); do
-    rm -rf "$W/cache"; mkdir -p "$W/cache"
-    local s e; s=$(now); (cd "$W" && "$@" >/dev/null 2>&1); e=$(now)
-    local t=$((e - s)); if [ -z "$b" ] || [ "$t" -lt "$b" ]; then b=$t; fi
-  done
-  printf '%-44s %8s s\n' "$label" "$(secs "$b")"
+# run LABEL PIPE [--keep-cache] ARGS...: one timed run through the shim; prints wall and calls.
+run() {
+  local label=$1 pipe=$2; shift 2
+  local keep=0; if [ "${1:-}" = --keep-cache ]; then keep=1; shift; fi
+  [ "$keep" = 1 ] || { rm -rf "$W/cache"; mkdir -p "$W/cache"; }
+  rm -f "$W/calls"
+  local s e; s=$(now)
+  (cd "$W" && PATH="$W/shim:$PATH" "$pipe" run "$@" >/dev/null 2>&1) || echo "  ($label: exit $?)"
+  e=$(now)
+  printf '  %-40s %8s s  %5s sbatch\n' "$label" "$(secs $((e - s)))" "$(calls)"
 }
 
-for p in flat chains; do
-  echo "== $p (100 instances)"
-  best_of "local, --jobs 2" "$PIPE" run "pipelines/$p.yaml" --jobs 2
-  best_of "slurm, whole run" "$PIPE" run "pipelines/$p.yaml" --executor slurm
-  # Submission alone, then the wait for the queue to drain.
-  sub=; tot=
+# submit PIPE: the best of $REPS submissions of the 1,000 held, then cancelled.
+submit() {
+  local pipe=$1 b= n=
   for _ in $(seq "$REPS"); do
-    rm -rf "$W/cache"; mkdir -p "$W/cache"
-    s=$(now); (cd "$W" && "$PIPE" run "pipelines/$p.yaml" --executor slurm --detach >/dev/null 2>&1); m=$(now)
-    drain; e=$(now)
-    if [ -z "$sub" ] || [ $((m - s)) -lt "$sub" ]; then sub=$((m - s)); fi
-    if [ -z "$tot" ] || [ $((e - s)) -lt "$tot" ]; then tot=$((e - s)); fi
+    rm -rf "$W/cache"; mkdir -p "$W/cache"; rm -f "$W/calls"
+    local s e; s=$(now)
+    (cd "$W" && PATH="$W/shim:$PATH" "$pipe" run pipelines/wide.yaml --executor slurm --detach --sbatch=--hold >/dev/null 2>&1)
+    e=$(now)
+    scancel --me --name=pipe:wide >/dev/null 2>&1 || true
+    # The older pipe names each job by its instance.
+    squeue -h --me -o '%i %j' | awk '$2 ~ /^pipe:wide/ { print $1 }' | xargs -r scancel
+    drain
+    if [ -z "$b" ] || [ $((e - s)) -lt "$b" ]; then b=$((e - s)); n=$(calls); fi
   done
-  printf '%-44s %8s s (%s ms per instance)\n' "slurm, submission (--detach)" "$(secs "$sub")" "$(awk -v ns="$sub" 'BEGIN { printf "%.1f", ns / 1e6 / 100 }')"
-  printf '%-44s %8s s\n' "slurm, submission + queue drained" "$(secs "$tot")"
+  printf '  %-40s %8s s  %5s sbatch\n' "submission of 1,000 (--detach)" "$(secs "$b")" "$n"
+}
+
+for who in before after; do
+  if [ "$who" = before ]; then
+    [ -n "${PIPE_BEFORE:-}" ] || continue
+    pipe=$PIPE_BEFORE
+  else
+    pipe=$AFTER
+  fi
+  echo "== $who: $pipe"
+  submit "$pipe"
+  run "whole run, 100" "$pipe" pipelines/hundred.yaml --executor slurm
+  run "10 chains of 10" "$pipe" pipelines/chains.yaml --executor slurm
+  run "whole run, 1,000" "$pipe" pipelines/wide.yaml --executor slurm
+  run "cached rerun, 1,000" "$pipe" --keep-cache pipelines/wide.yaml --executor slurm
+  run "local, --jobs 2, 1,000" "$pipe" pipelines/wide.yaml --jobs 2
 done
 echo "== the cluster alone: 100 x sbatch --wrap true, then drained"
 b=
@@ -80,4 +107,4 @@ for _ in $(seq "$REPS"); do
   m=$(now); drain; e=$(now)
   if [ -z "$b" ] || [ $((e - s)) -lt "$b" ]; then b=$((e - s)); sb=$((m - s)); fi
 done
-printf '%-44s %8s s (submission %s s)\n' "sbatch loop" "$(secs "$b")" "$(secs "$sb")"
+printf '  %-40s %8s s (submission %s s)\n' "sbatch loop" "$(secs "$b")" "$(secs "$sb")"

@@ -82,23 +82,10 @@ fn job_field_of(job: &str, field: &str) -> String {
         .to_string()
 }
 
-#[test]
-fn pendulum_quick_on_slurm_writes_the_local_reports_and_a_rerun_submits_nothing() {
-    if !slurm() {
-        return;
-    }
-    let text = pendulum_quick();
-    let local = TestProject::new();
-    local.pipeline("pendulum-quick", &text);
-    let cluster = TestProject::new();
-    cluster.pipeline("pendulum-quick", &text);
-    std::thread::scope(|s| {
-        s.spawn(|| local.run("pendulum-quick", &["--jobs", "2"]).success());
-        let first = run_slurm(&cluster, "pendulum-quick", &[]).success();
-        assert_eq!(first.ran().len(), 37, "{}", first.stderr);
-    });
-    let report = |p: &TestProject| files_under(&p.path().join("reports/pendulum-quick"));
-    let (a, b) = (report(&local), report(&cluster));
+/// `reports/<name>/` of the local run and of the Slurm run hold the same files, byte for byte.
+pub(crate) fn assert_same_reports(local: &TestProject, cluster: &TestProject, name: &str) {
+    let report = |p: &TestProject| files_under(&p.path().join("reports").join(name));
+    let (a, b) = (report(local), report(cluster));
     assert!(
         a.len() >= 4,
         "{:?}",
@@ -115,6 +102,24 @@ fn pendulum_quick_on_slurm_writes_the_local_reports_and_a_rerun_submits_nothing(
             x.0
         );
     }
+}
+
+#[test]
+fn pendulum_quick_on_slurm_writes_the_local_reports_and_a_rerun_submits_nothing() {
+    if !slurm() {
+        return;
+    }
+    let text = pendulum_quick();
+    let local = TestProject::new();
+    local.pipeline("pendulum-quick", &text);
+    let cluster = TestProject::new();
+    cluster.pipeline("pendulum-quick", &text);
+    std::thread::scope(|s| {
+        s.spawn(|| local.run("pendulum-quick", &["--jobs", "2"]).success());
+        let first = run_slurm(&cluster, "pendulum-quick", &[]).success();
+        assert_eq!(first.ran().len(), 37, "{}", first.stderr);
+    });
+    assert_same_reports(&local, &cluster, "pendulum-quick");
     let jobs = submissions(&cluster).len();
     assert_eq!(jobs, 37);
     let again = run_slurm(&cluster, "pendulum-quick", &[]).success();

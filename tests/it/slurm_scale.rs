@@ -275,21 +275,7 @@ fn nodes_that_share_only_a_remote_write_the_local_reports_and_never_the_clients_
         let r = run_through(&cluster, &shim, "pendulum-quick", &["--remote", "team"]).success();
         assert_eq!(r.ran().len(), 37, "{}", r.stderr);
     });
-    let report =
-        |p: &TestProject| crate::support::files_under(&p.path().join("reports/pendulum-quick"));
-    let (a, b) = (report(&local), report(&cluster));
-    assert!(a.len() >= 4);
-    assert_eq!(
-        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
-        b.iter().map(|f| &f.0).collect::<Vec<_>>()
-    );
-    for (x, y) in a.iter().zip(&b) {
-        assert!(
-            x.1 == y.1,
-            "{} differs between the local and the Slurm run",
-            x.0
-        );
-    }
+    crate::slurm::assert_same_reports(&local, &cluster, "pendulum-quick");
     // The jobs knew only the node's cache: their commands never name the client's, Slurm
     // wrote no log into it, and the node's cache holds the results and the logs.
     let client_cache = cluster.path().join("cache").display().to_string();
@@ -338,6 +324,25 @@ fn nodes_that_share_only_a_remote_write_the_local_reports_and_never_the_clients_
     assert!(lines(&shim.join("calls")).is_empty());
 }
 
+/// The `sbatch` lines of `pipe plan pipelines/chains.yaml --executor slurm --json`.
+fn plan_lines(p: &TestProject, extra: &[&str]) -> Vec<String> {
+    let mut args = vec![
+        "plan",
+        "pipelines/chains.yaml",
+        "--executor",
+        "slurm",
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let v: serde_json::Value = serde_json::from_str(&p.pipe(&args).success().stdout).unwrap();
+    v["sbatch"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap().to_string())
+        .collect()
+}
+
 #[test]
 fn plan_lists_the_sbatch_calls_a_slurm_run_would_make() {
     // No cluster needed: the plan submits nothing.
@@ -357,44 +362,14 @@ fn plan_lists_the_sbatch_calls_a_slurm_run_would_make() {
         plan.stdout
     );
     assert!(plan.stdout.contains("--array=0-9"), "{}", plan.stdout);
-    let json = p
-        .pipe(&[
-            "plan",
-            "pipelines/chains.yaml",
-            "--executor",
-            "slurm",
-            "--json",
-            "--sbatch=--qos=low",
-        ])
-        .success();
-    let v: serde_json::Value = serde_json::from_str(&json.stdout).unwrap();
-    let lines = v["sbatch"].as_array().unwrap();
+    let lines = plan_lines(&p, &["--sbatch=--qos=low"]);
     assert_eq!(lines.len(), 4);
-    assert!(
-        lines
-            .iter()
-            .all(|l| l.as_str().unwrap().contains("--qos=low"))
-    );
+    assert!(lines.iter().all(|l| l.contains("--qos=low")));
     // What is cached is not submitted.
     p.run("chains", &["--keep-going"]);
-    let after = p
-        .pipe(&[
-            "plan",
-            "pipelines/chains.yaml",
-            "--executor",
-            "slurm",
-            "--json",
-        ])
-        .success();
-    let v: serde_json::Value = serde_json::from_str(&after.stdout).unwrap();
-    let lines = v["sbatch"].as_array().unwrap();
+    let lines = plan_lines(&p, &[]);
     assert_eq!(lines.len(), 3, "{lines:?}");
-    assert!(
-        lines
-            .iter()
-            .all(|l| !l.as_str().unwrap().contains("--array")),
-        "{lines:?}"
-    );
+    assert!(lines.iter().all(|l| !l.contains("--array")), "{lines:?}");
 }
 
 #[test]

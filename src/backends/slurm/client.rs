@@ -29,6 +29,8 @@ use crate::engine::summary::Status;
 pub struct SlurmOptions {
     /// The `pipe` program a job runs (`pipe __slurm-job …`); nodes must reach it at this path.
     pub program: PathBuf,
+    /// The `pipe-worker` jobs start, when not the client's (`[slurm] pipe`'s, beside it).
+    pub worker: Option<PathBuf>,
     /// Return once everything is submitted (`pipe status` shows the rest).
     pub detach: bool,
     /// How often to ask the queue.

@@ -418,7 +418,12 @@ impl JobCommand {
         };
         JobCommand {
             how,
-            worker_env: c.worker.display().to_string(),
+            worker_env: slurm
+                .worker
+                .as_deref()
+                .unwrap_or(c.worker)
+                .display()
+                .to_string(),
         }
     }
 
