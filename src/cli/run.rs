@@ -107,9 +107,7 @@ pub(crate) fn slurm_settings(
         }
         None => (
             std::env::current_exe().map_err(|e| {
-                CliError::Internal(
-                    anyhow::Error::new(e).context("failed to find the pipe program"),
-                )
+                CliError::Internal(anyhow::Error::new(e).context("failed to find the pipe program"))
             })?,
             None,
         ),
