@@ -5,7 +5,8 @@
 //! only channel between jobs. Plan, keys, cache and events are those of a local run; only where an
 //! instance executes changes.
 //!
-//! - [`client`]: poll, cancel; the run's [`Event`](crate::engine::Event)s.
+//! - [`client`]: a run's state, failures, cancelling; the run's [`Event`](crate::engine::Event)s.
+//! - [`poll`]: waiting on the queue.
 //! - [`submit`]: what goes out when, within `max_queued`, retrying refusals.
 //! - [`arrays`]: which instances share one `sbatch --array`, after what.
 //! - [`spec`]: the keys a submission freezes for its jobs.
@@ -19,6 +20,7 @@ mod arrays;
 mod client;
 mod node;
 mod on_remote;
+mod poll;
 mod preview;
 mod queue;
 mod spec;
