@@ -388,10 +388,12 @@ fn a_stage_that_holds_the_gpu_computes_on_cuda_unless_the_file_says_otherwise() 
         (i.params["device"].clone(), i.resources.gpu)
     };
     assert_eq!(device(&text), (serde_json::json!("cpu"), false));
-    let gpu = text.replace(
-        "    kind: daa.train\n",
-        "    kind: daa.train\n    resources: { gpu: true }\n",
+    let gpu = text.replacen(
+        "    kind: daa.train\n    resources: { ",
+        "    kind: daa.train\n    resources: { gpu: true, ",
+        1,
     );
+    assert_ne!(gpu, text);
     assert_eq!(device(&gpu), (serde_json::json!("cuda"), true));
     let chosen = gpu.replace("batch_size: 16,", "batch_size: 16, device: cpu,");
     assert_ne!(chosen, gpu);
