@@ -13,7 +13,8 @@ use crate::support::{Ran, TestProject, finish, sh};
 
 /// A folder with an `sbatch` that logs each call to `calls` (one line of arguments), then
 /// refuses like a QOS `MaxSubmitJobsPerUser` of `n` would (array elements count) for the
-/// jobs named `pipe:<stage>`, else hands it to the real one.
+/// stage's jobs (named `pipe:<stage>` as arrays, `pipe:<stage>[…]` alone), else hands it
+/// to the real one.
 fn sbatch_shim(p: &TestProject, refuse_at: Option<(usize, &str)>) -> PathBuf {
     let dir = p.path().join("shim");
     std::fs::create_dir_all(&dir).unwrap();
@@ -27,7 +28,7 @@ fn sbatch_shim(p: &TestProject, refuse_at: Option<(usize, &str)>) -> PathBuf {
     .unwrap();
     let limit = match refuse_at {
         Some((n, stage)) => format!(
-            "q=$(squeue -h --me --array -n 'pipe:{stage}' -t PENDING,RUNNING,CONFIGURING | wc -l)\n\
+            "q=$(squeue -h --me --array -o %j -t PENDING,RUNNING,CONFIGURING | grep -c '^pipe:{stage}')\n\
              new=$(printf '%s\\n' \"$@\" | sed -n 's/^--array=//p' | tr , '\\n' \
              | awk -F- 'NF {{ n += (NF == 2 ? $2 - $1 + 1 : 1) }} END {{ print n ? n : 1 }}')\n\
              if [ $((q + new)) -gt {n} ]; then\n\
@@ -179,16 +180,22 @@ fn a_failed_element_cancels_its_own_chain_and_the_other_chains_complete() {
     assert!(show.stdout.contains("chain 3 broke"), "{}", show.stdout);
 }
 
-/// The most jobs named `pipe:<stage>` of this user seen pending or running while `busy`.
+/// The most jobs of `stage` (named `pipe:<stage>` as arrays, `pipe:<stage>[…]` alone) of
+/// this user seen pending or running while `busy`.
 fn sample_queue(stage: &str, busy: &AtomicBool) -> usize {
     let mut most = 0;
     while busy.load(Ordering::Relaxed) {
         let out = Command::new("squeue")
-            .args(["-h", "--me", "--array", "-t", "PENDING,RUNNING,CONFIGURING"])
-            .args(["-n", &format!("pipe:{stage}")])
+            .args(["-h", "--me", "--array", "-o", "%j"])
+            .args(["-t", "PENDING,RUNNING,CONFIGURING"])
             .output()
             .unwrap();
-        most = most.max(String::from_utf8_lossy(&out.stdout).lines().count());
+        let name = format!("pipe:{stage}");
+        let ours = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter(|j| *j == name || j.starts_with(&format!("{name}[")))
+            .count();
+        most = most.max(ours);
         std::thread::sleep(Duration::from_millis(100));
     }
     most
