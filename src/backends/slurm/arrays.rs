@@ -90,6 +90,15 @@ impl Group {
         self.elements.len() > 1
     }
 
+    /// The id the queue gives the element with `task` once the group went out as `job`.
+    pub(crate) fn element_job(&self, job: &str, task: u32) -> String {
+        if self.is_array() {
+            format!("{job}_{task}")
+        } else {
+            job.to_string()
+        }
+    }
+
     /// The first `n` elements as a group of their own, the rest left in `self`.
     pub(crate) fn split_off_front(&mut self, n: usize) -> Group {
         let rest = self.elements.split_off(n.min(self.elements.len()));

@@ -11,7 +11,7 @@
 use crate::backends::slurm::arrays::{self, Group};
 use crate::backends::slurm::on_remote::NodeRemote;
 use crate::backends::slurm::poll::poll;
-use crate::backends::slurm::submit::{Submission, begin};
+use crate::backends::slurm::submit::begin;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::PathBuf;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -102,6 +102,11 @@ pub(super) fn slurm_time(secs: u64) -> String {
 }
 
 impl Client<'_> {
+    /// Whether instances are left to submit.
+    pub(super) fn waiting(&self) -> bool {
+        self.st.contains(&St::ToRun)
+    }
+
     pub(super) fn name(&self, i: usize) -> &str {
         &self.pipeline.instances[i].name
     }
@@ -360,7 +365,7 @@ pub(crate) fn execute_pipeline(
         && let Some(mut submission) = begin(&mut c, &to_run, worker, slurm)
     {
         submission.submit_ready(&mut c, keep_going, slurm);
-        let detached = slurm.detach && !Submission::waiting(&c);
+        let detached = slurm.detach && !c.waiting();
         if !detached || crate::process::interrupt::requested().is_some() {
             poll(&mut c, &mut submission, keep_going, slurm);
         }

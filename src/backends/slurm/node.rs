@@ -6,7 +6,7 @@ use std::path::Path;
 
 use crate::backends::local::Local;
 use crate::backends::remote::{RemoteSettings, RemoteUse};
-use crate::backends::slurm::on_remote::{fetch_spec, push_result};
+use crate::backends::slurm::on_remote::fetch_spec;
 use crate::backends::slurm::spec::{Spec, SpecKey};
 use crate::backends::worker::WorkerPool;
 use crate::engine::events::Observer;
@@ -133,12 +133,19 @@ pub fn run_job(
     let fetched = local.fetch(&entry.name, &fingerprint, observer);
     let end = match fetched.unwrap_or_else(|| local.execute(job, &store, observer)) {
         Outcome::Ran(_, secs) => JobEnd::Ran(secs),
-        Outcome::Cached(_) | Outcome::Pulled(_) => JobEnd::Cached,
+        Outcome::Pulled(_) => JobEnd::Cached,
+        // What this node's cache held already goes to the remote too (a result computed
+        // here was pushed by the executor, one pulled came from there).
+        Outcome::Cached(_) => match local
+            .remote
+            .as_ref()
+            .and_then(|r| r.push(&fingerprint, observer))
+        {
+            Some(Outcome::Failed(e)) => return Err(e),
+            _ => JobEnd::Cached,
+        },
         Outcome::Failed(message) => return Err(message),
     };
-    if let (Some(settings), JobEnd::Cached) = (&remote, &end) {
-        push_result(settings, &store, &fingerprint)?;
-    }
     Ok(JobReport {
         instance: entry.name.clone(),
         fingerprint: fingerprint.to_hex(),

@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use crate::backends::remote::{Pulled, RemoteSettings, pull, push};
+use crate::backends::remote::{Pulled, RemoteSettings, pull, push_all};
 use crate::backends::slurm::queue::shell_quote;
 use crate::backends::slurm::spec::{Spec, SpecKey};
 use crate::engine::fingerprint::{Digest, Fingerprint};
@@ -29,36 +29,35 @@ pub struct NodeRemote {
     pub node_cache: Option<PathBuf>,
 }
 
-/// The object a spec with digest `digest` is stored under.
-fn spec_object(digest: &Digest) -> String {
-    format!("slurm/{}.json", digest.to_hex())
+/// The object a spec whose digest is `hex` is stored under.
+fn spec_object(hex: &str) -> String {
+    format!("slurm/{hex}.json")
 }
 
 impl NodeRemote {
-    /// Uploads the spec in `file` (and the cached results it names, which the jobs will
-    /// pull): the digest jobs fetch it by.
+    /// Uploads the spec in `file`, whose digest is `digest` (the name jobs fetch it by), and
+    /// the cached results it names, which the jobs will pull.
     pub(crate) fn share(
         &self,
         store: &LocalStore,
         spec: &Spec,
         file: &std::path::Path,
-    ) -> Result<Digest, String> {
+        digest: &Digest,
+    ) -> Result<(), String> {
         let remote = self.settings.remote.as_ref();
-        let transfers = remote.policy().transfers;
-        for e in spec.instances.values() {
-            if let SpecKey::Cached(fp) = &e.key {
-                push(store, remote, fp, transfers).map_err(|err| {
-                    format!("failed to push `{}`, which a job reads: {err}", e.name)
-                })?;
-            }
-        }
-        let bytes =
-            std::fs::read(file).map_err(|e| format!("failed to read `{}`: {e}", file.display()))?;
-        let digest = Digest::of(&bytes);
+        let cached: Vec<Fingerprint> = spec
+            .instances
+            .values()
+            .filter_map(|e| match &e.key {
+                SpecKey::Cached(fp) => Some(*fp),
+                SpecKey::Template(_) => None,
+            })
+            .collect();
+        push_all(store, remote, &cached, &|_| {})
+            .map_err(|e| format!("failed to push the cached results the jobs read: {e}"))?;
         remote
-            .put(&spec_object(&digest), file)
-            .map_err(|e| format!("failed to upload the submission: {e}"))?;
-        Ok(digest)
+            .put(&spec_object(&digest.to_hex()), file)
+            .map_err(|e| format!("failed to upload the submission: {e}"))
     }
 
     /// The shell command of a job running `pipe __slurm-job` with `args` on its node: the
@@ -106,7 +105,7 @@ impl NodeRemote {
 /// A job's side: the spec with `digest`, checked against it.
 pub(crate) fn fetch_spec(settings: &RemoteSettings, digest: &str) -> Result<Vec<u8>, String> {
     let remote = settings.remote.as_ref();
-    let name = format!("slurm/{digest}.json");
+    let name = spec_object(digest);
     let mut bytes = Vec::new();
     let found = remote
         .get(&name, &mut bytes, SPEC_MAX)
@@ -121,16 +120,4 @@ pub(crate) fn fetch_spec(settings: &RemoteSettings, digest: &str) -> Result<Vec<
         ));
     }
     Ok(bytes)
-}
-
-/// A job's side: pushes result `fp` of `store` (computed here, or found in this node's cache).
-pub(crate) fn push_result(
-    settings: &RemoteSettings,
-    store: &LocalStore,
-    fp: &Fingerprint,
-) -> Result<(), String> {
-    let remote = settings.remote.as_ref();
-    push(store, remote, fp, remote.policy().transfers)
-        .map(|_| ())
-        .map_err(|e| format!("its result is on the node, but pushing it failed: {e}"))
 }

@@ -17,13 +17,15 @@ pub(super) fn poll(
     keep_going: bool,
     slurm: &SlurmOptions,
 ) {
-    let most = (slurm.poll * 16).clamp(slurm.poll, Duration::from_secs(60).max(slurm.poll));
+    let most = (slurm.poll * 16)
+        .min(Duration::from_secs(60))
+        .max(slurm.poll);
     let mut every = slurm.poll;
     let mut failures = 0u32;
     let mut stopped = false;
     loop {
         let mut changed = !stopped && submission.submit_ready(c, keep_going, slurm);
-        let waiting = Submission::waiting(c);
+        let waiting = c.waiting();
         if (slurm.detach || c.jobs.is_empty()) && !waiting {
             return;
         }

@@ -9,7 +9,7 @@ use crate::backends::slurm::arrays;
 use crate::backends::slurm::client::{Client, SlurmOptions, St, now_unix};
 use crate::backends::slurm::queue::{self, shell_quote};
 use crate::backends::slurm::state::Submitted;
-use crate::backends::slurm::submit::{JobCommand, ready};
+use crate::backends::slurm::submit::{JobCommand, classes, ready};
 use crate::engine::events::Silent;
 use crate::engine::fingerprint::Digest;
 use crate::engine::ledger::Ledger;
@@ -56,8 +56,10 @@ pub fn sbatch_lines(
     let max_array = queue::max_array_size();
     let mut arrays_of: HashMap<String, usize> = HashMap::new();
     let mut lines = Vec::new();
+    let to_run: Vec<usize> = (0..submit.len()).filter(|&i| submit[i]).collect();
+    let classes = classes(&c, &to_run);
     loop {
-        let waiting = ready(&c);
+        let waiting = ready(&c, &classes);
         if waiting.is_empty() {
             return lines;
         }
@@ -82,11 +84,7 @@ pub fn sbatch_lines(
                     Submitted {
                         index: i,
                         instance: pipeline.instances[i].name.clone(),
-                        job: if g.is_array() {
-                            format!("{job}_{task}")
-                        } else {
-                            job.clone()
-                        },
+                        job: g.element_job(&job, task),
                         run: String::new(),
                         template: Digest::of(b""),
                     },

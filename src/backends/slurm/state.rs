@@ -52,6 +52,8 @@ fn slurm_dir(store: &LocalStore) -> PathBuf {
 /// One submission's folder.
 pub(crate) struct RunDir {
     pub(crate) id: String,
+    /// The digest of its `spec.json`.
+    pub(crate) spec_digest: Digest,
     dir: PathBuf,
     jobs: File,
 }
@@ -76,7 +78,9 @@ impl RunDir {
         fs::create_dir_all(dir.join("logs")).map_err(io("create", &dir))?;
         let spec_path = dir.join("spec.json");
         let tmp = dir.join("spec.json.tmp");
-        fs::write(&tmp, serde_json::to_vec(spec).expect("specs serialize"))
+        let bytes = serde_json::to_vec(spec).expect("specs serialize");
+        let spec_digest = Digest::of(&bytes);
+        fs::write(&tmp, &bytes)
             .and_then(|()| fs::rename(&tmp, &spec_path))
             .map_err(io("write", &spec_path))?;
         let jobs_path = dir.join("jobs.jsonl");
@@ -92,7 +96,12 @@ impl RunDir {
         fs::write(&tmp, &id)
             .and_then(|()| fs::rename(&tmp, &pointer))
             .map_err(io("write", &pointer))?;
-        Ok(RunDir { id, dir, jobs })
+        Ok(RunDir {
+            id,
+            spec_digest,
+            dir,
+            jobs,
+        })
     }
 
     /// Records one job it waits on.

@@ -27,6 +27,8 @@ pub(super) struct Submission {
     templates: BTreeMap<usize, Digest>,
     /// The cluster's `MaxArraySize`.
     max_array: u32,
+    /// Each instance's [`Client::class`], worked out once.
+    classes: HashMap<usize, String>,
     /// The elements of each array job of this run.
     arrays: HashMap<JobId, usize>,
     /// Elements per `sbatch`, halved by each refusal for a limit and doubled by each success.
@@ -55,44 +57,44 @@ pub(super) fn begin(
     let earlier = still_queued(c);
     let mut run = match RunDir::create(c.store, &pipeline.file, &spec) {
         Ok(r) => r,
-        Err(e) => {
-            for &i in to_run {
-                if c.st[i] == St::ToRun {
-                    c.fail(i, &format!("failed to record the submission: {e}"));
-                }
-            }
-            return None;
-        }
+        Err(e) => return fail_all(c, to_run, &format!("failed to record the submission: {e}")),
     };
     let templates = templates
         .iter()
         .map(|(&i, t)| (i, template_digest(t)))
         .collect();
     let shared = match &slurm.remote {
-        Some(r) => match r.share(c.store, &spec, &state::spec_path(c.store, &run.id)) {
-            Ok(digest) => Some(digest),
-            Err(e) => {
-                for &i in to_run {
-                    if c.st[i] == St::ToRun {
-                        c.fail(i, &e);
-                    }
-                }
-                return None;
+        Some(r) => {
+            let file = state::spec_path(c.store, &run.id);
+            if let Err(e) = r.share(c.store, &spec, &file, &run.spec_digest) {
+                return fail_all(c, to_run, &e);
             }
-        },
+            Some(run.spec_digest.to_hex())
+        }
         None => None,
     };
     adopt(c, to_run, &templates, earlier, &mut run);
     Some(Submission {
-        command: JobCommand::of(c, &run.id, slurm, shared.map(|d| d.to_hex())),
+        command: JobCommand::of(c, &run.id, slurm, shared),
         run,
         templates,
         max_array: queue::max_array_size(),
+        classes: classes(c, to_run),
         arrays: HashMap::new(),
         cap: usize::MAX,
         retry: None,
         refusals: 0,
     })
+}
+
+/// Fails every instance of `to_run` not yet submitted: nothing of the submission can go out.
+fn fail_all(c: &mut Client<'_>, to_run: &[usize], why: &str) -> Option<Submission> {
+    for &i in to_run {
+        if c.st[i] == St::ToRun {
+            c.fail(i, why);
+        }
+    }
+    None
 }
 
 /// Jobs of the latest submission still queued under the same keys are waited on, not
@@ -136,11 +138,6 @@ fn adopt(
 }
 
 impl Submission {
-    /// Whether instances are left to submit.
-    pub(super) fn waiting(c: &Client<'_>) -> bool {
-        c.st.contains(&St::ToRun)
-    }
-
     /// Submits what can go out now: every instance whose upstream jobs exist, within
     /// `max_queued`. Whether anything went out or failed.
     pub(super) fn submit_ready(
@@ -160,7 +157,7 @@ impl Submission {
             if room == 0 || crate::process::interrupt::requested().is_some() {
                 return changed;
             }
-            let ready = ready(c);
+            let ready = ready(c, &self.classes);
             if ready.is_empty() {
                 return changed;
             }
@@ -228,11 +225,7 @@ impl Submission {
             let submitted = Submitted {
                 index: i,
                 instance: c.name(i).to_string(),
-                job: if g.is_array() {
-                    format!("{job}_{task}")
-                } else {
-                    job.clone()
-                },
+                job: g.element_job(&job, task),
                 run: self.run.id.clone(),
                 template: self.templates[&i],
             };
@@ -268,8 +261,13 @@ impl Submission {
     }
 }
 
+/// The [`Client::class`] of each of `instances`.
+pub(super) fn classes(c: &Client<'_>, instances: &[usize]) -> HashMap<usize, String> {
+    instances.iter().map(|&i| (i, c.class(i))).collect()
+}
+
 /// The instances to submit whose upstream instances are all done or queued.
-pub(super) fn ready(c: &Client<'_>) -> Vec<Ready> {
+pub(super) fn ready(c: &Client<'_>, classes: &HashMap<usize, String>) -> Vec<Ready> {
     let pipeline = c.pipeline;
     (0..c.st.len())
         .filter(|&i| c.st[i] == St::ToRun)
@@ -285,7 +283,7 @@ pub(super) fn ready(c: &Client<'_>) -> Vec<Ready> {
             }
             Some(Ready {
                 index: i,
-                class: c.class(i),
+                class: classes[&i].clone(),
                 upstream,
             })
         })
