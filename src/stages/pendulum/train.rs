@@ -50,7 +50,8 @@ pub const RISK: InputDecl = InputDecl::one(
 
 impl Stage for Train {
     const KIND: &'static str = "pendulum.train";
-    const VERSION: u32 = 1;
+    // 2: the risk term's table lookup vectorised (other float sums, same interpolation).
+    const VERSION: u32 = 2;
     const DOC: &'static str =
         "trains the pendulum perception network (MSE, or MSE + λ·ρ_α when `risk` is bound)";
     const INPUTS: &'static [InputDecl] = &[DATA, RISK];

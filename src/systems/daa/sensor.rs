@@ -68,18 +68,23 @@ impl Sensor {
     /// `clean` (one byte per pixel) as [0, 1] values with this sensor's noise drawn from
     /// `noise`, clipped to [0, 1].
     pub fn expose(&self, clean: &[u8], noise: Noise) -> Vec<f32> {
+        let mut out = Vec::with_capacity(clean.len());
+        self.expose_into(clean, noise, &mut out);
+        out
+    }
+
+    /// [`Sensor::expose`], appending to `out` (a training batch is built without a copy
+    /// per image).
+    pub fn expose_into(&self, clean: &[u8], noise: Noise, out: &mut Vec<f32>) {
         let mut rng = ChaCha8Rng::seed_from_u64(noise.seed);
         rng.set_stream(noise.stream);
         let normal = Normal::new(0.0, self.sigma.max(0.0)).expect("σ ≥ 0");
-        clean
-            .iter()
-            .map(|&b| {
-                let v = f64::from(b) / 255.0 + normal.sample(&mut rng);
-                #[expect(clippy::cast_possible_truncation, reason = "pixel precision")]
-                let v = v.clamp(0.0, 1.0) as f32;
-                v
-            })
-            .collect()
+        out.extend(clean.iter().map(|&b| {
+            let v = f64::from(b) / 255.0 + normal.sample(&mut rng);
+            #[expect(clippy::cast_possible_truncation, reason = "pixel precision")]
+            let v = v.clamp(0.0, 1.0) as f32;
+            v
+        }));
     }
 
     /// Each param that is out of range: (name, why).

@@ -8,11 +8,18 @@
 use anyhow::ensure;
 use tch::{Kind, Tensor};
 
-/// The table and its grid, as tensors.
+/// The table and its grid, as tensors: the cuts padded with +∞ to one length, so that every
+/// dimension is located by one `searchsorted` and the 2^D corners are gathered and weighted
+/// by broadcasting (a few dozen operations per query batch, whatever D).
 pub struct RiskLookup {
-    cuts: Vec<Tensor>,
-    lens: Vec<i64>,
-    strides: Vec<i64>,
+    /// `[D, L]`: each dimension's cuts, padded with +∞ to the longest.
+    cuts: Tensor,
+    /// `[D, 1]`: each dimension's first and last cut.
+    first: Tensor,
+    last: Tensor,
+    /// `[D, 1]`: each dimension's stride in the table.
+    strides: Tensor,
+    dims: usize,
     table: Tensor,
 }
 
@@ -31,63 +38,58 @@ impl RiskLookup {
             "{} values for {total} vertices",
             values.len()
         );
-        let mut strides = Vec::new();
+        let longest = cuts.iter().map(Vec::len).max().expect("one dimension");
+        let mut padded = Vec::with_capacity(cuts.len() * longest);
+        let mut strides = Vec::with_capacity(cuts.len());
         let mut s = 1i64;
         for c in cuts {
+            padded.extend(c.iter().copied());
+            padded.extend(std::iter::repeat_n(f64::INFINITY, longest - c.len()));
             strides.push(s);
             s *= i64::try_from(c.len()).expect("small grid");
         }
+        let dims = cuts.len();
+        let d = i64::try_from(dims).expect("small");
+        let column = |v: Vec<f64>| Tensor::from_slice(&v).to_kind(Kind::Float).reshape([d, 1]);
         Ok(RiskLookup {
-            cuts: cuts
-                .iter()
-                .map(|c| Tensor::from_slice(c).to_kind(Kind::Float))
-                .collect(),
-            lens: cuts
-                .iter()
-                .map(|c| i64::try_from(c.len()).expect("small grid"))
-                .collect(),
-            strides,
+            cuts: Tensor::from_slice(&padded)
+                .to_kind(Kind::Float)
+                .reshape([d, -1]),
+            first: column(cuts.iter().map(|c| c[0]).collect()),
+            last: column(cuts.iter().map(|c| c[c.len() - 1]).collect()),
+            strides: Tensor::from_slice(&strides).reshape([d, 1]),
+            dims,
             table: Tensor::from_slice(values).to_kind(Kind::Float),
         })
     }
 
     /// The interpolated values at queries `[B, D]` (differentiable in the queries).
     pub fn forward(&self, q: &Tensor) -> Tensor {
-        let mut corners: Vec<(Tensor, Tensor)> = Vec::new(); // (linear index, weight) per corner set
-        for (d, cuts) in self.cuts.iter().enumerate() {
-            let n = self.lens[d];
-            let lo_v = cuts.get(0);
-            let hi_v = cuts.get(n - 1);
-            let x = q
-                .select(1, i64::try_from(d).expect("small"))
-                .clamp_tensor(Some(&lo_v), Some(&hi_v));
-            let hi = x
-                .detach()
-                .contiguous()
-                .searchsorted(cuts, false, false, "left", None::<&Tensor>)
-                .clamp(1, n - 1);
-            let lo = &hi - 1;
-            let c_lo = cuts.index_select(0, &lo);
-            let c_hi = cuts.index_select(0, &hi);
-            let t = (&x - &c_lo) / (&c_hi - &c_lo);
-            let w_hi = t;
-            let w_lo = 1.0 - &w_hi;
-            let stride = self.strides[d];
-            let axis = [(lo * stride, w_lo), (hi * stride, w_hi)];
-            corners = if corners.is_empty() {
-                axis.into_iter().collect()
-            } else {
-                corners
-                    .iter()
-                    .flat_map(|(i, w)| axis.iter().map(move |(ai, aw)| (i + ai, w * aw)))
-                    .collect()
-            };
+        // [D, B], clamped to the grid (zero gradient outside it).
+        let x = q.tr().clamp_tensor(Some(&self.first), Some(&self.last));
+        // The cut at or above each query; the +∞ padding is never reached.
+        let hi = x
+            .detach()
+            .contiguous()
+            .searchsorted(&self.cuts, false, false, "left", None::<&Tensor>)
+            .clamp_min(1);
+        let lo = &hi - 1;
+        let (c_lo, c_hi) = (
+            self.cuts.gather(1, &lo, false),
+            self.cuts.gather(1, &hi, false),
+        );
+        let t = (&x - &c_lo) / (c_hi - c_lo);
+        // [D, 2, B]: per dimension, the (lower, upper) corner's weight and table offset.
+        let weights = Tensor::stack(&[1.0 - &t, t], 1);
+        let offsets = Tensor::stack(&[lo, hi], 1) * self.strides.unsqueeze(2);
+        let (mut w, mut at) = (weights.get(0), offsets.get(0));
+        let b = q.size()[0];
+        for d in 1..self.dims {
+            let d = i64::try_from(d).expect("small");
+            w = (w.unsqueeze(1) * weights.get(d).unsqueeze(0)).reshape([-1, b]);
+            at = (at.unsqueeze(1) + offsets.get(d).unsqueeze(0)).reshape([-1, b]);
         }
-        corners
-            .into_iter()
-            .map(|(i, w)| self.table.index_select(0, &i) * w)
-            .reduce(|a, b| a + b)
-            .expect("at least one dimension")
+        (self.table.take(&at) * w).sum_dim_intlist(0, false, Kind::Float)
     }
 }
 

@@ -138,7 +138,9 @@ impl Detector {
         for (i, layer) in self.layers.iter().enumerate() {
             h = layer.forward(&h);
             if i + 1 < n {
-                h = h.relu();
+                // In place: a convolution's backward needs its input, not its output, and
+                // ReLU's own backward reads the result (same values, one buffer less).
+                let _ = h.relu_();
             }
         }
         h
@@ -275,7 +277,9 @@ impl Detector {
                 let mut flat = Vec::with_capacity(idx.len() * pixels);
                 for &i in idx {
                     let noise = Noise::epoch_image(options.noise_seed, epoch, n, i);
-                    flat.extend(options.sensor.expose(&data.frames[i], noise));
+                    options
+                        .sensor
+                        .expose_into(&data.frames[i], noise, &mut flat);
                 }
                 let b = i64::try_from(idx.len()).context("batch size")?;
                 let x = Tensor::from_slice(&flat)
