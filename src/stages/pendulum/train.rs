@@ -50,8 +50,9 @@ pub const RISK: InputDecl = InputDecl::one(
 
 impl Stage for Train {
     const KIND: &'static str = "pendulum.train";
-    // 2: the risk term's table lookup vectorised (other float sums, same interpolation).
-    const VERSION: u32 = 2;
+    // 3: the risk term's table lookup and its gradient worked out per query in f64 (other
+    // float sums than libtorch's f32 graph, the same interpolation).
+    const VERSION: u32 = 3;
     const DOC: &'static str =
         "trains the pendulum perception network (MSE, or MSE + λ·ρ_α when `risk` is bound)";
     const INPUTS: &'static [InputDecl] = &[DATA, RISK];

@@ -61,6 +61,9 @@ pub struct PixelRay {
     pub elevation_deg: f64,
     /// Azimuth to the right of the heading, degrees.
     pub azimuth_deg: f64,
+    /// √max(−up, 10⁻³): how the ground footprint of a downward ray stretches with its
+    /// slant (kept per ray so a frame does not take the root per pixel).
+    pub sqrt_down: f64,
 }
 
 /// The rays of every pixel centre of a `w × h` image, row-major.
@@ -82,6 +85,7 @@ pub fn pixel_rays(w: usize, h: usize) -> Vec<PixelRay> {
                 up: v.z / n,
                 elevation_deg: (v.z / n).asin().to_degrees(),
                 azimuth_deg: v.y.atan2(v.x).to_degrees(),
+                sqrt_down: (-(v.z / n)).max(1e-3).sqrt(),
             });
         }
     }

@@ -85,7 +85,7 @@ fn background(world: &World, view: &View) -> Vec<f64> {
                 -1.0
             };
             if t > 0.0 {
-                let footprint = t * pixel_angle / (-r.up).max(1e-3).sqrt();
+                let footprint = t * pixel_angle / r.sqrt_down;
                 let de = r.forward * fe + r.right * re;
                 let dn = r.forward * fnorth + r.right * rnorth;
                 let ground = world.terrain(view.own.x + t * de, view.own.y + t * dn, footprint);

@@ -192,6 +192,21 @@ fn log2_approx(x: f64) -> f64 {
     exponent + (mantissa - 1.0)
 }
 
+/// `deg.rem_euclid(360.0)` bit for bit, without `fmod` for the azimuths a camera sees
+/// (−360 … 720, −360 excluded: its remainder is −0): there `fmod` is exact and returns `deg` or `deg − 360` (exact by Sterbenz),
+/// and `rem_euclid` adds 360 to a negative remainder, as this does.
+fn degrees_round(deg: f64) -> f64 {
+    if (0.0..360.0).contains(&deg) {
+        deg
+    } else if deg > -360.0 && deg < 0.0 {
+        deg + 360.0
+    } else if (360.0..720.0).contains(&deg) {
+        deg - 360.0
+    } else {
+        deg.rem_euclid(360.0)
+    }
+}
+
 /// A square periodic texture.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
@@ -418,9 +433,13 @@ impl World {
             reason = "a level"
         )]
         let l0 = l0 as usize;
+        // In level-0 texels; a level l texel is 2^l of them. Scaling by a power of two is
+        // exact, so this is bit for bit east / (2^l · texel), with two divisions a pixel
+        // instead of four.
+        let (e, n) = (east / self.params.texel, north / self.params.texel);
         let sample = |l: usize| {
-            let scale = (1usize << l) as f64 * self.params.texel;
-            self.terrain[l].bilinear(east / scale - 0.5, north / scale - 0.5)
+            let shrink = 1.0 / (1u64 << l) as f64;
+            self.terrain[l].bilinear(e * shrink - 0.5, n * shrink - 0.5)
         };
         let a = sample(l0);
         if f == 0.0 || l0 + 1 >= TERRAIN_LEVELS {
@@ -436,7 +455,7 @@ impl World {
         if !(0.0..CLOUD_EL_DEG).contains(&elevation) {
             return (0.0, 0.0);
         }
-        let u = azimuth.rem_euclid(360.0) / 360.0 * CLOUD_AZ as f64;
+        let u = degrees_round(azimuth) / 360.0 * CLOUD_AZ as f64;
         let v = elevation / CLOUD_EL_DEG * (CLOUD_EL - 1) as f64;
         #[expect(
             clippy::cast_possible_truncation,
@@ -467,6 +486,36 @@ mod tests {
             prev = a;
         }
         assert_eq!(log2_approx(8.0), 3.0);
+    }
+
+    #[test]
+    fn degrees_round_is_rem_euclid_bit_for_bit() {
+        let mut x = -1000.0f64;
+        while x < 1500.0 {
+            for d in [x, x.next_up(), x.next_down(), -x * 1e-17] {
+                assert_eq!(
+                    degrees_round(d).to_bits(),
+                    d.rem_euclid(360.0).to_bits(),
+                    "{d}"
+                );
+            }
+            x += 0.173;
+        }
+        for d in [
+            -360.0,
+            -0.0,
+            0.0,
+            360.0,
+            720.0,
+            -1e-300,
+            359.999_999_999_999_94,
+        ] {
+            assert_eq!(
+                degrees_round(d).to_bits(),
+                d.rem_euclid(360.0).to_bits(),
+                "{d}"
+            );
+        }
     }
 
     #[test]

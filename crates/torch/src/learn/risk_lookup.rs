@@ -4,30 +4,35 @@
 //!
 //! Queries outside the grid clamp to its edge, as [`pipe::risk::grid::RectangleGrid`]
 //! does, so their gradient along that axis is 0. The cuts may be unevenly spaced.
+//!
+//! The interpolation and its exact gradient are worked out per query in plain code (2^D
+//! corners each) and handed to libtorch as `ρ + ((q − q̄)·∇ρ).sum()`, q̄ the detached
+//! queries: the value is ρ to the bit and the gradient ∇ρ, with a handful of tensor
+//! operations per batch instead of a graph of hundreds of small ones.
 
 use anyhow::ensure;
 use tch::{Kind, Tensor};
 
-/// The table and its grid, as tensors: the cuts padded with +∞ to one length, so that every
-/// dimension is located by one `searchsorted` and the 2^D corners are gathered and weighted
-/// by broadcasting (a few dozen operations per query batch, whatever D).
+/// The table and its grid.
 pub struct RiskLookup {
-    /// `[D, L]`: each dimension's cuts, padded with +∞ to the longest.
-    cuts: Tensor,
-    /// `[D, 1]`: each dimension's first and last cut.
-    first: Tensor,
-    last: Tensor,
-    /// `[D, 1]`: each dimension's stride in the table.
-    strides: Tensor,
-    dims: usize,
-    table: Tensor,
+    cuts: Vec<Vec<f64>>,
+    strides: Vec<usize>,
+    /// f32, as the network's values are: half the bytes of f64 to pull through the cache for
+    /// each query's corners.
+    values: Vec<f32>,
 }
+
+/// Dimensions at most.
+const MAX_DIMS: usize = 4;
 
 impl RiskLookup {
     /// `values` at the vertices of the grid with `cuts` (column-major, first dimension
     /// fastest, as the grid orders them).
     pub fn new(cuts: &[Vec<f64>], values: &[f64]) -> anyhow::Result<RiskLookup> {
-        ensure!(!cuts.is_empty() && cuts.len() <= 4, "1 to 4 dimensions");
+        ensure!(
+            !cuts.is_empty() && cuts.len() <= MAX_DIMS,
+            "1 to {MAX_DIMS} dimensions"
+        );
         ensure!(
             cuts.iter().all(|c| c.len() >= 2),
             "each dimension needs 2 or more cuts"
@@ -38,59 +43,108 @@ impl RiskLookup {
             "{} values for {total} vertices",
             values.len()
         );
-        let longest = cuts.iter().map(Vec::len).max().expect("one dimension");
-        let mut padded = Vec::with_capacity(cuts.len() * longest);
         let mut strides = Vec::with_capacity(cuts.len());
-        let mut s = 1i64;
+        let mut s = 1;
         for c in cuts {
-            padded.extend(c.iter().copied());
-            padded.extend(std::iter::repeat_n(f64::INFINITY, longest - c.len()));
             strides.push(s);
-            s *= i64::try_from(c.len()).expect("small grid");
+            s *= c.len();
         }
-        let dims = cuts.len();
-        let d = i64::try_from(dims).expect("small");
-        let column = |v: Vec<f64>| Tensor::from_slice(&v).to_kind(Kind::Float).reshape([d, 1]);
         Ok(RiskLookup {
-            cuts: Tensor::from_slice(&padded)
-                .to_kind(Kind::Float)
-                .reshape([d, -1]),
-            first: column(cuts.iter().map(|c| c[0]).collect()),
-            last: column(cuts.iter().map(|c| c[c.len() - 1]).collect()),
-            strides: Tensor::from_slice(&strides).reshape([d, 1]),
-            dims,
-            table: Tensor::from_slice(values).to_kind(Kind::Float),
+            cuts: cuts.to_vec(),
+            strides,
+            #[expect(
+                clippy::cast_possible_truncation,
+                reason = "risks to f32, as libtorch takes them"
+            )]
+            values: values.iter().map(|&v| v as f32).collect(),
         })
     }
 
     /// The interpolated values at queries `[B, D]` (differentiable in the queries).
     pub fn forward(&self, q: &Tensor) -> Tensor {
-        // [D, B], clamped to the grid (zero gradient outside it).
-        let x = q.tr().clamp_tensor(Some(&self.first), Some(&self.last));
-        // The cut at or above each query; the +∞ padding is never reached.
-        let hi = x
-            .detach()
-            .contiguous()
-            .searchsorted(&self.cuts, false, false, "left", None::<&Tensor>)
-            .clamp_min(1);
-        let lo = &hi - 1;
-        let (c_lo, c_hi) = (
-            self.cuts.gather(1, &lo, false),
-            self.cuts.gather(1, &hi, false),
+        let size = q.size();
+        let dims = self.cuts.len();
+        assert_eq!(size.len(), 2, "queries are [B, D]");
+        assert_eq!(
+            usize::try_from(size[1]).ok(),
+            Some(dims),
+            "queries of {dims} dimensions"
         );
-        let t = (&x - &c_lo) / (c_hi - c_lo);
-        // [D, 2, B]: per dimension, the (lower, upper) corner's weight and table offset.
-        let weights = Tensor::stack(&[1.0 - &t, t], 1);
-        let offsets = Tensor::stack(&[lo, hi], 1) * self.strides.unsqueeze(2);
-        let (mut w, mut at) = (weights.get(0), offsets.get(0));
-        let b = q.size()[0];
-        for d in 1..self.dims {
-            let d = i64::try_from(d).expect("small");
-            w = (w.unsqueeze(1) * weights.get(d).unsqueeze(0)).reshape([-1, b]);
-            at = (at.unsqueeze(1) + offsets.get(d).unsqueeze(0)).reshape([-1, b]);
+        let fixed = q.detach();
+        let flat =
+            Vec::<f32>::try_from(fixed.to_kind(Kind::Float).reshape([-1])).expect("float queries");
+        let mut values = Vec::with_capacity(flat.len() / dims);
+        let mut grads = vec![0.0f32; flat.len()];
+        for (x, g) in flat.chunks(dims).zip(grads.chunks_mut(dims)) {
+            values.push(self.at(x, g));
         }
-        (self.table.take(&at) * w).sum_dim_intlist(0, false, Kind::Float)
+        let device = q.device();
+        let value = Tensor::from_slice(&values).to_device(device);
+        let grad = Tensor::from_slice(&grads).reshape(size).to_device(device);
+        value + ((q - fixed) * grad).sum_dim_intlist(1, false, Kind::Float)
     }
+
+    /// ρ at one query, its gradient written to `grad`.
+    fn at(&self, x: &[f32], grad: &mut [f32]) -> f32 {
+        let dims = self.cuts.len();
+        let mut base = 0;
+        let (mut t, mut slope) = ([0.0f64; MAX_DIMS], [0.0f64; MAX_DIMS]);
+        for (k, c) in self.cuts.iter().enumerate() {
+            let (first, last) = (c[0], c[c.len() - 1]);
+            let xk = f64::from(x[k]);
+            let xc = xk.clamp(first, last);
+            // The cut at or above the query, the interval below it.
+            let hi = c.partition_point(|&v| v < xc).clamp(1, c.len() - 1);
+            let width = c[hi] - c[hi - 1];
+            t[k] = (xc - c[hi - 1]) / width;
+            // Clamped queries do not move ρ along this axis.
+            slope[k] = if (first..=last).contains(&xk) {
+                1.0 / width
+            } else {
+                0.0
+            };
+            base += (hi - 1) * self.strides[k];
+        }
+        // The 2^D corner values, bit k of a corner's number set for the upper cut of axis k
+        // (all loaded before any is used: the table is larger than the caches).
+        let corners = 1usize << dims;
+        let mut v = [0.0f64; 1 << MAX_DIMS];
+        for (c, vc) in v.iter_mut().enumerate().take(corners) {
+            let offset: usize = (0..dims)
+                .filter(|&k| c >> k & 1 == 1)
+                .map(|k| self.strides[k])
+                .sum();
+            *vc = f64::from(self.values[base + offset]);
+        }
+        // ∂ρ/∂x_k: the upper minus the lower face along k, blended over the other axes.
+        for k in 0..dims {
+            let mut d = [0.0f64; 1 << (MAX_DIMS - 1)];
+            for (rest, dc) in d.iter_mut().enumerate().take(corners / 2) {
+                let lower = ((rest >> k) << (k + 1)) | (rest & ((1 << k) - 1));
+                *dc = v[lower | 1 << k] - v[lower];
+            }
+            let others: Vec<f64> = (0..dims).filter(|&e| e != k).map(|e| t[e]).collect();
+            #[expect(clippy::cast_possible_truncation, reason = "gradients go back as f32")]
+            let g = (blend(&mut d, &others) * slope[k]) as f32;
+            grad[k] = g;
+        }
+        #[expect(clippy::cast_possible_truncation, reason = "values go back as f32")]
+        let value = blend(&mut v, &t[..dims]) as f32;
+        value
+    }
+}
+
+/// The multilinear blend of corner values `v` (bit k of an index: the upper end of axis k)
+/// at fractions `t` (axis 0 first), collapsing `v` in place one axis at a time.
+fn blend(v: &mut [f64], t: &[f64]) -> f64 {
+    let mut len = 1 << t.len();
+    for &tk in t {
+        len /= 2;
+        for i in 0..len {
+            v[i] = v[2 * i] + (v[2 * i + 1] - v[2 * i]) * tk;
+        }
+    }
+    v[0]
 }
 
 #[cfg(test)]
