@@ -184,16 +184,17 @@ fn a_failed_element_cancels_its_own_chain_and_the_other_chains_complete() {
 /// this user seen pending or running while `busy`.
 fn sample_queue(stage: &str, busy: &AtomicBool) -> usize {
     let mut most = 0;
+    let name = format!("pipe:{stage}");
+    let alone = format!("{name}[");
     while busy.load(Ordering::Relaxed) {
         let out = Command::new("squeue")
             .args(["-h", "--me", "--array", "-o", "%j"])
             .args(["-t", "PENDING,RUNNING,CONFIGURING"])
             .output()
             .unwrap();
-        let name = format!("pipe:{stage}");
         let ours = String::from_utf8_lossy(&out.stdout)
             .lines()
-            .filter(|j| *j == name || j.starts_with(&format!("{name}[")))
+            .filter(|j| *j == name || j.starts_with(&alone))
             .count();
         most = most.max(ours);
         std::thread::sleep(Duration::from_millis(100));

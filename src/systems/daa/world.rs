@@ -193,9 +193,10 @@ fn log2_approx(x: f64) -> f64 {
 }
 
 /// `deg.rem_euclid(360.0)` bit for bit, without `fmod` for the azimuths a camera sees
-/// (−360 … 720, −360 excluded: its remainder is −0): there `fmod` is exact and returns `deg` or `deg − 360` (exact by Sterbenz),
-/// and `rem_euclid` adds 360 to a negative remainder, as this does.
-fn degrees_round(deg: f64) -> f64 {
+/// (−360 … 720, −360 excluded: its remainder is −0): there `fmod` is exact and returns
+/// `deg` or `deg − 360` (exact by Sterbenz), and `rem_euclid` adds 360 to a negative
+/// remainder, as this does.
+fn wrap_degrees(deg: f64) -> f64 {
     if (0.0..360.0).contains(&deg) {
         deg
     } else if deg > -360.0 && deg < 0.0 {
@@ -206,6 +207,17 @@ fn degrees_round(deg: f64) -> f64 {
         deg.rem_euclid(360.0)
     }
 }
+
+/// 2^−l for each mip level l: exact, so scaling by it is exact.
+const MIP_SHRINK: [f64; TERRAIN_LEVELS] = {
+    let mut s = [1.0; TERRAIN_LEVELS];
+    let mut l = 1;
+    while l < TERRAIN_LEVELS {
+        s[l] = s[l - 1] * 0.5;
+        l += 1;
+    }
+    s
+};
 
 /// A square periodic texture.
 #[derive(Clone, Debug, PartialEq)]
@@ -438,7 +450,7 @@ impl World {
         // instead of four.
         let (e, n) = (east / self.params.texel, north / self.params.texel);
         let sample = |l: usize| {
-            let shrink = 1.0 / (1u64 << l) as f64;
+            let shrink = MIP_SHRINK[l];
             self.terrain[l].bilinear(e * shrink - 0.5, n * shrink - 0.5)
         };
         let a = sample(l0);
@@ -455,7 +467,7 @@ impl World {
         if !(0.0..CLOUD_EL_DEG).contains(&elevation) {
             return (0.0, 0.0);
         }
-        let u = degrees_round(azimuth) / 360.0 * CLOUD_AZ as f64;
+        let u = wrap_degrees(azimuth) / 360.0 * CLOUD_AZ as f64;
         let v = elevation / CLOUD_EL_DEG * (CLOUD_EL - 1) as f64;
         #[expect(
             clippy::cast_possible_truncation,
@@ -489,12 +501,12 @@ mod tests {
     }
 
     #[test]
-    fn degrees_round_is_rem_euclid_bit_for_bit() {
+    fn wrap_degrees_is_rem_euclid_bit_for_bit() {
         let mut x = -1000.0f64;
         while x < 1500.0 {
             for d in [x, x.next_up(), x.next_down(), -x * 1e-17] {
                 assert_eq!(
-                    degrees_round(d).to_bits(),
+                    wrap_degrees(d).to_bits(),
                     d.rem_euclid(360.0).to_bits(),
                     "{d}"
                 );
@@ -511,7 +523,7 @@ mod tests {
             359.999_999_999_999_94,
         ] {
             assert_eq!(
-                degrees_round(d).to_bits(),
+                wrap_degrees(d).to_bits(),
                 d.rem_euclid(360.0).to_bits(),
                 "{d}"
             );

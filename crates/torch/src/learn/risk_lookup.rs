@@ -17,6 +17,9 @@ use tch::{Kind, Tensor};
 pub struct RiskLookup {
     cuts: Vec<Vec<f64>>,
     strides: Vec<usize>,
+    /// Each corner's table offset from its cell's lowest vertex (bit k of the corner's
+    /// number set: the upper cut of axis k).
+    corners: Vec<usize>,
     /// f32, as the network's values are: half the bytes of f64 to pull through the cache for
     /// each query's corners.
     values: Vec<f32>,
@@ -49,9 +52,18 @@ impl RiskLookup {
             strides.push(s);
             s *= c.len();
         }
+        let corners = (0..1usize << cuts.len())
+            .map(|c| {
+                (0..cuts.len())
+                    .filter(|&k| c >> k & 1 == 1)
+                    .map(|k| strides[k])
+                    .sum()
+            })
+            .collect();
         Ok(RiskLookup {
             cuts: cuts.to_vec(),
             strides,
+            corners,
             #[expect(
                 clippy::cast_possible_truncation,
                 reason = "risks to f32, as libtorch takes them"
@@ -107,25 +119,23 @@ impl RiskLookup {
         }
         // The 2^D corner values, bit k of a corner's number set for the upper cut of axis k
         // (all loaded before any is used: the table is larger than the caches).
-        let corners = 1usize << dims;
         let mut v = [0.0f64; 1 << MAX_DIMS];
-        for (c, vc) in v.iter_mut().enumerate().take(corners) {
-            let offset: usize = (0..dims)
-                .filter(|&k| c >> k & 1 == 1)
-                .map(|k| self.strides[k])
-                .sum();
+        for (vc, &offset) in v.iter_mut().zip(&self.corners) {
             *vc = f64::from(self.values[base + offset]);
         }
         // ∂ρ/∂x_k: the upper minus the lower face along k, blended over the other axes.
         for k in 0..dims {
             let mut d = [0.0f64; 1 << (MAX_DIMS - 1)];
-            for (rest, dc) in d.iter_mut().enumerate().take(corners / 2) {
+            for (rest, dc) in d.iter_mut().enumerate().take(self.corners.len() / 2) {
                 let lower = ((rest >> k) << (k + 1)) | (rest & ((1 << k) - 1));
                 *dc = v[lower | 1 << k] - v[lower];
             }
-            let others: Vec<f64> = (0..dims).filter(|&e| e != k).map(|e| t[e]).collect();
+            let mut others = [0.0f64; MAX_DIMS - 1];
+            for (o, e) in others.iter_mut().zip((0..dims).filter(|&e| e != k)) {
+                *o = t[e];
+            }
             #[expect(clippy::cast_possible_truncation, reason = "gradients go back as f32")]
-            let g = (blend(&mut d, &others) * slope[k]) as f32;
+            let g = (blend(&mut d, &others[..dims - 1]) * slope[k]) as f32;
             grad[k] = g;
         }
         #[expect(clippy::cast_possible_truncation, reason = "values go back as f32")]
