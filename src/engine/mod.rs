@@ -18,6 +18,7 @@ pub mod isa_pin;
 pub(crate) mod ledger;
 pub mod pipeline;
 mod plan;
+mod ready;
 pub(crate) mod registry;
 mod regular_file;
 pub(crate) mod scheduler;

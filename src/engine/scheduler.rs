@@ -6,7 +6,8 @@
 //!
 //! An instance becomes ready when all its inputs have results; its key is then computed
 //! and the store checked inline (cached instances complete without taking a slot). Misses
-//! wait for slots: each reserves `threads` of the `--jobs` slots (all of them at most) and,
+//! wait for slots, the head of the longest chain still to come first ([`ReadyQueue`]): each
+//! reserves `threads` of the `--jobs` slots (all of them at most) and,
 //! if it needs one, the single `gpu` slot. Where the executor can fetch results from
 //! elsewhere (a shared cache), a miss is first looked up there, up to its `fetch_limit` at
 //! once and without a slot, and queued for a slot only if that finds nothing: a run of remote
@@ -14,7 +15,7 @@
 //! `keep_going` nothing new starts after it, though running instances finish and publish.
 //! `--jobs 1` takes the same path as any other count.
 
-use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::collections::{BTreeMap, VecDeque};
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -24,6 +25,7 @@ use crate::engine::executor::{Executor, InputSource, Job, Outcome};
 use crate::engine::fingerprint::Fingerprint;
 use crate::engine::ledger::{Executed, Found, Ledger};
 use crate::engine::pipeline::Pipeline;
+use crate::engine::ready::ReadyQueue;
 use crate::engine::store::{Artifact, Store};
 use crate::engine::summary::Status;
 
@@ -42,7 +44,7 @@ struct Run<'a> {
     store: &'a dyn Store,
     state: Vec<State>,
     consumers: Vec<Vec<usize>>,
-    queue: BTreeSet<usize>,
+    queue: ReadyQueue,
     /// Misses to look up elsewhere before they queue for a slot (when the executor fetches).
     to_fetch: VecDeque<usize>,
     fetches: bool,
@@ -80,8 +82,8 @@ impl<'a> Run<'a> {
             ledger: Ledger::new(pipeline, observer),
             store,
             state,
+            queue: ReadyQueue::new(&consumers),
             consumers,
-            queue: BTreeSet::new(),
             to_fetch: VecDeque::new(),
             fetches,
             stopping: false,
@@ -184,7 +186,7 @@ impl<'a> Run<'a> {
         self.ledger.fail(i, error);
         for d in self.ledger.pipeline.descendants(i) {
             if matches!(self.state[d], State::Waiting(_) | State::Queued) {
-                self.queue.remove(&d);
+                self.queue.remove(d);
                 self.state[d] = State::Skipped;
                 self.ledger.skip(d, i);
             }
@@ -290,22 +292,21 @@ pub(crate) fn execute_pipeline(
                 let job = (i, run.ledger.name(i), run.ledger.fingerprint(i));
                 to_fetchers.send(job).expect("fetch threads wait for work");
             }
-            // Start what fits, in dependency order. Every instance needs a slot, so the scan
-            // ends when none is free: a completion costs what it starts, not the queue length.
+            // Start what fits, in the queue's order (the longest chains first). Every instance
+            // needs a slot, so the scan ends when none is free: a completion costs what it
+            // starts, not the queue length.
             let mut after = None;
             while !run.stopping && free_slots > 0 {
-                let next = match after {
-                    None => run.queue.first().copied(),
-                    Some(a) => run.queue.range(a + 1..).next().copied(),
+                let Some(i) = run.queue.next_after(after) else {
+                    break;
                 };
-                let Some(i) = next else { break };
                 after = Some(i);
                 let res = pipeline.instances[i].resources;
                 let need = res.threads.clamp(1, jobs);
                 if need > free_slots || (res.gpu && !gpu_free) {
                     continue;
                 }
-                run.queue.remove(&i);
+                run.queue.remove(i);
                 free_slots -= need;
                 if res.gpu {
                     gpu_free = false;

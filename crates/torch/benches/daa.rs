@@ -1,7 +1,7 @@
 //! DAA perception-side costs on one machine, release build:
 //! - building the world's textures (once per stage);
-//! - rendering one 320×176 frame with an intruder (goal ≤ 1 ms on one thread), and adding
-//!   its sensor noise;
+//! - rendering one 320×176 frame with an intruder (goal ≤ 1 ms on one thread; the render
+//!   bench times it alone, and the background apart), and adding its sensor noise;
 //! - the detector's forward pass per frame in batches of 256, on one and two threads, as one
 //!   tensor and as `output_maps` runs it (chunks of `FORWARD_CHUNK`);
 //! - one training epoch (forward, backward, Adam) on `PIPE_BENCH_EPOCH_IMAGES` images
@@ -19,13 +19,15 @@ use std::time::Instant;
 #[path = "../../../tests/benches/clock.rs"]
 mod clock;
 use clock::cpu_seconds;
+#[path = "../../../tests/benches/daa_views.rs"]
+mod daa_views;
+use daa_views::views;
 
-use nalgebra::Vector3;
 use pipe::stages::daa::model_perception::ModelPerception;
 use pipe::systems::daa::closed_loop::{Bernoulli, simulate};
 use pipe::systems::daa::controller::Policy;
 use pipe::systems::daa::encounter::sample_encounters;
-use pipe::systems::daa::render::{Intruder, View, render};
+use pipe::systems::daa::render::render;
 use pipe::systems::daa::sensor::Noise;
 use pipe::systems::daa::world::{World, WorldParams};
 use pipe_torch::learn::detector::{Detector, FORWARD_CHUNK, TrainOptions, TrainingSet};
@@ -75,35 +77,6 @@ fn main() {
     forward(&world, &model, &clean);
     training_epoch(&world, &clean);
     closed_loops(&world, &model);
-}
-
-/// `frames` views of an intruder at ranges from 300 m, headings and heights varied.
-fn views(frames: u32) -> Vec<View> {
-    (0..frames)
-        .map(|k| {
-            let h = f64::from(k) * 1.7;
-            let own = Vector3::new(
-                f64::from(k) * 37.0,
-                -f64::from(k) * 11.0,
-                f64::from(k % 9) * 50.0 - 200.0,
-            );
-            let range = 300.0 + f64::from(k) * 9.0;
-            View {
-                own,
-                heading_deg: h,
-                intruder: Some(Intruder {
-                    position: own
-                        + Vector3::new(
-                            h.to_radians().sin() * range,
-                            h.to_radians().cos() * range,
-                            f64::from(k % 7) * 20.0 - 60.0,
-                        ),
-                    heading_deg: f64::from(k) * 13.0,
-                    shades: [0.78, 0.22, 0.55],
-                }),
-            }
-        })
-        .collect()
 }
 
 /// The forward pass on 256 noisy frames, one and two threads.

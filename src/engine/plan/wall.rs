@@ -1,11 +1,13 @@
 //! The wall time a plan would take at `--jobs N`: the local scheduler's own policy (the
-//! first ready instance, in dependency order, whose thread slots and GPU are free) played
+//! first ready instance in its queue's order — the longest chains first — whose thread
+//! slots and GPU are free) played
 //! out on the estimated durations, so dependencies and slot limits count, not just the sum
 //! of stage times. Cached instances take no time; an instance without an estimate counts
 //! as none (the plan says how many have none).
 
 use crate::engine::pipeline::Pipeline;
 use crate::engine::plan::{Plan, PlanStatus};
+use crate::engine::ready::ReadyQueue;
 
 /// Simulated seconds from start to the last instance's end, running `plan` with `jobs` slots.
 pub fn wall_estimate(pipeline: &Pipeline, plan: &Plan, jobs: usize) -> f64 {
@@ -26,8 +28,10 @@ pub fn wall_estimate(pipeline: &Pipeline, plan: &Plan, jobs: usize) -> f64 {
             readers[d].push(i);
         }
     }
-    let mut ready: std::collections::BTreeSet<usize> =
-        (0..n).filter(|&i| waiting[i] == 0).collect();
+    let mut ready = ReadyQueue::new(&readers);
+    for i in (0..n).filter(|&i| waiting[i] == 0) {
+        ready.insert(i);
+    }
     // (end time, instance, slots, gpu) of what runs.
     let mut running: Vec<(f64, usize, usize, bool)> = Vec::new();
     let (mut now, mut free, mut gpu_free) = (0.0f64, jobs, true);
@@ -37,12 +41,16 @@ pub fn wall_estimate(pipeline: &Pipeline, plan: &Plan, jobs: usize) -> f64 {
         // which may hold a whole sweep, is not scanned).
         while started && free > 0 {
             started = false;
-            let pick = ready.iter().copied().find(|&i| {
+            let fits = |i: usize| {
                 let r = pipeline.instances[i].resources;
                 r.threads.clamp(1, jobs) <= free && (!r.gpu || gpu_free)
-            });
+            };
+            let mut pick = ready.next_after(None);
+            while let Some(i) = pick.filter(|&i| !fits(i)) {
+                pick = ready.next_after(Some(i));
+            }
             if let Some(i) = pick {
-                ready.remove(&i);
+                ready.remove(i);
                 let r = pipeline.instances[i].resources;
                 let need = r.threads.clamp(1, jobs);
                 free -= need;

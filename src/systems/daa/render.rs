@@ -6,8 +6,8 @@
 
 use nalgebra::Vector3;
 
-use crate::systems::daa::camera::{self, HALF_HFOV_DEG};
-use crate::systems::daa::world::{World, floor};
+use crate::systems::daa::camera::{self, HALF_HFOV_DEG, PixelRay};
+use crate::systems::daa::world::{World, WorldParams, cloud_row, floor};
 
 /// Earth radius for the horizon, m.
 const EARTH_RADIUS: f64 = 6_371_000.0;
@@ -63,6 +63,11 @@ pub fn render(world: &World, view: &View) -> Vec<u8> {
         .collect()
 }
 
+/// Pixels shaded a chunk at a time, in passes: the ray–ground intersections of a chunk
+/// (short, independent iterations the processor overlaps), then each pixel's terrain or
+/// sky. The arithmetic per pixel is the same as in one pass, so are the bytes.
+const CHUNK: usize = 256;
+
 fn background(world: &World, view: &View) -> Vec<f64> {
     let p = &world.params;
     let height = (p.origin_height + view.own.z).max(1.0);
@@ -72,10 +77,15 @@ fn background(world: &World, view: &View) -> Vec<f64> {
     let (fe, fnorth) = (psi.sin(), psi.cos());
     let (re, rnorth) = (psi.cos(), -psi.sin());
     let reach = height * (2.0 * EARTH_RADIUS + height);
-    world
+    let mut out = vec![0.0; world.rays.len()];
+    let mut ground = [Ground::default(); CHUNK];
+    for (c, (rays, out)) in world
         .rays
-        .iter()
-        .map(|r| {
+        .chunks(CHUNK)
+        .zip(out.chunks_mut(CHUNK))
+        .enumerate()
+    {
+        for (g, r) in ground.iter_mut().zip(rays) {
             // The ray against a sphere whose top is `height` below the camera.
             let b = (height + EARTH_RADIUS) * r.up;
             let disc = b * b - reach;
@@ -84,23 +94,67 @@ fn background(world: &World, view: &View) -> Vec<f64> {
             } else {
                 -1.0
             };
-            if t > 0.0 {
-                let footprint = t * pixel_angle / r.sqrt_down;
-                let de = r.forward * fe + r.right * re;
-                let dn = r.forward * fnorth + r.right * rnorth;
-                let ground = world.terrain(view.own.x + t * de, view.own.y + t * dn, footprint);
-                p.haze + (ground - p.haze) * (-t / p.haze_range).exp()
+            let de = r.forward * fe + r.right * re;
+            let dn = r.forward * fnorth + r.right * rnorth;
+            *g = Ground {
+                t,
+                footprint: t * pixel_angle / r.sqrt_down,
+                east: view.own.x + t * de,
+                north: view.own.y + t * dn,
+                fade: -t / p.haze_range,
+            };
+        }
+        for (j, ((v, g), r)) in out.iter_mut().zip(&ground).zip(rays).enumerate() {
+            let k = c * CHUNK + j;
+            *v = if g.t > 0.0 {
+                let terrain = world.terrain(g.east, g.north, g.footprint);
+                p.haze + (terrain - p.haze) * g.fade.exp()
             } else {
-                let s = (r.elevation_deg / 25.0).clamp(0.0, 1.0);
-                let sky = p.sky_horizon + (p.sky_zenith - p.sky_horizon) * s;
-                let (density, detail) =
-                    world.cloud(view.heading_deg + r.azimuth_deg, r.elevation_deg);
-                if density > 0.0 {
-                    let cloud = p.cloud_brightness + p.cloud_detail * detail;
-                    sky + (cloud - sky) * density
-                } else {
-                    sky
+                let sky = &world.sky[k];
+                let clouds = sky
+                    .cloud_row
+                    .map(|row| world.cloud_in_row(row, view.heading_deg + r.azimuth_deg));
+                match clouds {
+                    Some((density, detail)) if density > 0.0 => {
+                        let cloud = p.cloud_brightness + p.cloud_detail * detail;
+                        sky.clear + (cloud - sky.clear) * density
+                    }
+                    _ => sky.clear,
                 }
+            };
+        }
+    }
+    out
+}
+
+/// Where a pixel's ray meets the ground (t > 0) and what shading it needs there.
+#[derive(Clone, Copy, Default)]
+struct Ground {
+    t: f64,
+    footprint: f64,
+    east: f64,
+    north: f64,
+    /// The haze's exponent, −t / haze range.
+    fade: f64,
+}
+
+/// The sky behind one pixel's ray, for every view (the camera is level).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SkyRay {
+    /// The clear sky's brightness, from the horizon's to the zenith's by elevation.
+    pub clear: f64,
+    /// Where the cloud texture's row for the ray's elevation starts, if the clouds reach it.
+    pub cloud_row: Option<usize>,
+}
+
+/// The [`SkyRay`] of each of `rays`.
+pub fn sky_rays(p: &WorldParams, rays: &[PixelRay]) -> Vec<SkyRay> {
+    rays.iter()
+        .map(|r| {
+            let s = (r.elevation_deg / 25.0).clamp(0.0, 1.0);
+            SkyRay {
+                clear: p.sky_horizon + (p.sky_zenith - p.sky_horizon) * s,
+                cloud_row: cloud_row(r.elevation_deg),
             }
         })
         .collect()

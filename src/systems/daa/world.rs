@@ -9,6 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::systems::daa::camera::{PixelRay, pixel_rays};
+use crate::systems::daa::render::{SkyRay, sky_rays};
 use crate::systems::daa::sensor::Sensor;
 
 /// The knobs of the world and its camera: the prototype's defaults, with the intruder's side
@@ -235,6 +236,7 @@ impl Texture {
 
     /// Bilinear, periodic, at texel coordinates (texel centres at integers). Sides are
     /// powers of two, so wrapping is a mask.
+    #[inline(always)]
     pub fn bilinear(&self, u: f64, v: f64) -> f64 {
         let (x0, y0) = (floor(u), floor(v));
         let (fx, fy) = (u - x0, v - y0);
@@ -349,6 +351,8 @@ pub struct World {
     pub cloud_detail: Vec<f32>,
     /// The camera's ray through each pixel (row-major), at the world's resolution.
     pub rays: Vec<PixelRay>,
+    /// The clear sky behind each ray and where its clouds lie (same order as `rays`).
+    pub sky: Vec<SkyRay>,
     /// What turns a render into the pixels a detector sees ([`World::frame`]).
     pub sensor: Sensor,
 }
@@ -415,12 +419,14 @@ impl World {
             .into_iter()
             .map(|v| v as f32)
             .collect();
+        let rays = pixel_rays(p.width, p.height);
         World {
             params: params.clone(),
             terrain,
             clouds,
             cloud_detail,
-            rays: pixel_rays(p.width, p.height),
+            sky: sky_rays(p, &rays),
+            rays,
             sensor: Sensor::default(),
         }
     }
@@ -449,35 +455,54 @@ impl World {
         // exact, so this is bit for bit east / (2^l · texel), with two divisions a pixel
         // instead of four.
         let (e, n) = (east / self.params.texel, north / self.params.texel);
-        let sample = |l: usize| {
-            let shrink = MIP_SHRINK[l];
-            self.terrain[l].bilinear(e * shrink - 0.5, n * shrink - 0.5)
-        };
-        let a = sample(l0);
+        let a = self.terrain_level(l0, e, n);
         if f == 0.0 || l0 + 1 >= TERRAIN_LEVELS {
             a
         } else {
-            a * (1.0 - f) + sample(l0 + 1) * f
+            a * (1.0 - f) + self.terrain_level(l0 + 1, e, n) * f
         }
+    }
+
+    /// Mip level `l` at (e, n) level-0 texels.
+    #[inline(always)]
+    fn terrain_level(&self, l: usize, e: f64, n: f64) -> f64 {
+        let shrink = MIP_SHRINK[l];
+        self.terrain[l].bilinear(e * shrink - 0.5, n * shrink - 0.5)
     }
 
     /// Cloud density and detail at azimuth (degrees, clockwise from north) and elevation
     /// (degrees above the horizontal).
     pub fn cloud(&self, azimuth: f64, elevation: f64) -> (f64, f64) {
-        if !(0.0..CLOUD_EL_DEG).contains(&elevation) {
-            return (0.0, 0.0);
-        }
+        cloud_row(elevation).map_or((0.0, 0.0), |row| self.cloud_in_row(row, azimuth))
+    }
+
+    /// Cloud density and detail at `azimuth` in the texture row that starts at `row`
+    /// ([`cloud_row`]).
+    pub fn cloud_in_row(&self, row: usize, azimuth: f64) -> (f64, f64) {
         let u = wrap_degrees(azimuth) / 360.0 * CLOUD_AZ as f64;
-        let v = elevation / CLOUD_EL_DEG * (CLOUD_EL - 1) as f64;
         #[expect(
             clippy::cast_possible_truncation,
             clippy::cast_sign_loss,
             reason = "in range"
         )]
-        let (x, y) = (u as usize % CLOUD_AZ, (v as usize).min(CLOUD_EL - 1));
-        let i = y * CLOUD_AZ + x;
+        let i = row + u as usize % CLOUD_AZ;
         (f64::from(self.clouds[i]), f64::from(self.cloud_detail[i]))
     }
+}
+
+/// Where the cloud texture's row for `elevation` (degrees) starts, if the clouds reach it.
+pub fn cloud_row(elevation: f64) -> Option<usize> {
+    if !(0.0..CLOUD_EL_DEG).contains(&elevation) {
+        return None;
+    }
+    let v = elevation / CLOUD_EL_DEG * (CLOUD_EL - 1) as f64;
+    #[expect(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "in range"
+    )]
+    let y = (v as usize).min(CLOUD_EL - 1);
+    Some(y * CLOUD_AZ)
 }
 
 #[cfg(test)]
