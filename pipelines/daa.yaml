@@ -12,7 +12,8 @@
 # More λ: add values to `lambda` (only the new trainings, their evaluations and the report
 # run). More encounters: raise `range` of `encounters` (only the new blocks run).
 # The world's parameters are frozen at their calibrated defaults (README, "Calibration").
-# Resources (for `--executor slurm`; none of them joins a key): measured on a 2-core AMD EPYC
+# Resources (for `--executor slurm`, and `time` orders the local queue, the longest chains
+# first; none of them joins a key): measured on a 2-core AMD EPYC
 # under the default pin, one instance at a time — a detector 1.0 GiB and 388-741 s, the
 # error model 2.4 GiB and 116 s, a closed-loop block 22 s, scores 11 s; asked with margin.
 version: 1

@@ -1,27 +1,44 @@
 //! The order in which ready instances take free slots: the one heading the longest chain of
-//! instances still to come first (highest level first, as in Hu's list scheduling), file
-//! order among equals. An instance that many others wait behind — a detector whose error
-//! model, refit and report follow — starts before one with only a report after it, so the
-//! long chains do not end the run on one core while the other idles.
+//! work still to come first (highest level first, as in list scheduling), file order among
+//! equals. A chain is as long as the time its instances ask for (`resources: time`, else a
+//! minute each): a pipeline's own word on what is long, before any run has been timed. An
+//! instance that long work waits behind — an error-model fit (20 minutes asked) with a risk
+//! solve and the report after it — starts before ten-minute closed loops with only the
+//! report after them, so it does not end the run alone on one core while the other idles.
 
 use std::cmp::Reverse;
 use std::collections::BTreeSet;
 
+use crate::engine::pipeline::Pipeline;
+
 /// Ready instances, highest level first.
 pub(crate) struct ReadyQueue {
-    /// Per instance: how many instances the longest chain from it to a sink holds, itself
-    /// included.
-    level: Vec<usize>,
-    set: BTreeSet<(Reverse<usize>, usize)>,
+    /// Per instance: the weight of the heaviest chain from it to a sink, itself included.
+    level: Vec<u64>,
+    set: BTreeSet<(Reverse<u64>, usize)>,
+}
+
+/// What an instance that asks for no time weighs in a chain, seconds.
+const UNTIMED_S: u64 = 60;
+
+/// Each instance's weight in the chains: the time it asks for, seconds.
+pub(crate) fn chain_weights(pipeline: &Pipeline) -> Vec<u64> {
+    pipeline
+        .instances
+        .iter()
+        .map(|i| i.resources.time_s.unwrap_or(UNTIMED_S))
+        .collect()
 }
 
 impl ReadyQueue {
-    /// An empty queue for instances whose consumers are `consumers` (instances in
-    /// dependency order: every consumer comes after what it reads).
-    pub(crate) fn new(consumers: &[Vec<usize>]) -> ReadyQueue {
-        let mut level = vec![1; consumers.len()];
+    /// An empty queue for instances whose consumers are `consumers` and whose weights
+    /// (seconds) are `weight` (instances in dependency order: every consumer comes after
+    /// what it reads).
+    pub(crate) fn new(consumers: &[Vec<usize>], weight: &[u64]) -> ReadyQueue {
+        let mut level = weight.to_vec();
         for i in (0..consumers.len()).rev() {
-            level[i] = 1 + consumers[i].iter().map(|&c| level[c]).max().unwrap_or(0);
+            let after = consumers[i].iter().map(|&c| level[c]).max().unwrap_or(0);
+            level[i] = weight[i].saturating_add(after);
         }
         ReadyQueue {
             level,
@@ -59,21 +76,25 @@ impl ReadyQueue {
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_head_of_the_longest_chain_goes_first_then_file_order() {
-        // 0 → 1 → 2 → 3 (a chain of four), and 4 → 3, 5 alone.
-        let consumers = vec![vec![1], vec![2], vec![3], vec![], vec![3], vec![]];
-        let mut q = ReadyQueue::new(&consumers);
-        for i in [5, 4, 2, 0] {
-            q.insert(i);
-        }
+    fn drain(q: &ReadyQueue) -> Vec<usize> {
         let mut order = Vec::new();
         let mut after = None;
         while let Some(i) = q.next_after(after) {
             order.push(i);
             after = Some(i);
         }
-        assert_eq!(order, vec![0, 2, 4, 5], "levels 4, 2, 2, 1");
+        order
+    }
+
+    #[test]
+    fn the_head_of_the_longest_chain_goes_first_then_file_order() {
+        // 0 → 1 → 2 → 3 (a chain of four), and 4 → 3, 5 alone; all untimed.
+        let consumers = vec![vec![1], vec![2], vec![3], vec![], vec![3], vec![]];
+        let mut q = ReadyQueue::new(&consumers, &[UNTIMED_S; 6]);
+        for i in [5, 4, 2, 0] {
+            q.insert(i);
+        }
+        assert_eq!(drain(&q), vec![0, 2, 4, 5], "levels 4, 2, 2, 1 minutes");
         q.remove(2);
         assert_eq!(
             q.next_after(Some(0)),
@@ -81,5 +102,17 @@ mod tests {
             "a removed instance is skipped"
         );
         assert_eq!(q.next_after(Some(5)), None);
+    }
+
+    #[test]
+    fn a_chain_is_as_long_as_the_time_it_asks_for() {
+        // Two loops (600 s) and a fit (1200 s), each with a report (untimed) after it: the
+        // fit goes first though it comes last in the file.
+        let consumers = vec![vec![3], vec![3], vec![3], vec![]];
+        let mut q = ReadyQueue::new(&consumers, &[600, 600, 1200, UNTIMED_S]);
+        for i in 0..3 {
+            q.insert(i);
+        }
+        assert_eq!(drain(&q), vec![2, 0, 1]);
     }
 }

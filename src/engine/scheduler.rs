@@ -25,7 +25,7 @@ use crate::engine::executor::{Executor, InputSource, Job, Outcome};
 use crate::engine::fingerprint::Fingerprint;
 use crate::engine::ledger::{Executed, Found, Ledger};
 use crate::engine::pipeline::Pipeline;
-use crate::engine::ready::ReadyQueue;
+use crate::engine::ready::{ReadyQueue, chain_weights};
 use crate::engine::store::{Artifact, Store};
 use crate::engine::summary::Status;
 
@@ -82,7 +82,7 @@ impl<'a> Run<'a> {
             ledger: Ledger::new(pipeline, observer),
             store,
             state,
-            queue: ReadyQueue::new(&consumers),
+            queue: ReadyQueue::new(&consumers, &chain_weights(pipeline)),
             consumers,
             to_fetch: VecDeque::new(),
             fetches,

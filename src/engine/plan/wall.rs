@@ -7,7 +7,7 @@
 
 use crate::engine::pipeline::Pipeline;
 use crate::engine::plan::{Plan, PlanStatus};
-use crate::engine::ready::ReadyQueue;
+use crate::engine::ready::{ReadyQueue, chain_weights};
 
 /// Simulated seconds from start to the last instance's end, running `plan` with `jobs` slots.
 pub fn wall_estimate(pipeline: &Pipeline, plan: &Plan, jobs: usize) -> f64 {
@@ -28,7 +28,7 @@ pub fn wall_estimate(pipeline: &Pipeline, plan: &Plan, jobs: usize) -> f64 {
             readers[d].push(i);
         }
     }
-    let mut ready = ReadyQueue::new(&readers);
+    let mut ready = ReadyQueue::new(&readers, &chain_weights(pipeline));
     for i in (0..n).filter(|&i| waiting[i] == 0) {
         ready.insert(i);
     }
