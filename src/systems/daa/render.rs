@@ -79,12 +79,8 @@ fn background(world: &World, view: &View) -> Vec<f64> {
     let reach = height * (2.0 * EARTH_RADIUS + height);
     let mut out = vec![0.0; world.rays.len()];
     let mut ground = [Ground::default(); CHUNK];
-    for (c, (rays, out)) in world
-        .rays
-        .chunks(CHUNK)
-        .zip(out.chunks_mut(CHUNK))
-        .enumerate()
-    {
+    let chunks = world.rays.chunks(CHUNK).zip(world.sky.chunks(CHUNK));
+    for ((rays, skies), out) in chunks.zip(out.chunks_mut(CHUNK)) {
         for (g, r) in ground.iter_mut().zip(rays) {
             // The ray against a sphere whose top is `height` below the camera.
             let b = (height + EARTH_RADIUS) * r.up;
@@ -104,27 +100,28 @@ fn background(world: &World, view: &View) -> Vec<f64> {
                 fade: -t / p.haze_range,
             };
         }
-        for (j, ((v, g), r)) in out.iter_mut().zip(&ground).zip(rays).enumerate() {
-            let k = c * CHUNK + j;
+        for (((v, g), r), sky) in out.iter_mut().zip(&ground).zip(rays).zip(skies) {
             *v = if g.t > 0.0 {
                 let terrain = world.terrain(g.east, g.north, g.footprint);
                 p.haze + (terrain - p.haze) * g.fade.exp()
             } else {
-                let sky = &world.sky[k];
-                let clouds = sky
-                    .cloud_row
-                    .map(|row| world.cloud_in_row(row, view.heading_deg + r.azimuth_deg));
-                match clouds {
-                    Some((density, detail)) if density > 0.0 => {
-                        let cloud = p.cloud_brightness + p.cloud_detail * detail;
-                        sky.clear + (cloud - sky.clear) * density
-                    }
-                    _ => sky.clear,
-                }
+                sky_behind(world, sky, view.heading_deg + r.azimuth_deg)
             };
         }
     }
     out
+}
+
+/// The sky behind a ray looking at `azimuth`: clear, or clouds over it.
+fn sky_behind(world: &World, sky: &SkyRay, azimuth: f64) -> f64 {
+    let p = &world.params;
+    match sky.cloud_row.map(|row| world.cloud_in_row(row, azimuth)) {
+        Some((density, detail)) if density > 0.0 => {
+            let cloud = p.cloud_brightness + p.cloud_detail * detail;
+            sky.clear + (cloud - sky.clear) * density
+        }
+        _ => sky.clear,
+    }
 }
 
 /// Where a pixel's ray meets the ground (t > 0) and what shading it needs there.
