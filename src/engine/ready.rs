@@ -8,6 +8,7 @@
 
 use std::cmp::Reverse;
 use std::collections::BTreeSet;
+use std::ops::Bound;
 
 use crate::engine::pipeline::Pipeline;
 
@@ -21,20 +22,22 @@ pub(crate) struct ReadyQueue {
 /// What an instance that asks for no time weighs in a chain, seconds.
 const UNTIMED_S: u64 = 60;
 
-/// Each instance's weight in the chains: the time it asks for, seconds.
-pub(crate) fn chain_weights(pipeline: &Pipeline) -> Vec<u64> {
-    pipeline
-        .instances
-        .iter()
-        .map(|i| i.resources.time_s.unwrap_or(UNTIMED_S))
-        .collect()
-}
-
 impl ReadyQueue {
+    /// An empty queue for the instances of `pipeline`, whose consumers are `consumers`:
+    /// each weighs the time it asks for.
+    pub(crate) fn of(pipeline: &Pipeline, consumers: &[Vec<usize>]) -> ReadyQueue {
+        let weight: Vec<u64> = pipeline
+            .instances
+            .iter()
+            .map(|i| i.resources.time_s.unwrap_or(UNTIMED_S))
+            .collect();
+        ReadyQueue::new(consumers, &weight)
+    }
+
     /// An empty queue for instances whose consumers are `consumers` and whose weights
     /// (seconds) are `weight` (instances in dependency order: every consumer comes after
     /// what it reads).
-    pub(crate) fn new(consumers: &[Vec<usize>], weight: &[u64]) -> ReadyQueue {
+    fn new(consumers: &[Vec<usize>], weight: &[u64]) -> ReadyQueue {
         let mut level = weight.to_vec();
         for i in (0..consumers.len()).rev() {
             let after = consumers[i].iter().map(|&c| level[c]).max().unwrap_or(0);
@@ -56,18 +59,10 @@ impl ReadyQueue {
 
     /// The first ready instance after `after` in the queue's order (from the start: `None`).
     pub(crate) fn next_after(&self, after: Option<usize>) -> Option<usize> {
-        let mut rest = match after {
-            None => self.set.range(..),
-            Some(a) => {
-                let start = (Reverse(self.level[a]), a);
-                let mut r = self.set.range(start..);
-                // `after` itself, when it is still queued (it did not fit).
-                if r.clone().next() == Some(&start) {
-                    r.next();
-                }
-                r
-            }
-        };
+        let from = after.map_or(Bound::Unbounded, |a| {
+            Bound::Excluded((Reverse(self.level[a]), a))
+        });
+        let mut rest = self.set.range((from, Bound::Unbounded));
         rest.next().map(|&(_, i)| i)
     }
 }

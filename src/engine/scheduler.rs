@@ -7,8 +7,8 @@
 //! An instance becomes ready when all its inputs have results; its key is then computed
 //! and the store checked inline (cached instances complete without taking a slot). Misses
 //! wait for slots, the head of the longest chain still to come first ([`ReadyQueue`]): each
-//! reserves `threads` of the `--jobs` slots (all of them at most) and,
-//! if it needs one, the single `gpu` slot. Where the executor can fetch results from
+//! reserves `threads` of the `--jobs` slots (all of them at most) and, if it needs one, the
+//! single `gpu` slot. Where the executor can fetch results from
 //! elsewhere (a shared cache), a miss is first looked up there, up to its `fetch_limit` at
 //! once and without a slot, and queued for a slot only if that finds nothing: a run of remote
 //! hits waits on round trips in parallel, not one per slot. A failure skips its descendants; without
@@ -25,7 +25,7 @@ use crate::engine::executor::{Executor, InputSource, Job, Outcome};
 use crate::engine::fingerprint::Fingerprint;
 use crate::engine::ledger::{Executed, Found, Ledger};
 use crate::engine::pipeline::Pipeline;
-use crate::engine::ready::{ReadyQueue, chain_weights};
+use crate::engine::ready::ReadyQueue;
 use crate::engine::store::{Artifact, Store};
 use crate::engine::summary::Status;
 
@@ -82,7 +82,7 @@ impl<'a> Run<'a> {
             ledger: Ledger::new(pipeline, observer),
             store,
             state,
-            queue: ReadyQueue::new(&consumers, &chain_weights(pipeline)),
+            queue: ReadyQueue::of(pipeline, &consumers),
             consumers,
             to_fetch: VecDeque::new(),
             fetches,

@@ -1,13 +1,12 @@
 //! The wall time a plan would take at `--jobs N`: the local scheduler's own policy (the
 //! first ready instance in its queue's order — the longest chains first — whose thread
-//! slots and GPU are free) played
-//! out on the estimated durations, so dependencies and slot limits count, not just the sum
-//! of stage times. Cached instances take no time; an instance without an estimate counts
-//! as none (the plan says how many have none).
+//! slots and GPU are free) played out on the estimated durations, so dependencies and slot
+//! limits count, not just the sum of stage times. Cached instances take no time; an
+//! instance without an estimate counts as none (the plan says how many have none).
 
 use crate::engine::pipeline::Pipeline;
 use crate::engine::plan::{Plan, PlanStatus};
-use crate::engine::ready::{ReadyQueue, chain_weights};
+use crate::engine::ready::ReadyQueue;
 
 /// Simulated seconds from start to the last instance's end, running `plan` with `jobs` slots.
 pub fn wall_estimate(pipeline: &Pipeline, plan: &Plan, jobs: usize) -> f64 {
@@ -28,7 +27,7 @@ pub fn wall_estimate(pipeline: &Pipeline, plan: &Plan, jobs: usize) -> f64 {
             readers[d].push(i);
         }
     }
-    let mut ready = ReadyQueue::new(&readers, &chain_weights(pipeline));
+    let mut ready = ReadyQueue::of(pipeline, &readers);
     for i in (0..n).filter(|&i| waiting[i] == 0) {
         ready.insert(i);
     }

@@ -470,14 +470,8 @@ impl World {
         self.terrain[l].bilinear(e * shrink - 0.5, n * shrink - 0.5)
     }
 
-    /// Cloud density and detail at azimuth (degrees, clockwise from north) and elevation
-    /// (degrees above the horizontal).
-    pub fn cloud(&self, azimuth: f64, elevation: f64) -> (f64, f64) {
-        cloud_row(elevation).map_or((0.0, 0.0), |row| self.cloud_in_row(row, azimuth))
-    }
-
-    /// Cloud density and detail at `azimuth` in the texture row that starts at `row`
-    /// ([`cloud_row`]).
+    /// Cloud density and detail at `azimuth` (degrees, clockwise from north) in the texture
+    /// row that starts at `row` ([`cloud_row`] of the elevation).
     pub fn cloud_in_row(&self, row: usize, azimuth: f64) -> (f64, f64) {
         let u = wrap_degrees(azimuth) / 360.0 * CLOUD_AZ as f64;
         #[expect(
