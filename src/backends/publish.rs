@@ -101,6 +101,11 @@ pub fn publish(store: &dyn Store, manifest: &Manifest, dest: &Path) -> Result<()
 fn stage_copy(store: &dyn Store, manifest: &Manifest, tmp: &Path) -> Result<(), StoreError> {
     fs::create_dir_all(tmp).map_err(io_err("create", tmp))?;
     for (rel, f) in &manifest.files {
+        // Checked when the manifest was read; again here, where a path would be followed.
+        crate::engine::store::check_output_path(rel).map_err(|reason| StoreError::Corrupt {
+            path: tmp.to_path_buf(),
+            reason: format!("the manifest to publish: {reason}"),
+        })?;
         let target = tmp.join(rel);
         if let Some(p) = target.parent() {
             fs::create_dir_all(p).map_err(io_err("create", p))?;

@@ -39,6 +39,10 @@ pub(crate) enum CacheCommand {
         /// The remote (default: `cache.remote` of `pipe.toml`, or $PIPE_REMOTE).
         #[arg(long)]
         remote: Option<String>,
+        /// Read back every blob the remote already has and upload again those whose bytes
+        /// do not match their names (a `dir` remote is always checked so).
+        #[arg(long)]
+        repair: bool,
     },
     /// Download every result a pipeline needs that the remote has (verified).
     Pull {
@@ -82,8 +86,12 @@ pub(crate) enum CacheCommand {
 pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliError> {
     use crate::cli::remote_cmds::{pull_cmd, push_cmd, status_cmd};
     match cmd {
-        CacheCommand::Push { pipeline, remote } => {
-            return push_cmd(pipeline.as_deref(), cache, remote.as_deref());
+        CacheCommand::Push {
+            pipeline,
+            remote,
+            repair,
+        } => {
+            return push_cmd(pipeline.as_deref(), cache, remote.as_deref(), *repair);
         }
         CacheCommand::Pull { pipeline, remote } => {
             return pull_cmd(pipeline, cache, remote.as_deref());

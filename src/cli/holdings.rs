@@ -20,8 +20,9 @@ pub(crate) struct Holdings {
     pub(crate) remote: BTreeMap<usize, RemoteHit>,
 }
 
-/// Where `project`'s results are, between its cache and `remote`.
-pub(crate) fn holdings(project: &Project, remote: &dyn Remote) -> Result<Holdings, RemoteError> {
+/// Where `project`'s results are, between its cache and `remote`; with the remote's failure,
+/// if it failed (what it held before is kept, the rest is this cache's alone).
+pub(crate) fn holdings(project: &Project, remote: &dyn Remote) -> (Holdings, Option<RemoteError>) {
     let mut local = vec![false; project.pipeline.instances.len()];
     let mut held = BTreeMap::new();
     let mut failure = None;
@@ -47,14 +48,12 @@ pub(crate) fn holdings(project: &Project, remote: &dyn Remote) -> Result<Holding
         }
         known
     });
-    match failure {
-        Some(e) => Err(e),
-        None => Ok(Holdings {
-            fingerprints,
-            local,
-            remote: held,
-        }),
-    }
+    let found = Holdings {
+        fingerprints,
+        local,
+        remote: held,
+    };
+    (found, failure)
 }
 
 /// Of a wave of keys, what `store` holds intact: the outputs of those (by place in the wave)

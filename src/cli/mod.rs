@@ -94,5 +94,9 @@ pub(crate) fn out(text: &str) {
 /// Writes a line to stderr.
 pub(crate) fn err_line(text: &str) {
     use std::io::Write as _;
-    let _ = writeln!(std::io::stderr().lock(), "{text}");
+    let _ = writeln!(
+        std::io::stderr().lock(),
+        "{}",
+        crate::process::secrets::redact(text)
+    );
 }

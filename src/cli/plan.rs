@@ -272,8 +272,8 @@ fn remote_holdings(
     };
     let name = chosen.remote.describe();
     match holdings(project, chosen.remote.as_ref()) {
-        Ok(held) => Ok(Some((name, held))),
-        Err(e) => {
+        (held, None) => Ok(Some((name, held))),
+        (_, Some(e)) => {
             err_line(&format!(
                 "warning: the remote {name} could not be read (the plan shows this cache alone): {e}"
             ));

@@ -85,6 +85,7 @@ impl Observer for Bars {
                 self.finish_one(instance);
             }
             Event::Failed { instance, error } => {
+                let error = crate::process::secrets::redact(error);
                 self.multi
                     .println(format!("     FAILED {instance}: {error}"))
                     .ok();
@@ -97,6 +98,7 @@ impl Observer for Bars {
                 self.overall.inc(1);
             }
             Event::Warning { message } => {
+                let message = crate::process::secrets::redact(message);
                 self.multi.println(format!("warning: {message}")).ok();
             }
         }

@@ -57,6 +57,7 @@ pub(crate) fn push_cmd(
     pipeline: Option<&Path>,
     cache: Option<&Path>,
     remote: Option<&str>,
+    repair: bool,
 ) -> Result<(), CliError> {
     let (store, keys, start): (LocalStore, Vec<Fingerprint>, &Path) = match pipeline {
         Some(file) => {
@@ -92,7 +93,7 @@ pub(crate) fn push_cmd(
     let chosen = remote_for(start, remote)?;
     let progress = bar(keys.len());
     let uploaded = std::sync::Mutex::new(Pushed::default());
-    let pushed = push_all(&store, chosen.remote.as_ref(), &keys, &|p| {
+    let pushed = push_all(&store, chosen.remote.as_ref(), &keys, repair, &|p| {
         let mut u = uploaded.lock().expect("a push's progress");
         u.blobs += p.blobs;
         u.bytes += p.bytes;
@@ -193,8 +194,13 @@ pub(crate) fn status_cmd(
 ) -> Result<(), CliError> {
     let (project, chosen) = with_remote(file, cache, remote)?;
     let n = project.pipeline.instances.len();
-    let found =
-        holdings(&project, chosen.remote.as_ref()).map_err(|e| CliError::Remote(e.to_string()))?;
+    let (found, failed) = holdings(&project, chosen.remote.as_ref());
+    if let Some(e) = &failed {
+        err_line(&format!(
+            "warning: the remote {} could not be read (showing this cache alone): {e}",
+            chosen.remote.describe()
+        ));
+    }
     let place: Vec<String> = (0..n)
         .map(
             |i| match (found.fingerprints[i], found.local[i], found.remote.get(&i)) {

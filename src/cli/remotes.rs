@@ -94,8 +94,7 @@ struct RemoteDef {
     part_mb: Option<u64>,
     #[serde(default)]
     read_only: bool,
-    #[serde(default)]
-    trust: Vec<String>,
+    trust: Option<Vec<String>>,
 }
 
 /// The remote a command uses, and whether the project pushes by default.
@@ -132,8 +131,14 @@ fn user_file() -> Option<PathBuf> {
 fn read(file: &Path) -> Result<Config, CliError> {
     let text = std::fs::read_to_string(file)
         .map_err(|e| CliError::Usage(format!("failed to read `{}`: {e}", file.display())))?;
-    toml::from_str(&text)
-        .map_err(|e| CliError::Usage(format!("`{}` is not valid: {e}", file.display())))
+    // The file's lines are quoted in toml's messages: a key pasted into it stays unshown.
+    toml::from_str(&text).map_err(|e| {
+        CliError::Usage(format!(
+            "`{}` is not valid: {}",
+            file.display(),
+            crate::process::secrets::redact(&e.to_string())
+        ))
+    })
 }
 
 /// The project's file and the user's, merged: the user's `cache` keys win, and its remotes
@@ -280,9 +285,13 @@ fn policy(
     def: &RemoteDef,
     transfers: Option<&(usize, PathBuf)>,
 ) -> Result<Policy, String> {
+    if def.trust.as_ref().is_some_and(Vec::is_empty) {
+        return Err(": `trust = []` trusts no key, so no record could be served; list the public keys whose records to take, or remove `trust` to take unsigned records".into());
+    }
     let trust = def
         .trust
         .iter()
+        .flatten()
         .map(|t| parse_public(t).map_err(|e| format!(": in `trust`, {e}")))
         .collect::<Result<Vec<_>, _>>()?;
     let transfers = match transfers {

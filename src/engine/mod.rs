@@ -20,7 +20,7 @@ pub mod pipeline;
 mod plan;
 mod ready;
 pub(crate) mod registry;
-mod regular_file;
+pub(crate) mod regular_file;
 pub(crate) mod scheduler;
 pub(crate) mod stage;
 pub mod store;

@@ -18,7 +18,7 @@ use std::time::Duration;
 
 use rustix::process::{Pid, Signal, kill_process_group};
 
-use crate::process::watchdog;
+use crate::process::{secrets, watchdog};
 
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 static GROUPS: Mutex<BTreeSet<i32>> = Mutex::new(BTreeSet::new());
@@ -128,6 +128,7 @@ pub(crate) fn spawn_in_group(mut cmd: Command, persistent: bool) -> io::Result<C
         ));
     }
     cmd.process_group(0);
+    secrets::scrub(&mut cmd);
     // A stage process is waited for by the thread that starts it; with the watchdog it is
     // `vfork`ed from that thread. A persistent worker, or a stage without a watchdog, gets
     // `PR_SET_PDEATHSIG`, forked from the one thread that lives as long as the process.
@@ -146,9 +147,16 @@ pub(crate) fn spawn_in_group(mut cmd: Command, persistent: bool) -> io::Result<C
             .recv()
             .map_err(|_| io::Error::other("the spawner thread is gone"))??
     };
+    let mut child = child;
     let pgid = i32::try_from(child.id()).unwrap_or(0);
     if watched {
         watchdog::register(pgid);
+    }
+    // A stage's stdin is its gate (`watchdog::gated`), opened once it is registered (or the
+    // watchdog is gone: it runs unguarded, as without one). A worker's stdin is its requests.
+    if !persistent && let Some(mut gate) = child.stdin.take() {
+        use std::io::Write as _;
+        let _ = gate.write_all(b"+");
     }
     GROUPS
         .lock()
@@ -176,7 +184,13 @@ pub(crate) fn forget_group(pid: u32) {
         .remove(&pgid);
 }
 
-/// Runs `cmd` to completion as a stage process ([`spawn_in_group`]).
+/// A command for a stage process of `program`, to give [`run_stage_process`] once its
+/// arguments, environment, folder and output are set (never its stdin: `/dev/null`).
+pub fn stage_command(program: impl AsRef<std::ffi::OsStr>) -> Command {
+    watchdog::gated(program.as_ref())
+}
+
+/// Runs `cmd` (from [`stage_command`]) to completion as a stage process ([`spawn_in_group`]).
 pub fn run_stage_process(cmd: Command) -> io::Result<ExitStatus> {
     let mut child = spawn_in_group(cmd, false)?;
     let status = child.wait();

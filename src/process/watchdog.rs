@@ -8,8 +8,13 @@
 //! registered (`+pgid`) when it starts and released (`-pgid`) when it has been waited for,
 //! and when the pipe closes — `pipe` exited, or was killed — the watchdog SIGKILLs every
 //! group still registered. Without a watchdog (the engine used as a library, or the
-//! watchdog gone) stage processes get `PR_SET_PDEATHSIG` as before. A `pipe` killed in the
-//! microseconds between a spawn and its registration leaves that one process running.
+//! watchdog gone) stage processes get `PR_SET_PDEATHSIG` as before.
+//!
+//! A stage starts behind a gate ([`gated`]): `pipe __gate PROGRAM ARGS…` waits for one byte on
+//! its stdin before it becomes the stage (`exec`, stdin then `/dev/null`); `pipe` sends it
+//! only once the group is registered. A `pipe` killed between the spawn and the
+//! registration closes the gate's pipe instead, and the gate exits without running the
+//! stage, so no stage ever runs unregistered.
 
 use std::collections::BTreeSet;
 use std::io::{BufRead as _, Write as _};
@@ -22,6 +27,10 @@ use rustix::process::{Pid, Signal, kill_process_group};
 
 /// The argument that makes `pipe` a watchdog.
 pub const ARG: &str = "__watchdog";
+/// The argument that makes `pipe` a stage's gate.
+pub const GATE_ARG: &str = "__gate";
+/// The gate's exit code when it could not start the stage's program.
+pub const GATE_NOT_STARTED: i32 = 127;
 
 static PROGRAM: OnceLock<PathBuf> = OnceLock::new();
 static WATCHDOG: Mutex<Option<ChildStdin>> = Mutex::new(None);
@@ -48,6 +57,52 @@ pub(crate) fn available() -> bool {
         *w = child.ok().and_then(|mut c| c.stdin.take());
     }
     w.is_some()
+}
+
+/// A command that runs `program` as a stage process: behind the gate when a watchdog runs
+/// (its stdin is the gate's: callers set arguments, environment, folder and output, never
+/// stdin; the stage's stdin is `/dev/null`), else `program` itself with stdin `/dev/null`.
+pub(crate) fn gated(program: &std::ffi::OsStr) -> Command {
+    match PROGRAM.get().filter(|_| available()) {
+        Some(pipe) => {
+            let mut cmd = Command::new(pipe);
+            cmd.arg(GATE_ARG).arg(program).stdin(Stdio::piped());
+            cmd
+        }
+        None => {
+            let mut cmd = Command::new(program);
+            cmd.stdin(Stdio::null());
+            cmd
+        }
+    }
+}
+
+/// The gate itself (`pipe __gate PROGRAM ARGS…`): once `pipe` opens it (one byte on stdin),
+/// becomes the stage with stdin `/dev/null`; exits quietly if `pipe` died first. Returns
+/// only when the program could not be started: the exit code.
+pub fn serve_gate(mut args: impl Iterator<Item = std::ffi::OsString>) -> i32 {
+    use std::io::Read as _;
+    use std::os::unix::process::CommandExt as _;
+    let mut go = [0u8; 1];
+    if !matches!(std::io::stdin().lock().read(&mut go), Ok(1)) {
+        return GATE_NOT_STARTED;
+    }
+    let Some(program) = args.next() else {
+        return GATE_NOT_STARTED;
+    };
+    let e = match std::fs::File::open("/dev/null") {
+        Ok(null) => match rustix::stdio::dup2_stdin(&null) {
+            Ok(()) => Command::new(&program).args(args).exec(),
+            Err(e) => e.into(),
+        },
+        Err(e) => e,
+    };
+    let _ = writeln!(
+        std::io::stderr(),
+        "pipe: failed to start `{}`: {e}",
+        std::path::Path::new(&program).display()
+    );
+    GATE_NOT_STARTED
 }
 
 fn send(line: &str) -> bool {

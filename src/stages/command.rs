@@ -30,13 +30,12 @@
 //! checked unchanged, every process of the stage ended with it).
 
 use std::collections::BTreeMap;
-use std::process::Stdio;
 
 use anyhow::{Context as _, bail};
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{ContextValue, Mention, Mentioned, ParamIssue, Run, Stage, StageContext};
-use crate::process::interrupt::run_stage_process;
+use crate::process::interrupt::{run_stage_process, stage_command};
 
 /// Params of `command`.
 #[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
@@ -291,18 +290,23 @@ impl Run for Command {
         let argv = self.expand(ctx)?;
         ctx.log(&format!("$ {}", argv.join(" ")))?;
         let log = ctx.log_file()?;
-        let mut cmd = std::process::Command::new(&argv[0]);
+        let mut cmd = stage_command(&argv[0]);
         cmd.args(&argv[1..])
             .current_dir(ctx.pipeline_dir())
             .env("PIPE_OUT", ctx.out_dir())
             .env("PIPE_THREADS", ctx.threads().to_string())
             .env("OMP_NUM_THREADS", ctx.threads().to_string())
             .envs(&self.env)
-            .stdin(Stdio::null())
             .stdout(log.try_clone().context("failed to open the stage log")?)
             .stderr(log);
         let status =
             run_stage_process(cmd).with_context(|| format!("failed to start `{}`", argv[0]))?;
+        if status.code() == Some(crate::process::watchdog::GATE_NOT_STARTED) {
+            bail!(
+                "`{}` exited with {status} (not found, or not executable: see its log)",
+                argv[0]
+            );
+        }
         if !status.success() {
             bail!("`{}` exited with {status}", argv[0]);
         }

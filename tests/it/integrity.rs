@@ -371,13 +371,6 @@ fn alive(pid: u32) -> bool {
     })
 }
 
-/// Gives `pipe` time to register the stage it just spawned with its watchdog: a `pipe`
-/// killed between a spawn and its registration leaves that process running (see
-/// `src/process/watchdog.rs`), a window a loaded machine can stretch past the stage's start.
-fn registered() {
-    std::thread::sleep(Duration::from_millis(300));
-}
-
 fn wait_for_pid(file: &Path) -> u32 {
     let start = Instant::now();
     loop {
@@ -413,7 +406,6 @@ fn stage_processes_die_with_pipe_and_a_signal_stops_the_run_cleanly() {
             .spawn()
             .unwrap();
         let stage = wait_for_pid(&pidfile);
-        registered();
         std::process::Command::new("kill")
             .args([format!("-{signal}"), child.id().to_string()])
             .status()
@@ -444,7 +436,6 @@ fn stage_processes_die_with_pipe_and_a_signal_stops_the_run_cleanly() {
             .spawn()
             .unwrap();
         let stage = wait_for_pid(&pidfile);
-        registered();
         let mut again = again;
         again.kill().unwrap();
         again.wait().unwrap();
@@ -454,6 +445,84 @@ fn stage_processes_die_with_pipe_and_a_signal_stops_the_run_cleanly() {
             std::thread::sleep(Duration::from_millis(20));
         }
     }
+}
+
+/// `pipe` SIGKILLed at every moment around its stage's start, 100 times, with both cores
+/// busy: a stage that started never outlives it (it runs only once registered with the
+/// watchdog: `src/process/watchdog.rs`), and one that had not yet started never does.
+#[test]
+fn a_stage_never_outlives_a_sigkilled_pipe_whenever_the_kill_lands() {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let load: Vec<_> = (0..2)
+        .map(|_| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    let start_one = || {
+        let p = TestProject::new();
+        let pidfile = p.path().join("pid");
+        p.pipeline(
+            "long",
+            &format!(
+                "version: 1\nstages:\n  a:\n    kind: command\n    params:\n      argv: {}\n",
+                sh(&format!("echo $$ > {}; exec sleep 60", pidfile.display()))
+            ),
+        );
+        let child = p
+            .command(&["run", "pipelines/long.yaml"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        (p, pidfile, child, Instant::now())
+    };
+    // How long a stage takes to start here, now: the kills spread over 1.5 times that.
+    let (_p, pidfile, mut child, at) = start_one();
+    wait_for_pid(&pidfile);
+    let to_start = at.elapsed();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let mut outlived = Vec::new();
+    for i in 0..100u32 {
+        let (_p, pidfile, mut child, at) = start_one();
+        let delay = to_start * 3 * i / 200;
+        while at.elapsed() < delay {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        child.kill().unwrap();
+        child.wait().unwrap();
+        // The watchdog kills what was registered once pipe is gone; a stage that started
+        // unregistered would still be running (sleep 60) well after this.
+        std::thread::sleep(Duration::from_millis(200));
+        if let Ok(s) = std::fs::read_to_string(&pidfile)
+            && let Ok(pid) = s.trim().parse::<u32>()
+        {
+            let dead = Instant::now();
+            while alive(pid) && dead.elapsed() < Duration::from_secs(10) {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            if alive(pid) {
+                let _ = std::process::Command::new("kill")
+                    .args(["-KILL", &pid.to_string()])
+                    .status();
+                outlived.push((i, delay));
+            }
+        }
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    for t in load {
+        t.join().unwrap();
+    }
+    assert!(
+        outlived.is_empty(),
+        "stages outlived pipe (rep, kill delay): {outlived:?}"
+    );
 }
 
 #[test]

@@ -57,17 +57,19 @@ pub fn pull_all(
     parallel::each(fps, at_once, |fp| pull(store, remote, fp, each))
 }
 
-/// Pushes each of `fps` of `store` to `remote` (see [`push`]),
-/// the remote's `transfers` shared among them, telling `done` of each; the first failure.
+/// Pushes each of `fps` of `store` to `remote` (see [`push`]; `repair`: checking the bytes
+/// of every blob it would skip), the remote's `transfers` shared among them, telling `done`
+/// of each; the first failure.
 pub fn push_all(
     store: &LocalStore,
     remote: &dyn Remote,
     fps: &[Fingerprint],
+    repair: bool,
     done: &(dyn Fn(Pushed) + Sync),
 ) -> Result<Pushed, RemoteError> {
     let (at_once, each) = shares(remote, fps.len());
     let pushed = parallel::each(fps, at_once, |fp| {
-        let p = push(store, remote, fp, each)?;
+        let p = push(store, remote, fp, each, repair)?;
         done(p);
         Ok::<_, RemoteError>(p)
     });

@@ -66,24 +66,19 @@ impl Remote for DirRemote {
         self.writable
     }
 
+    fn cheap_reads(&self) -> bool {
+        true
+    }
+
     fn get(&self, name: &str, sink: &mut dyn Write, limit: u64) -> Result<bool, RemoteError> {
         self.reachable()?;
-        let path = self.root.join(name);
-        let file = match File::open(&path) {
-            Ok(f) => f,
+        // Only a regular file is read: a FIFO planted where an object should be would block
+        // the read forever, a link could point anywhere.
+        let file = match crate::engine::regular_file::open_regular(&self.root.join(name)) {
+            Ok((f, _)) => f,
             Err(e) if e.kind() == ErrorKind::NotFound => return Ok(false),
             Err(e) => return Err(self.object_error("read", name, &e)),
         };
-        let meta = file
-            .metadata()
-            .map_err(|e| self.object_error("read", name, &e))?;
-        if !meta.is_file() {
-            return Err(self.object_error(
-                "read",
-                name,
-                &std::io::Error::new(ErrorKind::InvalidData, "not a regular file"),
-            ));
-        }
         super::copy_bounded(self, name, file, sink, limit)
     }
 
@@ -131,8 +126,9 @@ impl Remote for DirRemote {
         let mut out = Vec::new();
         for e in entries {
             let e = e.map_err(|e| self.object_error("list", folder, &e))?;
+            // Links and special files are no objects (`DirEntry::metadata` does not follow).
             let Ok(meta) = e.metadata() else { continue };
-            if !meta.is_file() {
+            if !meta.file_type().is_file() {
                 continue;
             }
             out.push(Listed {

@@ -59,14 +59,15 @@ impl HttpRemote {
         super::transport_error(self.describe(), action, name, e)
     }
 
-    /// Sends `method` on object `name` with `headers` and `body`, authorized.
+    /// Sends `method` on object `name` with `headers` and `body` (of `len` bytes),
+    /// authorized, under the deadlines.
     fn call(
         &self,
         action: &'static str,
         method: &str,
         name: &str,
         headers: &[(&str, &str)],
-        body: impl ureq::AsSendBody,
+        (body, len): (impl ureq::AsSendBody, u64),
     ) -> Result<ureq::http::Response<ureq::Body>, RemoteError> {
         let mut b = ureq::http::Request::builder()
             .method(method)
@@ -85,7 +86,7 @@ impl HttpRemote {
             detail: e.to_string(),
         })?;
         self.agent
-            .run(req)
+            .run(super::with_deadlines(&self.agent, req, len))
             .map_err(|e| self.transport_error(action, name, &e))
     }
 }
@@ -113,18 +114,17 @@ impl Remote for HttpRemote {
     }
 
     fn get(&self, name: &str, sink: &mut dyn Write, limit: u64) -> Result<bool, RemoteError> {
-        let mut resp = self.call("read", "GET", name, &[], ())?;
+        let mut resp = self.call("read", "GET", name, &[], ((), 0))?;
         match resp.status().as_u16() {
             200 => {}
             404 => return Ok(false),
             s => return Err(self.status_error("read", name, s)),
         }
-        let reader = resp.body_mut().with_config().limit(u64::MAX / 2).reader();
-        super::copy_bounded(self, name, reader, sink, limit)
+        super::read_body(self, name, &mut resp, sink, limit)
     }
 
     fn size(&self, name: &str) -> Result<Option<u64>, RemoteError> {
-        let resp = self.call("look up", "HEAD", name, &[], ())?;
+        let resp = self.call("look up", "HEAD", name, &[], ((), 0))?;
         match resp.status().as_u16() {
             200 => Ok(Some(super::content_length(resp.headers()))),
             404 => Ok(None),
@@ -144,7 +144,8 @@ impl Remote for HttpRemote {
             name: from.display().to_string(),
             detail: e.to_string(),
         })?;
-        let resp = self.call("write", "PUT", name, &[], &file)?;
+        let len = file.metadata().map_or(0, |m| m.len());
+        let resp = self.call("write", "PUT", name, &[], (&file, len))?;
         match resp.status().as_u16() {
             200 | 201 | 204 => Ok(()),
             s => Err(self.status_error("write", name, s)),
@@ -154,7 +155,7 @@ impl Remote for HttpRemote {
     /// WebDAV `PROPFIND` with `Depth: 1` on the folder (nginx's dav-ext module answers it;
     /// a plain Bazel cache cannot be listed, so `gc` does not apply to one).
     fn list(&self, folder: &str) -> Result<Vec<Listed>, RemoteError> {
-        let mut resp = self.call("list", "PROPFIND", folder, &[("Depth", "1")], ())?;
+        let mut resp = self.call("list", "PROPFIND", folder, &[("Depth", "1")], ((), 0))?;
         match resp.status().as_u16() {
             207 => {}
             404 => return Ok(Vec::new()),
@@ -196,7 +197,7 @@ impl Remote for HttpRemote {
                 remote: self.describe(),
             });
         }
-        let resp = self.call("delete", "DELETE", name, &[], ())?;
+        let resp = self.call("delete", "DELETE", name, &[], ((), 0))?;
         match resp.status().as_u16() {
             200 | 204 | 404 => Ok(()),
             s => Err(self.status_error("delete", name, s)),

@@ -20,13 +20,16 @@
 //! [`dir`] is a folder on a shared filesystem; [`http`] an HTTP cache (nginx WebDAV, Bazel's);
 //! [`s3`] a bucket on AWS or any S3-compatible server.
 
+mod budget;
 mod bulk;
 mod dates;
+mod deadline;
 pub mod dir;
 mod gc;
 pub mod http;
 mod parallel;
 pub mod policy;
+mod repair;
 pub mod s3;
 pub mod signing;
 pub mod sigv4;
@@ -64,6 +67,11 @@ pub trait Remote: Send + Sync {
     fn list(&self, folder: &str) -> Result<Vec<Listed>, RemoteError>;
     /// Removes object `name` (absent already is fine).
     fn delete(&self, name: &str) -> Result<(), RemoteError>;
+    /// Whether reading an object back costs about as little as asking its size (a folder):
+    /// a push then checks the bytes of every blob it would skip ([`repair`]).
+    fn cheap_reads(&self) -> bool {
+        false
+    }
     /// This client's rules for it (signatures, requests in flight): `pipe.toml`'s, through
     /// [`WithPolicy`]; the defaults otherwise.
     fn policy(&self) -> &Policy {
@@ -144,6 +152,18 @@ fn copy_bounded(
     limit: u64,
 ) -> Result<bool, RemoteError> {
     let copied = std::io::copy(&mut body.take(limit.saturating_add(1)), sink).map_err(|e| {
+        // A server that stalls or drips is down for this run, not one broken object (ureq's
+        // own deadlines arrive wrapped in an `Other`).
+        let timed_out = e.kind() == std::io::ErrorKind::TimedOut
+            || e.get_ref()
+                .and_then(|inner| inner.downcast_ref::<ureq::Error>())
+                .is_some_and(|u| matches!(u, ureq::Error::Timeout(_)));
+        if timed_out {
+            return RemoteError::Unreachable {
+                remote: remote.describe(),
+                detail: format!("reading `{name}`: {e}"),
+            };
+        }
         RemoteError::Object {
             remote: remote.describe(),
             action: "read",
@@ -210,15 +230,19 @@ fn transport_error(
     }
 }
 
-/// The client of the `http` and `s3` remotes: statuses are answers, not errors; bounded waits;
+/// The client of the `http` and `s3` remotes: statuses are answers, not errors; the
+/// deadlines of [`deadline`];
 /// with `https`, rustls (ring) trusting the PEM bundle of `$PIPE_CA_BUNDLE`, else
 /// `$SSL_CERT_FILE`, else the system's (`/etc/ssl/certs/ca-certificates.crt`) — read only
 /// then: a plain-http remote does not pay for parsing it.
 fn agent(https: bool, allow_webdav: bool) -> ureq::Agent {
     let mut config = ureq::Agent::config_builder()
         .http_status_as_error(false)
-        .timeout_connect(Some(std::time::Duration::from_secs(5)))
-        .timeout_recv_response(Some(std::time::Duration::from_secs(60)))
+        .timeout_connect(Some(deadline::CONNECT))
+        .timeout_send_request(Some(deadline::FIRST_BYTE))
+        .timeout_recv_response(Some(deadline::FIRST_BYTE))
+        .timeout_per_read(Some(deadline::STALL))
+        .timeout_per_write(Some(deadline::STALL))
         // Every request in flight keeps its connection for the next (a new one costs a round
         // trip more, TLS two).
         .max_idle_connections(policy::MAX_TRANSFERS)
@@ -265,6 +289,45 @@ fn ca_bundle() -> Option<std::path::PathBuf> {
             let system = Path::new("/etc/ssl/certs/ca-certificates.crt");
             system.is_file().then(|| system.to_path_buf())
         })
+}
+
+/// `req` under `agent`'s deadlines, with the time its body of `sending` bytes may take. A
+/// `GET`'s or `PROPFIND`'s answer is read under [`read_body`]'s deadline (or, for a
+/// listing, the stall bound alone); any other answer is short, and bounded here.
+fn with_deadlines<S: ureq::AsSendBody>(
+    agent: &ureq::Agent,
+    req: ureq::http::Request<S>,
+    sending: u64,
+) -> ureq::http::Request<S> {
+    let short_answer = !matches!(req.method().as_str(), "GET" | "PROPFIND");
+    agent
+        .configure_request(req)
+        .timeout_send_body(Some(deadline::for_body(sending)))
+        .timeout_recv_body(short_answer.then(|| deadline::for_body(1 << 20)))
+        .build()
+}
+
+/// The body of a `200` response, read within the deadline of its size (its
+/// `Content-Length`, else `limit`), into `sink`: at most `limit` bytes.
+fn read_body(
+    remote: &dyn Remote,
+    name: &str,
+    resp: &mut ureq::http::Response<ureq::Body>,
+    sink: &mut dyn Write,
+    limit: u64,
+) -> Result<bool, RemoteError> {
+    let expected = match resp.headers().get("content-length") {
+        Some(_) => content_length(resp.headers()).min(limit),
+        None => limit,
+    };
+    let reader = resp.body_mut().with_config().limit(u64::MAX / 2).reader();
+    copy_bounded(
+        remote,
+        name,
+        deadline::Deadline::new(reader, expected),
+        sink,
+        limit,
+    )
 }
 
 /// A response's `Content-Length` (0 without one).
@@ -358,11 +421,22 @@ impl RemoteUse {
             Err(e) if self.settings.require => Some(Outcome::Failed(format!(
                 "{e} (and `--require-remote` was given)"
             ))),
-            Err(e) => give_up(
-                &self.down,
-                observer,
-                &format!("{e}; computing locally (no more pulls this run)"),
-            ),
+            Err(e) => {
+                // A server that does not answer takes no pushes either: one warning, one
+                // deadline, for the whole run.
+                let unreachable = matches!(e, RemoteError::Unreachable { .. });
+                let also = if unreachable && self.settings.push {
+                    self.push_down.store(true, Ordering::Relaxed);
+                    " or pushes"
+                } else {
+                    ""
+                };
+                give_up(
+                    &self.down,
+                    observer,
+                    &format!("{e}; computing locally (no more pulls{also} this run)"),
+                )
+            }
         }
     }
 
@@ -372,7 +446,7 @@ impl RemoteUse {
             return None;
         }
         let remote = self.settings.remote.as_ref();
-        match push(&self.local, remote, fp, remote.policy().transfers) {
+        match push(&self.local, remote, fp, remote.policy().transfers, false) {
             Ok(_) => None,
             Err(e) if self.settings.require => Some(Outcome::Failed(format!(
                 "its result is kept locally, but pushing it failed: {e}"

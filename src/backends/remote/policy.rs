@@ -66,6 +66,9 @@ impl Remote for WithPolicy {
     fn delete(&self, name: &str) -> Result<(), RemoteError> {
         self.inner.delete(name)
     }
+    fn cheap_reads(&self) -> bool {
+        self.inner.cheap_reads()
+    }
     fn policy(&self) -> &Policy {
         &self.policy
     }

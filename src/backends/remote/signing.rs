@@ -19,7 +19,7 @@ use crate::engine::fingerprint::{Digest, Fingerprint};
 /// How a public key is written (`trust`, `pipe cache keygen`).
 const PUBLIC_PREFIX: &str = "ed25519:";
 /// How a signing key is written (its PKCS#8 document, base64).
-const SECRET_PREFIX: &str = "ed25519-secret:";
+const SECRET_PREFIX: &str = crate::process::secrets::SIGNING_KEY_PREFIX;
 /// What a signature is over, before the record's digests.
 const DOMAIN: &str = "pipe record signature v1";
 
@@ -74,6 +74,11 @@ pub fn public_text(key: &[u8]) -> String {
 
 /// Parses a public key of `trust`.
 pub fn parse_public(text: &str) -> Result<[u8; 32], String> {
+    if text.contains(SECRET_PREFIX) {
+        return Err(format!(
+            "an entry is a signing key (not shown here): `trust` lists public keys (`{PUBLIC_PREFIX}…`, as `pipe cache keygen` prints); keep the signing key secret, in PIPE_REMOTE_<NAME>_SIGNING_KEY_FILE"
+        ));
+    }
     let b64 = text.trim().strip_prefix(PUBLIC_PREFIX).ok_or_else(|| {
         format!("`{text}` is not a public key (`{PUBLIC_PREFIX}<base64>`, as `pipe cache keygen` prints)")
     })?;

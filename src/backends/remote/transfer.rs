@@ -6,11 +6,11 @@ use std::io::{self, Write};
 use std::os::unix::fs::PermissionsExt as _;
 use std::path::{Path, PathBuf};
 
-use crate::backends::remote::parallel;
 use crate::backends::remote::wire::{
     INLINE_MAX, INLINE_TOTAL, RemoteRecord, Served, blob_name, encode, read_record, record_name,
 };
 use crate::backends::remote::{Remote, RemoteError};
+use crate::backends::remote::{parallel, repair};
 use crate::engine::fingerprint::{Digest, Fingerprint};
 use crate::engine::store::{Artifact, Check, LocalStore, Lookup, Store};
 
@@ -157,7 +157,12 @@ pub fn pull(
     let record = &served.record;
     let (manifest, manifest_bytes) = match served.manifest(remote)? {
         Ok(m) => m,
-        Err(why) => return reject(format!("record {}: {why}", record_name(fp))),
+        Err(why) => {
+            if !served.inline.contains_key(&record.outputs) {
+                repair::suspect(store, &record.outputs);
+            }
+            return reject(format!("record {}: {why}", record_name(fp)));
+        }
     };
     // Downloads go to a folder of the reservation, made only if something is downloaded.
     let staging = reservation.out_dir().with_file_name("pulled");
@@ -199,7 +204,12 @@ pub fn pull(
     for (w, r) in fetch.iter().zip(fetched) {
         match r {
             Some(Ok(())) => {}
-            Some(Err(Stop::Rejected(why))) => return reject(why),
+            Some(Err(Stop::Rejected(why))) => {
+                if !served.inline.contains_key(&w.0) {
+                    repair::suspect(store, &w.0);
+                }
+                return reject(why);
+            }
             Some(Err(Stop::Failed(e))) => return Err(e),
             None => continue, // skipped after another's failure, which is returned above
         }
@@ -260,13 +270,15 @@ pub struct Pushed {
 }
 
 /// Pushes the result `fp` of `store` to `remote`: the blobs too large to inline that it
-/// lacks (up to `transfers` at once), then the record, which carries the small ones and
-/// is signed where this client has a key.
+/// lacks or holds wrong ([`repair`]; `repair`: every one checked), up to `transfers` at
+/// once, then the record, which carries the small ones and is signed where this client has
+/// a key.
 pub fn push(
     store: &LocalStore,
     remote: &dyn Remote,
     fp: &Fingerprint,
     transfers: usize,
+    repair: bool,
 ) -> Result<Pushed, RemoteError> {
     if !remote.writable() {
         return Err(RemoteError::ReadOnly {
@@ -316,13 +328,14 @@ pub fn push(
         }
     }
     let sent = parallel::each(&upload, transfers, |(d, path, len)| {
-        let name = blob_name(d);
-        // A blob of its size is taken as there (blobs are content-addressed); one of another
-        // size (truncated, replaced) is uploaded again.
-        if remote.size(&name)? == Some(*len) {
+        // A blob of its size is taken as there (blobs are content-addressed) unless the rules
+        // of `repair` look at its bytes; one of another size (truncated, replaced) is
+        // uploaded again.
+        if repair::holds(store, remote, d, *len, repair)? {
             return Ok(None);
         }
-        remote.put(&name, path)?;
+        remote.put(&blob_name(d), path)?;
+        repair::replaced(store, d);
         Ok::<_, RemoteError>(Some(*len))
     });
     let mut pushed = Pushed::default();

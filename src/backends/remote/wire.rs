@@ -11,19 +11,27 @@ use std::str::FromStr as _;
 
 use base64::Engine as _;
 use base64::engine::general_purpose::STANDARD as BASE64;
+use serde::Deserialize;
 use serde_json::Value;
+use serde_json::value::RawValue;
 
 use crate::backends::remote::signing::RecordSignature;
-use crate::backends::remote::{Remote, RemoteError};
+use crate::backends::remote::{Remote, RemoteError, budget};
 use crate::engine::fingerprint::{Digest, Fingerprint};
 use crate::engine::store::{Manifest, RECORD_SCHEMA, Record};
 
-/// The largest record or manifest taken from a remote.
-pub(super) const MAX_METADATA_BYTES: u64 = 64 << 20;
 /// The largest blob a record carries inline.
 pub(super) const INLINE_MAX: u64 = 64 << 10;
 /// The most inlined bytes a push puts in one record (larger results upload more blobs).
 pub(super) const INLINE_TOTAL: u64 = 1 << 20;
+/// The largest key (its params, inputs and deps) a remote's record may hold: it is the one
+/// part parsed into a tree of values, so it is measured first.
+const MAX_KEY_BYTES: usize = 1 << 20;
+/// The largest record taken from a remote: its inlined blobs (as base64) and its other
+/// fields. Anything larger is refused after reading that many bytes, before parsing.
+pub(super) const MAX_RECORD_BYTES: u64 = INLINE_TOTAL.div_ceil(3) * 4 + (2 << 20);
+/// The largest manifest taken from a remote (a result of ~500,000 files).
+pub(super) const MAX_MANIFEST_BYTES: u64 = 64 << 20;
 
 /// The folder of blobs on a remote, and of records.
 pub(super) const BLOBS: &str = "cas/";
@@ -57,11 +65,13 @@ impl Served {
     ) -> Result<Result<ServedManifest<'_>, String>, RemoteError> {
         let outputs = self.record.outputs;
         let name = blob_name(&outputs);
+        let _permit;
         let bytes = match self.inline.get(&outputs) {
             Some(b) => Cow::Borrowed(b.as_slice()),
             None => {
+                _permit = budget::METADATA.take(MAX_MANIFEST_BYTES);
                 let mut b = Vec::new();
-                match remote.get(&name, &mut b, MAX_METADATA_BYTES) {
+                match remote.get(&name, &mut b, MAX_MANIFEST_BYTES) {
                     Ok(true) => {}
                     Ok(false) => return Ok(Err(format!("its manifest {name} is missing"))),
                     Err(e @ RemoteError::TooLarge { .. }) => {
@@ -77,8 +87,9 @@ impl Served {
                 Cow::Owned(b)
             }
         };
-        let Ok(manifest) = serde_json::from_slice::<Manifest>(&bytes) else {
-            return Ok(Err(format!("its manifest {name} does not parse")));
+        let manifest = match serde_json::from_slice::<Manifest>(&bytes) {
+            Ok(m) => m,
+            Err(e) => return Ok(Err(format!("its manifest {name} is refused: {e}"))),
         };
         if let Err(why) = self.check_inline(&manifest) {
             return Ok(Err(why));
@@ -130,8 +141,9 @@ pub(super) fn read_record(
     fp: &Fingerprint,
 ) -> Result<RemoteRecord, RemoteError> {
     let name = record_name(fp);
+    let _permit = budget::METADATA.take(MAX_RECORD_BYTES);
     let mut bytes = Vec::new();
-    match remote.get(&name, &mut bytes, MAX_METADATA_BYTES) {
+    match remote.get(&name, &mut bytes, MAX_RECORD_BYTES) {
         Ok(true) => {}
         Ok(false) => return Ok(RemoteRecord::Absent),
         Err(e @ RemoteError::TooLarge { .. }) => return Ok(RemoteRecord::Broken(e.to_string())),
@@ -149,54 +161,88 @@ enum Refused {
     Broken(String),
 }
 
+/// A record's schema alone (every other field skipped unread), to tell another format from
+/// a broken record.
+#[derive(Deserialize)]
+struct Schema {
+    schema: Option<u64>,
+}
+
+/// A record as a remote serves it: the local record's fields, its inlined blobs and its
+/// signature. Parsed straight into these types (no tree of values): only its key is parsed
+/// into one, after its size is checked. A round-trip test keeps it beside [`Record`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Wire<'a> {
+    schema: u32,
+    fingerprint: Fingerprint,
+    #[serde(borrow)]
+    key: &'a RawValue,
+    instance: String,
+    outputs: Digest,
+    log: Digest,
+    started_unix: u64,
+    duration_s: f64,
+    host: String,
+    pipe_version: String,
+    #[serde(default)]
+    numerics: BTreeMap<String, String>,
+    #[serde(default)]
+    inline: BTreeMap<String, String>,
+    signature: Option<RecordSignature>,
+}
+
 fn parse(bytes: &[u8], fp: &Fingerprint, remote: &dyn Remote) -> Result<Served, Refused> {
     let broken = Refused::Broken;
-    let mut value: Value =
-        serde_json::from_slice(bytes).map_err(|e| broken(format!("it is not JSON: {e}")))?;
-    let schema = value.get("schema").and_then(Value::as_u64);
+    let schema = serde_json::from_slice::<Schema>(bytes)
+        .map_err(|e| broken(format!("it is not JSON: {e}")))?
+        .schema;
     if schema != Some(u64::from(RECORD_SCHEMA)) {
         return Err(Refused::OtherFormat(format!(
             "is of another cache format (schema {}; this pipe reads {RECORD_SCHEMA})",
             schema.map_or_else(|| "none".to_string(), |s| s.to_string())
         )));
     }
-    let object = value
-        .as_object_mut()
-        .ok_or_else(|| broken("it is not a JSON object".into()))?;
-    let inline = object.remove("inline");
-    let signature = object
-        .remove("signature")
-        .map(serde_json::from_value::<RecordSignature>)
-        .transpose()
-        .map_err(|e| broken(format!("its signature does not parse: {e}")))?;
-    let record: Record =
-        serde_json::from_value(value).map_err(|e| broken(format!("it does not parse: {e}")))?;
+    let wire: Wire<'_> =
+        serde_json::from_slice(bytes).map_err(|e| broken(format!("it does not parse: {e}")))?;
+    if wire.key.get().len() > MAX_KEY_BYTES {
+        return Err(broken(format!(
+            "its key is larger than {} KiB",
+            MAX_KEY_BYTES >> 10
+        )));
+    }
+    let key = serde_json::from_str(wire.key.get())
+        .map_err(|e| broken(format!("its key does not parse: {e}")))?;
+    let record = Record {
+        schema: wire.schema,
+        fingerprint: wire.fingerprint,
+        key,
+        instance: wire.instance,
+        outputs: wire.outputs,
+        log: wire.log,
+        started_unix: wire.started_unix,
+        duration_s: wire.duration_s,
+        host: wire.host,
+        pipe_version: wire.pipe_version,
+        numerics: wire.numerics,
+    };
     if record.fingerprint != *fp || record.key.fingerprint() != *fp {
         return Err(broken("it does not belong to its key".into()));
     }
     remote
         .policy()
         .signing
-        .check(fp, &record.outputs, &record.log, signature.as_ref())
+        .check(fp, &record.outputs, &record.log, wire.signature.as_ref())
         .map_err(broken)?;
-    let inline = match inline {
-        None => BTreeMap::new(),
-        Some(v) => decode_inline(v).map_err(broken)?,
-    };
+    let inline = decode_inline(wire.inline).map_err(broken)?;
     Ok(Served { record, inline })
 }
 
-fn decode_inline(v: Value) -> Result<BTreeMap<Digest, Vec<u8>>, String> {
-    let Value::Object(parts) = v else {
-        return Err("its `inline` is not an object".into());
-    };
+fn decode_inline(parts: BTreeMap<String, String>) -> Result<BTreeMap<Digest, Vec<u8>>, String> {
     let mut out = BTreeMap::new();
     for (hex, text) in parts {
         let d = Digest::from_str(&hex)
             .map_err(|_| format!("its inline part `{hex:.16}` is not named by a digest"))?;
-        let text = text
-            .as_str()
-            .ok_or_else(|| format!("its inline part {} is not a string", d.short()))?;
         let too_large = || {
             format!(
                 "its inline part {} is larger than {} KiB",
@@ -209,7 +255,7 @@ fn decode_inline(v: Value) -> Result<BTreeMap<Digest, Vec<u8>>, String> {
             return Err(too_large());
         }
         let bytes = BASE64
-            .decode(text)
+            .decode(&text)
             .map_err(|_| format!("its inline part {} is not base64", d.short()))?;
         if bytes.len() as u64 > INLINE_MAX {
             return Err(too_large());
@@ -247,4 +293,69 @@ pub(super) fn encode(
         );
     }
     serde_json::to_vec(&value).expect("a record serializes")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backends::remote::dir::DirRemote;
+    use crate::engine::fingerprint::KeyComponents;
+
+    fn record() -> Record {
+        let key = KeyComponents {
+            kind: "command".into(),
+            version: 1,
+            params: serde_json::json!({ "argv": ["sh", "-c", "true"], "nested": { "a": [1, 2] } }),
+            inputs: BTreeMap::new(),
+            deps: BTreeMap::new(),
+            context: BTreeMap::new(),
+        };
+        Record {
+            schema: RECORD_SCHEMA,
+            fingerprint: key.fingerprint(),
+            key,
+            instance: "a".into(),
+            outputs: Digest::of(b"{}"),
+            log: Digest::of(b"log"),
+            started_unix: 7,
+            duration_s: 0.5,
+            host: "h".into(),
+            pipe_version: "0".into(),
+            numerics: BTreeMap::from([("libtorch".to_string(), "2".to_string())]),
+        }
+    }
+
+    /// What a push encodes, the typed parse reads back: every field of [`Record`] (a field
+    /// added there and not to [`Wire`] fails here, as `Wire` denies unknown fields).
+    #[test]
+    fn a_pushed_record_parses_back_whole() {
+        let r = record();
+        let remote = DirRemote::new("t", std::path::Path::new("/nonexistent"), false);
+        let inline = vec![(Digest::of(b"log"), b"log".to_vec())];
+        let bytes = encode(&r, &inline, None);
+        let served = parse(&bytes, &r.fingerprint, &remote)
+            .ok()
+            .expect("it parses");
+        assert_eq!(served.record, r);
+        assert_eq!(served.inline[&Digest::of(b"log")], b"log");
+    }
+
+    #[test]
+    fn records_too_large_in_their_key_or_unknown_in_shape_are_refused() {
+        let r = record();
+        let remote = DirRemote::new("t", std::path::Path::new("/nonexistent"), false);
+        let mut v = serde_json::to_value(&r).unwrap();
+        v["key"]["params"] = serde_json::json!(vec![0; MAX_KEY_BYTES]);
+        let why = |bytes: &[u8]| match parse(bytes, &r.fingerprint, &remote) {
+            Err(Refused::Broken(w) | Refused::OtherFormat(w)) => w,
+            Ok(_) => panic!("taken"),
+        };
+        assert!(why(&serde_json::to_vec(&v).unwrap()).contains("key is larger"));
+        let mut v = serde_json::to_value(&r).unwrap();
+        v["extra"] = serde_json::json!(1);
+        assert!(why(&serde_json::to_vec(&v).unwrap()).contains("unknown field"));
+        assert!(why(b"{\"schema\": 9}").contains("another cache format"));
+        assert!(why(b"not json").contains("not JSON"));
+        why(b"[1, 2]");
+    }
 }

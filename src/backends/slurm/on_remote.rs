@@ -53,7 +53,7 @@ impl NodeRemote {
                 SpecKey::Template(_) => None,
             })
             .collect();
-        push_all(store, remote, &cached, &|_| {})
+        push_all(store, remote, &cached, false, &|_| {})
             .map_err(|e| format!("failed to push the cached results the jobs read: {e}"))?;
         remote
             .put(&spec_object(&digest.to_hex()), file)

@@ -35,6 +35,11 @@ pub(crate) fn lay_out(
         std::collections::BTreeMap::new();
     dirs.insert(dest.to_path_buf(), BTreeSet::new());
     for (rel, f) in &manifest.files {
+        // Checked when the manifest was read; again here, where a path would be followed.
+        crate::engine::store::check_output_path(rel).map_err(|reason| StoreError::Corrupt {
+            path: dest.to_path_buf(),
+            reason: format!("the manifest of this input: {reason}"),
+        })?;
         let target = dest.join(rel);
         // Every ancestor between `dest` and the file, each naming its child.
         let mut child = target.as_path();

@@ -14,6 +14,7 @@ pub(crate) mod layout;
 pub(crate) mod local;
 mod local_objects;
 mod maintenance;
+mod manifest_paths;
 mod memory;
 mod outputs;
 mod read_only;
@@ -27,6 +28,7 @@ use serde::{Deserialize, Serialize};
 pub use local::{LocalStore, RecordRead, RunGuard};
 pub(crate) use maintenance::pipeline_tag;
 pub use maintenance::{GcReport, Journal, JournalEntry, Journals, Usage, VerifyReport};
+pub use manifest_paths::check_output_path;
 pub use memory::MemoryStore;
 pub use read_only::ReadOnly;
 
@@ -65,9 +67,11 @@ pub struct Record {
 /// The current record format.
 pub const RECORD_SCHEMA: u32 = 1;
 
-/// The files a stage wrote: relative path (with `/`) → blob.
+/// The files a stage wrote: relative path (with `/`) → blob. Every path is checked when a
+/// manifest is read ([`manifest_paths`]), wherever it comes from, so none can leave the
+/// folder it is laid out or published in.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "manifest_paths::Unchecked")]
 pub struct Manifest {
     /// Path → entry.
     pub files: BTreeMap<String, FileEntry>,

@@ -5,6 +5,7 @@
 //! remotes and helpers here.
 
 mod dir;
+mod hostile;
 mod http;
 mod s3;
 mod scenarios;

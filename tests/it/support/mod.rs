@@ -82,7 +82,20 @@ impl TestProject {
     }
 
     pub(crate) fn command(&self, args: &[&str]) -> Command {
-        let mut c = Command::new(pipe_bin());
+        self.command_under(&[], args)
+    }
+
+    /// [`command`](Self::command) run through `wrapper` (`prlimit --data=…`, say): the
+    /// wrapper's argv, then `pipe` and `args`.
+    pub(crate) fn command_under(&self, wrapper: &[&str], args: &[&str]) -> Command {
+        let mut c = match wrapper.split_first() {
+            Some((program, rest)) => {
+                let mut c = Command::new(program);
+                c.args(rest).arg(pipe_bin());
+                c
+            }
+            None => Command::new(pipe_bin()),
+        };
         c.args(args)
             .current_dir(self.path())
             .env_remove("PIPE_CACHE")

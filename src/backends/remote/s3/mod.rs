@@ -150,8 +150,9 @@ impl S3Remote {
         req: Result<Request<SendBody<'_>>, ureq::http::Error>,
     ) -> Result<Response<ureq::Body>, RemoteError> {
         let req = req.map_err(|e| self.object_error(action, name, &e.to_string()))?;
+        let sending = super::content_length(req.headers());
         self.agent
-            .run(req)
+            .run(super::with_deadlines(&self.agent, req, sending))
             .map_err(|e| self.transport_error(action, name, &e))
     }
 
@@ -326,8 +327,7 @@ impl Remote for S3Remote {
                 _ => Err(self.status_error("read", name, &a)),
             };
         }
-        let reader = resp.body_mut().with_config().limit(u64::MAX / 2).reader();
-        super::copy_bounded(self, name, reader, sink, limit)
+        super::read_body(self, name, &mut resp, sink, limit)
     }
 
     fn size(&self, name: &str) -> Result<Option<u64>, RemoteError> {
