@@ -17,4 +17,4 @@ pub mod worker;
 
 pub use publish::{folder_name, publish};
 pub use recompute::{Recomputed, cached_instances, recompute};
-pub use run::{ExecutorChoice, RunOptions, run, run_in};
+pub use run::{ExecutorChoice, RunOptions, journal_name, reports_folder, run, run_in};

@@ -15,7 +15,9 @@ use crate::engine::executor::InProcess;
 use crate::engine::ledger::Executed;
 use crate::engine::pipeline::Pipeline;
 use crate::engine::scheduler::execute_pipeline;
-use crate::engine::store::{Journal, JournalEntry, LocalStore, Store, StoreError};
+use crate::engine::store::{
+    Experiment, Journal, JournalEntry, JournalName, LocalStore, Store, StoreError, project_path,
+};
 use crate::engine::summary::RunSummary;
 
 /// How to run.
@@ -32,6 +34,8 @@ pub struct RunOptions {
     pub executor: ExecutorChoice,
     /// A shared cache to pull from (and push to), for local runs.
     pub remote: Option<Arc<RemoteSettings>>,
+    /// The experiment this run is (its journal and reports apart from the file's own).
+    pub experiment: Option<Experiment>,
 }
 
 /// Where a run's instances execute.
@@ -52,6 +56,7 @@ impl Default for RunOptions {
             worker: worker::program(),
             executor: ExecutorChoice::Local,
             remote: None,
+            experiment: None,
         }
     }
 }
@@ -78,7 +83,8 @@ pub fn run_in(
 
 /// Runs `pipeline`; with `reports`, copies the results of publishing stages to
 /// `reports/<pipeline>/<stage>/` (one folder per instance for a matrixed stage, named by
-/// [`folder_name`]).
+/// [`folder_name`]; an experiment's to `reports/<pipeline>@<experiment>/`, beside an
+/// `experiment.json` naming its overrides).
 pub fn run(
     pipeline: &Pipeline,
     store: &LocalStore,
@@ -121,9 +127,18 @@ pub fn run(
             executed
         }
     };
-    record_journal(pipeline, store, observer, &executed)?;
+    let experiment = options.experiment.as_ref();
+    record_journal(pipeline, store, observer, &executed, experiment)?;
     if let Some(root) = reports {
-        publish_reports(pipeline, store, &executed, root)?;
+        publish_reports(
+            pipeline,
+            store,
+            &executed,
+            &root.join(reports_folder(pipeline, experiment)),
+        )?;
+        if let Some(e) = experiment {
+            write_experiment_note(pipeline, e, &root.join(reports_folder(pipeline, Some(e))))?;
+        }
     }
     Ok(executed.summary)
 }
@@ -135,9 +150,12 @@ fn record_journal(
     store: &LocalStore,
     observer: &dyn Observer,
     executed: &Executed,
+    experiment: Option<&Experiment>,
 ) -> Result<(), StoreError> {
+    let name = journal_name(pipeline, experiment);
     let journal = Journal {
-        pipeline: pipeline.file.display().to_string(),
+        pipeline: project_path(&pipeline.dir.join(file_name(pipeline)), &pipeline.root),
+        experiment: experiment.cloned(),
         finished_unix: SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .map_or(0, |d| d.as_secs()),
@@ -153,7 +171,7 @@ fn record_journal(
             })
             .collect(),
     };
-    match store.write_journal(&journal) {
+    match store.write_journal(&name, &journal) {
         Ok(()) => {}
         // A cache the user may only read still serves runs that compute nothing.
         Err(e @ StoreError::ReadOnly { .. }) => observer.on_event(&Event::Warning {
@@ -164,8 +182,50 @@ fn record_journal(
     Ok(())
 }
 
-/// Copies each publishing stage's results to `root/<pipeline>/<stage>/` (one folder per
-/// instance of a matrixed stage).
+/// The journal of `pipeline`'s runs, or of its `experiment`'s.
+pub fn journal_name(pipeline: &Pipeline, experiment: Option<&Experiment>) -> JournalName {
+    JournalName::new(
+        &pipeline.file,
+        &pipeline.root,
+        experiment.map(|e| e.name.as_str()),
+    )
+}
+
+/// The file's name, for its project path (`pipeline.dir` is absolute).
+fn file_name(pipeline: &Pipeline) -> &Path {
+    Path::new(pipeline.file.file_name().unwrap_or_default())
+}
+
+/// Where under `reports/` a run of `pipeline` publishes: `<pipeline>`, or
+/// `<pipeline>@<experiment>` for an experiment, so an experiment never overwrites the file's
+/// own reports.
+pub fn reports_folder(pipeline: &Pipeline, experiment: Option<&Experiment>) -> String {
+    match experiment {
+        Some(e) => format!("{}@{}", pipeline.name, e.name),
+        None => pipeline.name.clone(),
+    }
+}
+
+/// `experiment.json` in an experiment's reports folder: which overrides made them.
+fn write_experiment_note(
+    pipeline: &Pipeline,
+    e: &Experiment,
+    folder: &Path,
+) -> Result<(), StoreError> {
+    let note = serde_json::json!({
+        "experiment": e.name,
+        "pipeline": project_path(&pipeline.dir.join(file_name(pipeline)), &pipeline.root),
+        "overrides": e.overrides,
+    });
+    let path = folder.join("experiment.json");
+    std::fs::create_dir_all(folder).map_err(crate::engine::store::io_err("create", folder))?;
+    let mut bytes = serde_json::to_vec_pretty(&note).expect("notes serialize");
+    bytes.push(b'\n');
+    std::fs::write(&path, bytes).map_err(crate::engine::store::io_err("write", &path))
+}
+
+/// Copies each publishing stage's results to `root/<stage>/` (one folder per instance of a
+/// matrixed stage).
 fn publish_reports(
     pipeline: &Pipeline,
     store: &LocalStore,
@@ -178,7 +238,7 @@ fn publish_reports(
                 continue;
             };
             let inst = &pipeline.instances[i];
-            let mut dest = root.join(&pipeline.name).join(&stage.id);
+            let mut dest = root.join(&stage.id);
             if !inst.axes.is_empty() {
                 dest = dest.join(folder_name(&inst.name));
             }

@@ -63,9 +63,13 @@ pub(crate) enum CacheCommand {
     /// Remove what the latest run of each pipeline does not use; with `--remote`, the blobs
     /// no record of the remote names (what killed pushes leave) and its broken records.
     Gc {
-        /// Only report what would be removed.
+        /// Only report what would be removed, and why.
         #[arg(long)]
         dry_run: bool,
+        /// Also drop the journals of pipelines whose file no longer exists (gc names them;
+        /// what only they use is then collected).
+        #[arg(long, conflicts_with = "remote")]
+        drop_missing: bool,
         /// Collect the remote's garbage instead of the local cache's (`--remote` alone: the
         /// remote of `pipe.toml` or $PIPE_REMOTE).
         #[arg(long, value_name = "NAME", num_args = 0..=1, default_missing_value = "")]
@@ -103,6 +107,7 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
             dry_run,
             remote: Some(remote),
             min_age,
+            ..
         } => {
             let name = Some(remote.as_str()).filter(|n| !n.is_empty());
             return crate::cli::remote_cmds::gc_cmd(name, min_age, *dry_run);
@@ -143,7 +148,11 @@ pub(crate) fn run(cmd: &CacheCommand, cache: Option<&Path>) -> Result<(), CliErr
         | CacheCommand::Keygen { .. } => {
             unreachable!("handled above")
         }
-        CacheCommand::Gc { dry_run, .. } => gc(&store, *dry_run, &mut text)?,
+        CacheCommand::Gc {
+            dry_run,
+            drop_missing,
+            ..
+        } => gc(&store, *dry_run, *drop_missing, &mut text)?,
     }
     out(&text);
     Ok(())
@@ -205,15 +214,45 @@ fn verify(
 }
 
 /// `pipe cache gc [--dry-run]` on the local cache.
-fn gc(store: &crate::engine::LocalStore, dry_run: bool, text: &mut String) -> Result<(), CliError> {
-    let r = store.gc(dry_run, &crate::backends::slurm::live_runs)?;
+fn gc(
+    store: &crate::engine::LocalStore,
+    dry_run: bool,
+    drop_missing: bool,
+    text: &mut String,
+) -> Result<(), CliError> {
+    let r = store.gc(dry_run, drop_missing, &crate::backends::slurm::live_runs)?;
     if !r.unreadable_journals.is_empty() {
         crate::cli::err_line(&format!(
             "warning: {} unreadable, so gc cannot tell which results its pipeline uses: every record was kept\nhint: rerun that pipeline (its journal is rewritten), or delete the file if the pipeline is gone",
             r.unreadable_journals.join(", ")
         ));
     }
+    if !r.missing_pipelines.is_empty() {
+        let named: Vec<String> = r
+            .missing_pipelines
+            .iter()
+            .map(|(p, e)| match e {
+                Some(e) => format!("`{p}` (experiment `{e}`)"),
+                None => format!("`{p}`"),
+            })
+            .collect();
+        let what = if r.dropped_missing {
+            if dry_run {
+                "would drop their journals"
+            } else {
+                "dropped their journals"
+            }
+        } else {
+            "their results are kept: `pipe cache gc --drop-missing` drops their journals"
+        };
+        crate::cli::err_line(&format!("{} no longer exist: {what}", named.join(", ")));
+    }
     let verb = if dry_run { "would remove" } else { "removed" };
+    if dry_run {
+        for (instance, why) in &r.removed {
+            let _ = writeln!(text, "{verb} `{instance}`: {why}");
+        }
+    }
     let _ = writeln!(
         text,
         "{verb} {} records and {} blobs ({} bytes)",
@@ -232,7 +271,7 @@ fn recompute_some(
 ) -> Result<(), CliError> {
     use rand::SeedableRng as _;
     use rand::seq::IndexedRandom as _;
-    let project = crate::cli::project::open(file, cache, &[])?;
+    let project = crate::cli::project::open(file, cache, &crate::cli::project::Variant::default())?;
     let cached: BTreeMap<usize, Artifact> = cached_instances(&project.pipeline, &project.store)?
         .into_iter()
         .collect();

@@ -6,6 +6,7 @@ mod cache;
 mod dag;
 mod error;
 pub mod exit_code;
+mod experiments;
 mod holdings;
 mod param_words;
 mod plan;
@@ -59,6 +60,9 @@ enum Command {
     /// Inspect and maintain the cache.
     #[command(subcommand)]
     Cache(cache::CacheCommand),
+    /// List and remove a pipeline's experiments (runs with `--set` or `--name`).
+    #[command(subcommand)]
+    Exp(experiments::ExpCommand),
     /// Where the latest Slurm submission of a pipeline stands, instance by instance.
     Status(status::StatusArgs),
     /// Executes one instance of a Slurm submission (what each job runs).
@@ -78,6 +82,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Stages(a) => stages::run(&a),
         Command::Show(a) => show::run(&a, cache),
         Command::Cache(c) => cache::run(&c, cache),
+        Command::Exp(c) => experiments::run(&c, cache),
         Command::Status(a) => status::run(&a, cache),
         Command::SlurmJob(a) => status::slurm_job(&a, cache),
     }

@@ -10,7 +10,7 @@ use clap::Args;
 
 use crate::cli::error::CliError;
 use crate::cli::out;
-use crate::cli::project::open;
+use crate::cli::project::{Variant, open};
 use serde::Serialize;
 
 use crate::backends::RunOptions;
@@ -25,9 +25,9 @@ use crate::engine::{
 pub(crate) struct PlanArgs {
     /// The pipeline file.
     pipeline: PathBuf,
-    /// Override a param: `--set stage.param=value` (repeatable).
-    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
-    sets: Vec<String>,
+    /// `--set` overrides, and the experiment they make (`--name`).
+    #[command(flatten)]
+    variant: Variant,
     /// Print the plan as JSON (every instance, the stage table and the totals).
     #[arg(long)]
     json: bool,
@@ -85,7 +85,7 @@ struct Totals {
 }
 
 pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError> {
-    let project = open(&args.pipeline, cache, &args.sets)?;
+    let project = open(&args.pipeline, cache, &args.variant)?;
     let remote = if args.offline {
         None
     } else {

@@ -5,8 +5,11 @@ use std::path::{Path, PathBuf};
 
 use crate::cli::err_line;
 use crate::cli::error::CliError;
+use clap::Args;
+
 use crate::engine::deps::DepStamps;
 use crate::engine::pipeline::Problems;
+use crate::engine::store::{Experiment, JournalName, valid_experiment_name};
 use crate::engine::{
     DEFAULT_MAX_INSTANCES, LoadOptions, LocalStore, Override, Pipeline, Plan, ReadOnly, load_with,
     plan,
@@ -38,11 +41,52 @@ pub(crate) fn cache_dir(explicit: Option<&Path>, start: &Path) -> PathBuf {
     absolute(Path::new("cache"))
 }
 
-/// A command's pipeline, store and reports folder.
+/// A command's pipeline, store and reports folder, and the experiment it is (if any).
 pub(crate) struct Project {
     pub(crate) pipeline: Pipeline,
     pub(crate) store: LocalStore,
     pub(crate) reports: PathBuf,
+    pub(crate) experiment: Option<Experiment>,
+}
+
+/// Which variant of a pipeline a command is about: the file as written, or an experiment —
+/// the file with `--set` overrides, named by `--name` (else by the overrides themselves).
+/// An experiment's runs keep their own journal and reports (`reports/<pipeline>@<name>/`),
+/// so neither `why`, estimates nor `gc` mix it up with the file's own.
+#[derive(Clone, Debug, Default, Args)]
+pub(crate) struct Variant {
+    /// Override a param: `--set stage.param=value` (repeatable); the run is then an
+    /// experiment, apart from the file's own runs.
+    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
+    pub(crate) sets: Vec<String>,
+    /// Name the experiment (letters, digits, `.`, `_`, `-`; default with `--set`: `set-`
+    /// and the start of the overrides' digest). Without `--set`: the file as written, under
+    /// that name.
+    #[arg(long = "name", value_name = "NAME")]
+    pub(crate) name: Option<String>,
+}
+
+impl Variant {
+    /// The experiment these flags make, `None` for the file as written.
+    pub(crate) fn experiment(&self) -> Result<Option<Experiment>, CliError> {
+        let name = match (&self.name, self.sets.is_empty()) {
+            (None, true) => return Ok(None),
+            (Some(n), _) => n.clone(),
+            (None, false) => {
+                let digest = crate::engine::Digest::of(self.sets.join("\n").as_bytes());
+                format!("set-{}", &digest.to_hex()[..8])
+            }
+        };
+        if !valid_experiment_name(&name) {
+            return Err(CliError::Usage(format!(
+                "`{name}` cannot name an experiment: 1 to 64 letters, digits, `.`, `_` or `-`, starting with a letter or digit"
+            )));
+        }
+        Ok(Some(Experiment {
+            name,
+            overrides: self.sets.clone(),
+        }))
+    }
 }
 
 impl Project {
@@ -56,7 +100,14 @@ impl Project {
         &self,
         elsewhere: &dyn Fn(&crate::engine::Fingerprint) -> Option<crate::engine::Elsewhere>,
     ) -> Result<Plan, CliError> {
-        let journal = self.store.journal(&self.pipeline.file)?;
+        // An experiment that has not run yet is compared with the file's own last run, the
+        // one it departs from.
+        let journal = match self.store.journal(&self.journal_name())? {
+            None if self.experiment.is_some() => self
+                .store
+                .journal(&crate::backends::journal_name(&self.pipeline, None))?,
+            j => j,
+        };
         Ok(plan(
             &self.pipeline,
             &ReadOnly(self.store.clone()),
@@ -66,13 +117,28 @@ impl Project {
     }
 }
 
-/// Loads `file` (with `--set` overrides) and opens its cache.
+impl Project {
+    /// The journal of this project's variant.
+    pub(crate) fn journal_name(&self) -> JournalName {
+        crate::backends::journal_name(&self.pipeline, self.experiment.as_ref())
+    }
+
+    /// Where its variant's reports are published.
+    pub(crate) fn reports_of(&self) -> PathBuf {
+        self.reports.join(crate::backends::reports_folder(
+            &self.pipeline,
+            self.experiment.as_ref(),
+        ))
+    }
+}
+
+/// Loads `file` (as `variant` makes it) and opens its cache.
 pub(crate) fn open(
     file: &Path,
     cache: Option<&Path>,
-    sets: &[String],
+    variant: &Variant,
 ) -> Result<Project, CliError> {
-    open_with(file, cache, sets, false)
+    open_with(file, cache, variant, false)
 }
 
 /// [`open`], with undeclared reads as errors when `strict_deps`. The file's warnings are
@@ -80,9 +146,11 @@ pub(crate) fn open(
 pub(crate) fn open_with(
     file: &Path,
     cache: Option<&Path>,
-    sets: &[String],
+    variant: &Variant,
     strict_deps: bool,
 ) -> Result<Project, CliError> {
+    let experiment = variant.experiment()?;
+    let sets = &variant.sets;
     // The pin joins the keys of libtorch kinds: every command computes them alike.
     let asked = crate::engine::isa_pin::requested().map_err(CliError::Usage)?;
     if crate::engine::isa_pin::effective().map_err(CliError::Usage)? != asked {
@@ -134,6 +202,7 @@ pub(crate) fn open_with(
         pipeline,
         store,
         reports: root.join("reports"),
+        experiment,
     })
 }
 

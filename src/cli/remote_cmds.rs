@@ -8,7 +8,7 @@ use std::path::Path;
 use crate::backends::remote::{Pulled, Pushed, pull_all, push_all};
 use crate::cli::error::CliError;
 use crate::cli::holdings::{holdings, local_first};
-use crate::cli::project::{open, open_store};
+use crate::cli::project::{Variant, open, open_store};
 use crate::cli::remotes::{Chosen, choose};
 use crate::cli::{err_line, out};
 use crate::engine::store::LocalStore;
@@ -36,7 +36,7 @@ fn with_remote(
     remote: Option<&str>,
 ) -> Result<(crate::cli::project::Project, Chosen), CliError> {
     Ok((
-        open(file, cache, &[])?,
+        open(file, cache, &Variant::default())?,
         remote_for(folder_of(file), remote)?,
     ))
 }
@@ -61,10 +61,10 @@ pub(crate) fn push_cmd(
 ) -> Result<(), CliError> {
     let (store, keys, start): (LocalStore, Vec<Fingerprint>, &Path) = match pipeline {
         Some(file) => {
-            let project = open(file, cache, &[])?;
+            let project = open(file, cache, &Variant::default())?;
             let journal = project
                 .store
-                .journal(&project.pipeline.file)?
+                .journal(&project.journal_name())?
                 .ok_or_else(|| {
                     CliError::NotCached(format!(
                         "`{}` has not run with this cache: run it first, then push",

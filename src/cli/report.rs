@@ -9,7 +9,7 @@ use clap::Args;
 use crate::backends::RunOptions;
 use crate::cli::err_line;
 use crate::cli::error::CliError;
-use crate::cli::project::open;
+use crate::cli::project::{Variant, open};
 use crate::cli::run::{execute, print_summary, stop_on_signals};
 use crate::engine::PlanStatus;
 
@@ -17,16 +17,16 @@ use crate::engine::PlanStatus;
 pub(crate) struct ReportArgs {
     /// The pipeline file.
     pipeline: PathBuf,
-    /// Override a param: `--set stage.param=value` (repeatable).
-    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
-    sets: Vec<String>,
+    /// `--set` overrides, and the experiment they make (`--name`).
+    #[command(flatten)]
+    variant: Variant,
     /// Plain lines instead of progress bars.
     #[arg(long, short)]
     verbose: bool,
 }
 
 pub(crate) fn run(args: &ReportArgs, cache: Option<&Path>) -> Result<(), CliError> {
-    let project = open(&args.pipeline, cache, &args.sets)?;
+    let project = open(&args.pipeline, cache, &args.variant)?;
     let pipeline = &project.pipeline;
     let mut publishing = vec![false; pipeline.instances.len()];
     for s in pipeline.stages.iter().filter(|s| s.publish) {
@@ -76,7 +76,7 @@ pub(crate) fn run(args: &ReportArgs, cache: Option<&Path>) -> Result<(), CliErro
         err_line(&format!(
             "report `{}` → {}",
             s.id,
-            project.reports.join(&pipeline.name).join(&s.id).display()
+            project.reports_of().join(&s.id).display()
         ));
     }
     Ok(())

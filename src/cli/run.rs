@@ -11,7 +11,7 @@ use crate::backends::slurm::{NodeRemote, SlurmOptions};
 use crate::backends::{ExecutorChoice, RunOptions, run as run_pipeline};
 use crate::cli::error::CliError;
 use crate::cli::progress::{Bars, Lines};
-use crate::cli::project::{Project, open_with};
+use crate::cli::project::{Project, Variant, open_with};
 use crate::cli::{err_line, out};
 use crate::engine::{Observer, RunSummary};
 use crate::process::interrupt;
@@ -26,9 +26,9 @@ pub(crate) struct RunArgs {
     /// After a failure, keep starting instances that do not depend on it.
     #[arg(long, short = 'k')]
     keep_going: bool,
-    /// Override a param: `--set stage.param=value` (repeatable).
-    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
-    sets: Vec<String>,
+    /// `--set` overrides, and the experiment they make (`--name`).
+    #[command(flatten)]
+    variant: Variant,
     /// Print the run summary as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -152,7 +152,7 @@ pub(crate) fn run(args: &RunArgs, cache: Option<&Path>) -> Result<(), CliError> 
             "`--detach`, `--sbatch` and `--max-queued` need `--executor slurm`".to_string(),
         ));
     }
-    let project = open_with(&args.pipeline, cache, &args.sets, args.strict_deps)?;
+    let project = open_with(&args.pipeline, cache, &args.variant, args.strict_deps)?;
     stop_on_signals()?;
     let remote = if args.offline {
         None
@@ -270,6 +270,26 @@ pub(crate) fn execute(
     options: RunOptions,
     verbose: bool,
 ) -> Result<RunSummary, CliError> {
+    let options = RunOptions {
+        experiment: project.experiment.clone(),
+        ..options
+    };
+    if let Some(e) = &project.experiment {
+        err_line(&format!(
+            "experiment `{}` ({}): its reports go to {}",
+            e.name,
+            if e.overrides.is_empty() {
+                "no overrides".to_string()
+            } else {
+                e.overrides
+                    .iter()
+                    .map(|o| format!("--set {o}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            },
+            project.reports_of().display()
+        ));
+    }
     let tty = std::io::stderr().is_terminal() && !verbose;
     let summary = if tty {
         let bars = Bars::new();

@@ -9,8 +9,8 @@ use clap::Args;
 use crate::backends::slurm;
 use crate::cli::error::CliError;
 use crate::cli::out;
-use crate::cli::project::Project;
 use crate::cli::project::open;
+use crate::cli::project::{Project, Variant};
 use crate::engine::{PlanEntry, PlanStatus, ReadOnly, Store, store::Manifest};
 
 #[derive(Debug, Args)]
@@ -19,13 +19,13 @@ pub(crate) struct ShowArgs {
     pipeline: PathBuf,
     /// The instance, e.g. `train[alpha=0.2]`.
     instance: String,
-    /// Override a param: `--set stage.param=value` (repeatable).
-    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
-    sets: Vec<String>,
+    /// `--set` overrides, and the experiment they make (`--name`).
+    #[command(flatten)]
+    variant: Variant,
 }
 
 pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError> {
-    let project = open(&args.pipeline, cache, &args.sets)?;
+    let project = open(&args.pipeline, cache, &args.variant)?;
     let Some(index) = project.pipeline.instance(&args.instance) else {
         return Err(CliError::Usage(format!(
             "no instance `{}` in `{}`\n\nhint: `pipe plan {}` lists them",

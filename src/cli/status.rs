@@ -9,7 +9,7 @@ use clap::Args;
 use crate::backends::slurm::{self, InstanceState, JobEnd};
 use crate::cli::error::CliError;
 use crate::cli::progress::Lines;
-use crate::cli::project::open;
+use crate::cli::project::{Variant, open};
 use crate::cli::{err_line, out};
 use crate::stages::registry;
 
@@ -17,16 +17,16 @@ use crate::stages::registry;
 pub(crate) struct StatusArgs {
     /// The pipeline file.
     pipeline: PathBuf,
-    /// Override a param: `--set stage.param=value` (repeatable), as given to `pipe run`.
-    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
-    sets: Vec<String>,
+    /// `--set` overrides, and the experiment they make (`--name`).
+    #[command(flatten)]
+    variant: Variant,
     /// Print the states as JSON.
     #[arg(long)]
     json: bool,
 }
 
 pub(crate) fn run(args: &StatusArgs, cache: Option<&Path>) -> Result<(), CliError> {
-    let project = open(&args.pipeline, cache, &args.sets)?;
+    let project = open(&args.pipeline, cache, &args.variant)?;
     let lines = slurm::status(&project.pipeline, &project.store)
         .map_err(|e| CliError::Internal(anyhow::Error::new(e).context("failed to ask Slurm")))?;
     if args.json {

@@ -7,7 +7,7 @@ use clap::Args;
 
 use crate::cli::error::CliError;
 use crate::cli::out;
-use crate::cli::project::open;
+use crate::cli::project::{Variant, open};
 use crate::engine::PlanStatus;
 
 #[derive(Debug, Args)]
@@ -16,13 +16,13 @@ pub(crate) struct WhyArgs {
     pipeline: PathBuf,
     /// The instance, e.g. `train[alpha=0.2]` (quote it in the shell).
     instance: String,
-    /// Override a param: `--set stage.param=value` (repeatable).
-    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
-    sets: Vec<String>,
+    /// `--set` overrides, and the experiment they make (`--name`).
+    #[command(flatten)]
+    variant: Variant,
 }
 
 pub(crate) fn run(args: &WhyArgs, cache: Option<&Path>) -> Result<(), CliError> {
-    let project = open(&args.pipeline, cache, &args.sets)?;
+    let project = open(&args.pipeline, cache, &args.variant)?;
     let Some(index) = project.pipeline.instance(&args.instance) else {
         let names: Vec<&str> = project
             .pipeline

@@ -111,7 +111,9 @@ fn main() {
     });
     // Instances of `b` whose inputs hold the same bytes share one key: computed once.
     assert_eq!(first.counts.ran + first.counts.cached, total);
-    let journal = store.journal(&file).expect("journal");
+    let journal = store
+        .journal(&pipe::backends::journal_name(&p, None))
+        .expect("journal");
     let planned = timed("plan (all cached)", total, || {
         plan(&p, &store, journal.as_ref(), &|_| None).expect("plans")
     });

@@ -198,7 +198,7 @@ fn stages_lists_every_kind_with_its_params() {
 }
 
 #[test]
-fn cache_ls_du_gc_keep_what_the_latest_run_uses() {
+fn cache_ls_du_gc_keep_what_the_latest_runs_use() {
     let p = TestProject::new();
     p.pipeline("t", &two_stage());
     p.run("t", &[]).success();
@@ -211,6 +211,20 @@ fn cache_ls_du_gc_keep_what_the_latest_run_uses() {
             .stdout
             .contains("6 records")
     );
+    // The `--set` run is an experiment: gc keeps it and the file's own results alike.
+    let dry = p.pipe(&["cache", "gc", "--dry-run"]).success();
+    assert!(
+        dry.stdout.contains("would remove 0 records"),
+        "{}",
+        dry.stdout
+    );
+    // Removed, it leaves what only it used to gc.
+    let name = p
+        .pipe(&["exp", "list", "pipelines/t.yaml"])
+        .success()
+        .stdout;
+    let name = name.split_whitespace().next().unwrap().to_string();
+    p.pipe(&["exp", "rm", "pipelines/t.yaml", &name]).success();
     let dry = p.pipe(&["cache", "gc", "--dry-run"]).success();
     assert!(
         dry.stdout.contains("would remove 2 records"),
@@ -219,8 +233,8 @@ fn cache_ls_du_gc_keep_what_the_latest_run_uses() {
     );
     p.pipe(&["cache", "gc"]).success();
     assert_eq!(p.pipe(&["cache", "ls"]).success().stdout.lines().count(), 4);
-    // What the latest run used is still cached.
-    let r = p.run("t", &["--set", "use.argv=[echo]"]).success();
+    // What the file's latest run used is still cached.
+    let r = p.run("t", &[]).success();
     assert!(r.ran().is_empty(), "{:?}", r.ran());
     assert_eq!(p.pipe(&["cache", "verify"]).code, 0);
 }

@@ -9,6 +9,7 @@ mod daa_quick; // pipelines/daa-quick.yaml end to end, reruns after edits
 mod daa_references; // the closed loop's reference perceptions against the spec
 mod deps; // `deps:` files in keys: edits, folders, refusals, undeclared reads, clones
 mod engine_properties; // random DAGs, --jobs, renames, matrices on toy stages and a memory store
+mod experiments; // --set runs apart from the file's own; journals that survive a move
 mod fingerprints; // snapshot of the committed pipelines' keys
 mod fuzz; // generated, mutated and raw pipeline files: never a panic or a hang
 mod integrity; // private inputs, immutable blobs, odd entries, paths, keys, signals

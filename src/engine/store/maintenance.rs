@@ -16,15 +16,86 @@ use crate::engine::store::{LocalStore, StoreError, io_err};
 
 const MAX_JOURNAL_BYTES: u64 = 1 << 30;
 
-/// The latest run of one pipeline: what each instance's key was and what it used.
+/// The latest run of one pipeline, or of one of its experiments: what each instance's key
+/// was and what it used. `gc` keeps what any journal names.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Journal {
-    /// The pipeline file.
+    /// The pipeline file, relative to its project's root (journals written by an older pipe:
+    /// as given on its command line).
     pub pipeline: String,
+    /// The experiment this run was (`--set`, `--name`); `None` for the file as written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment: Option<Experiment>,
     /// When the run finished, seconds since the Unix epoch.
     pub finished_unix: u64,
     /// Each instance, in dependency order.
     pub instances: Vec<JournalEntry>,
+}
+
+/// A named variant of a pipeline: the file with overrides, whose runs are kept apart from
+/// the file's own (their journal, their reports).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Experiment {
+    /// Its name (`--name`, else `set-` and the start of the overrides' digest).
+    pub name: String,
+    /// The `--set` overrides that make it, as given.
+    pub overrides: Vec<String>,
+}
+
+/// Which journal: a pipeline file's own (keyed by its path relative to the project root, so
+/// a project moved or copied keeps its history) or one of its experiments'.
+#[derive(Clone, Debug)]
+pub struct JournalName {
+    tag: String,
+    /// The file's own journal as an older pipe named it (by its absolute path), read when
+    /// the new one is absent.
+    legacy: Option<String>,
+}
+
+impl JournalName {
+    /// The journal of `file` in the project at `root`, or of its experiment `experiment`.
+    pub fn new(file: &Path, root: &Path, experiment: Option<&str>) -> JournalName {
+        let file_abs = fs::canonicalize(file).unwrap_or_else(|_| file.to_path_buf());
+        let root_abs = fs::canonicalize(root).unwrap_or_else(|_| root.to_path_buf());
+        let rel = project_path(&file_abs, &root_abs);
+        let stem = file
+            .file_stem()
+            .map_or_else(|| "pipeline".into(), |s| s.to_string_lossy().into_owned());
+        let base = format!("{stem}-{}", Digest::of(rel.as_bytes()).short());
+        match experiment {
+            Some(e) => JournalName {
+                tag: format!("{base}@{e}"),
+                legacy: None,
+            },
+            None => JournalName {
+                tag: base,
+                legacy: Some(pipeline_tag(file)),
+            },
+        }
+    }
+}
+
+/// `file`'s path relative to `root`, with `/` (absolute when it lies outside).
+pub fn project_path(file: &Path, root: &Path) -> String {
+    file.strip_prefix(root).map_or_else(
+        |_| file.to_string_lossy().into_owned(),
+        |rel| {
+            rel.components()
+                .map(|c| c.as_os_str().to_string_lossy())
+                .collect::<Vec<_>>()
+                .join("/")
+        },
+    )
+}
+
+/// Whether `name` can name an experiment: 1 to 64 of letters, digits, `.`, `_` and `-`,
+/// starting with a letter or digit (it names a journal and a reports folder).
+pub fn valid_experiment_name(name: &str) -> bool {
+    (1..=64).contains(&name.len())
+        && name.starts_with(|c: char| c.is_ascii_alphanumeric())
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'))
 }
 
 /// One instance in a [`Journal`].
@@ -63,6 +134,13 @@ pub struct GcReport {
     /// Journals that could not be read: gc cannot tell what their pipelines use, so it
     /// removed no record at all.
     pub unreadable_journals: Vec<String>,
+    /// Each record removed (or that would be): its instance and why.
+    pub removed: Vec<(String, &'static str)>,
+    /// Journals (pipeline, experiment) whose pipeline file no longer exists: what they name
+    /// is kept unless they are dropped.
+    pub missing_pipelines: Vec<(String, Option<String>)>,
+    /// Whether those journals were dropped.
+    pub dropped_missing: bool,
 }
 
 /// What the store holds.
@@ -80,6 +158,8 @@ pub struct Usage {
 pub struct Journals {
     /// The readable journals.
     pub journals: Vec<Journal>,
+    /// Where each of them is.
+    pub paths: Vec<PathBuf>,
     /// Files under `runs/` that could not be read as a journal.
     pub unreadable: Vec<String>,
 }
@@ -102,25 +182,39 @@ impl LocalStore {
         Ok(out)
     }
 
-    /// The latest run of the pipeline at `file`, if any (none when its journal is unreadable).
-    pub fn journal(&self, file: &Path) -> Result<Option<Journal>, StoreError> {
-        let path = self.journal_path(file);
-        match read_regular(&path, MAX_JOURNAL_BYTES) {
+    /// The latest run `name` names, if any (none when its journal is unreadable).
+    pub fn journal(&self, name: &JournalName) -> Result<Option<Journal>, StoreError> {
+        for tag in std::iter::once(&name.tag).chain(&name.legacy) {
+            if let Some(j) = self.read_journal(&self.journal_path(tag))? {
+                return Ok(Some(j));
+            }
+        }
+        Ok(None)
+    }
+
+    fn read_journal(&self, path: &Path) -> Result<Option<Journal>, StoreError> {
+        match read_regular(path, MAX_JOURNAL_BYTES) {
             Ok(bytes) => Ok(serde_json::from_slice(&bytes).ok()),
             Err(e) if e.kind() == ErrorKind::NotFound => Ok(None),
             Err(e) if e.kind() == ErrorKind::InvalidData => Ok(None),
-            Err(e) => Err(io_err("read", &path)(e)),
+            Err(e) => Err(io_err("read", path)(e)),
         }
     }
 
-    /// Replaces the latest-run journal of its pipeline (atomically).
-    pub fn write_journal(&self, journal: &Journal) -> Result<(), StoreError> {
-        let path = self.journal_path(Path::new(&journal.pipeline));
+    /// Replaces the journal `name` names (atomically); the file's journal under an older
+    /// pipe's name goes, so gc does not keep what only it named.
+    pub fn write_journal(&self, name: &JournalName, journal: &Journal) -> Result<(), StoreError> {
+        let path = self.journal_path(&name.tag);
         let tmp = self.root.join("tmp").join(format!("journal-{}", unique()));
         let bytes = serde_json::to_vec_pretty(journal).expect("journals serialize");
         let written = fs::write(&tmp, bytes).and_then(|()| fs::rename(&tmp, &path));
         match written {
-            Ok(()) => Ok(()),
+            Ok(()) => {
+                if let Some(legacy) = &name.legacy {
+                    let _ = fs::remove_file(self.journal_path(legacy));
+                }
+                Ok(())
+            }
             Err(e) if is_read_only(&e) => Err(self.read_only("record the run's journal")),
             Err(e) => {
                 let _ = fs::remove_file(&tmp);
@@ -129,10 +223,55 @@ impl LocalStore {
         }
     }
 
-    fn journal_path(&self, file: &Path) -> PathBuf {
-        self.root
-            .join("runs")
-            .join(format!("{}.json", pipeline_tag(file)))
+    /// The experiments of the pipeline whose own journal is `file`, by name.
+    pub fn experiments(&self, file: &JournalName) -> Result<Vec<Journal>, StoreError> {
+        let dir = self.root.join("runs");
+        let prefix = format!("{}@", file.tag);
+        let mut out = Vec::new();
+        for entry in fs::read_dir(&dir).map_err(io_err("list", &dir))? {
+            let entry = entry.map_err(io_err("list", &dir))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name.starts_with(&prefix)
+                && let Some(j) = self.read_journal(&entry.path())?
+            {
+                out.push(j);
+            }
+        }
+        out.sort_by(|a, b| {
+            a.experiment
+                .as_ref()
+                .map(|e| &e.name)
+                .cmp(&b.experiment.as_ref().map(|e| &e.name))
+        });
+        Ok(out)
+    }
+
+    /// Removes the journal `name` names; whether there was one. What only it kept is gc's.
+    pub fn remove_journal(&self, name: &JournalName) -> Result<bool, StoreError> {
+        let path = self.journal_path(&name.tag);
+        match fs::remove_file(&path) {
+            Ok(()) => Ok(true),
+            Err(e) if e.kind() == ErrorKind::NotFound => Ok(false),
+            Err(e) => Err(io_err("remove", &path)(e)),
+        }
+    }
+
+    /// Whether the pipeline file journal `j` belongs to is gone from the project this cache
+    /// sits in: its path is relative to the project root, the cache's parent, and is taken
+    /// as gone only where the folder that held it is still there (a cache kept outside its
+    /// project cannot tell); an absolute one, of an older pipe, is looked at where it is.
+    fn pipeline_gone(&self, j: &Journal) -> bool {
+        let Some(project) = self.cache_dir().parent() else {
+            return false;
+        };
+        let file = project.join(&j.pipeline);
+        let folder_there = file.parent().is_some_and(Path::is_dir);
+        folder_there
+            && matches!(fs::symlink_metadata(&file), Err(e) if e.kind() == ErrorKind::NotFound)
+    }
+
+    fn journal_path(&self, tag: &str) -> PathBuf {
+        self.root.join("runs").join(format!("{tag}.json"))
     }
 
     /// Every journal (one per pipeline that ran), and the files that are not one.
@@ -140,6 +279,7 @@ impl LocalStore {
         let dir = self.root.join("runs");
         let mut out = Journals {
             journals: Vec::new(),
+            paths: Vec::new(),
             unreadable: Vec::new(),
         };
         for entry in fs::read_dir(&dir).map_err(io_err("list", &dir))? {
@@ -148,7 +288,10 @@ impl LocalStore {
                 .ok()
                 .and_then(|bytes| serde_json::from_slice(&bytes).ok());
             match parsed {
-                Some(j) => out.journals.push(j),
+                Some(j) => {
+                    out.journals.push(j);
+                    out.paths.push(entry.path());
+                }
                 None => out
                     .unreadable
                     .push(format!("runs/{}", entry.file_name().to_string_lossy())),
@@ -197,27 +340,43 @@ impl LocalStore {
         Ok(report)
     }
 
-    /// Removes everything the latest run of each pipeline does not use, and stale staging.
-    /// Fails if a run is in progress. While any journal is unreadable no record is removed
+    /// Removes everything the latest run of each pipeline and of each experiment does not
+    /// use, and stale staging; with `drop_missing`, first the journals of pipelines whose
+    /// file is gone ([`GcReport::missing_pipelines`] names them either way). Fails if a run
+    /// is in progress. While any journal is unreadable no record is removed
     /// (what it used cannot be told), and the report names the journal. Under `slurm/`, each
     /// submission's folder is kept when `live_runs` (asked while the cache is held) names it.
     pub fn gc(
         &self,
         dry_run: bool,
+        drop_missing: bool,
         live_runs: &dyn Fn(&LocalStore) -> BTreeSet<String>,
     ) -> Result<GcReport, StoreError> {
         let _guard = self.exclusive()?;
         let journals = self.journals()?;
+        let mut report = GcReport {
+            dropped_missing: drop_missing,
+            ..GcReport::default()
+        };
         let mut keep_records = BTreeSet::new();
-        for j in &journals.journals {
+        for (j, path) in journals.journals.iter().zip(&journals.paths) {
+            if self.pipeline_gone(j) {
+                report.missing_pipelines.push((
+                    j.pipeline.clone(),
+                    j.experiment.as_ref().map(|e| e.name.clone()),
+                ));
+                if drop_missing {
+                    if !dry_run {
+                        remove_any(path).map_err(io_err("remove", path))?;
+                    }
+                    continue;
+                }
+            }
             keep_records.extend(j.instances.iter().filter_map(|e| e.fingerprint));
         }
         let keep_all = !journals.unreadable.is_empty();
         let mut keep_blobs = BTreeSet::new();
-        let mut report = GcReport {
-            unreadable_journals: journals.unreadable,
-            ..GcReport::default()
-        };
+        report.unreadable_journals = journals.unreadable;
         for (key, record) in self.records()? {
             let live = keep_all || keep_records.contains(&key);
             match record {
@@ -231,6 +390,10 @@ impl LocalStore {
                 Err(_) if keep_all => {}
                 _ => {
                     report.records += 1;
+                    report.removed.push(match &record {
+                        Ok(r) => (r.instance.clone(), "no journal names it"),
+                        Err(_) => (key.short(), "it cannot be read"),
+                    });
                     if !dry_run {
                         let p = self.record_path(&key);
                         remove_any(&p).map_err(io_err("remove", &p))?;
@@ -319,7 +482,8 @@ fn remove_any(path: &Path) -> std::io::Result<()> {
     }
 }
 
-/// `<stem>-<digest of the absolute path>`: names what the cache keeps per pipeline file.
+/// `<stem>-<digest of the absolute path>`: names what the cache keeps per pipeline file on
+/// this machine (Slurm's latest submission; the journals of an older pipe).
 pub(crate) fn pipeline_tag(file: &Path) -> String {
     let abs = fs::canonicalize(file).unwrap_or_else(|_| file.to_path_buf());
     let stem = file

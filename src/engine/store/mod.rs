@@ -27,7 +27,10 @@ use serde::{Deserialize, Serialize};
 
 pub use local::{LocalStore, RecordRead, RunGuard};
 pub(crate) use maintenance::pipeline_tag;
-pub use maintenance::{GcReport, Journal, JournalEntry, Journals, Usage, VerifyReport};
+pub use maintenance::{
+    Experiment, GcReport, Journal, JournalEntry, JournalName, Journals, Usage, VerifyReport,
+    project_path, valid_experiment_name,
+};
 pub use manifest_paths::check_output_path;
 pub use memory::MemoryStore;
 pub use read_only::ReadOnly;
