@@ -1,6 +1,5 @@
 //! The `pipe` binary: parse arguments, set up logging, run, map the result to an exit code.
-//! (`pipe __watchdog` is the watchdog of its stage processes and `pipe __gate` the gate
-//! each starts behind: `process::watchdog`.)
+//! (`pipe __watchdog` is the watchdog of its stage processes: `process::watchdog`.)
 
 use std::process::ExitCode;
 
@@ -14,13 +13,6 @@ fn main() -> ExitCode {
     {
         watchdog::serve();
         return ExitCode::from(pipe::cli::exit_code::OK);
-    }
-    if std::env::args_os()
-        .nth(1)
-        .is_some_and(|a| a == watchdog::GATE_ARG)
-    {
-        let code = watchdog::serve_gate(std::env::args_os().skip(2));
-        return ExitCode::from(u8::try_from(code).unwrap_or(1));
     }
     if let Ok(exe) = std::env::current_exe() {
         watchdog::enable(exe);

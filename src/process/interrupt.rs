@@ -156,7 +156,7 @@ pub(crate) fn spawn_in_group(mut cmd: Command, persistent: bool) -> io::Result<C
     // watchdog is gone: it runs unguarded, as without one). A worker's stdin is its requests.
     if !persistent && let Some(mut gate) = child.stdin.take() {
         use std::io::Write as _;
-        let _ = gate.write_all(b"+");
+        let _ = gate.write_all(b"go\n");
     }
     GROUPS
         .lock()

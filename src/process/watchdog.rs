@@ -10,11 +10,13 @@
 //! group still registered. Without a watchdog (the engine used as a library, or the
 //! watchdog gone) stage processes get `PR_SET_PDEATHSIG` as before.
 //!
-//! A stage starts behind a gate ([`gated`]): `pipe __gate PROGRAM ARGS…` waits for one byte on
-//! its stdin before it becomes the stage (`exec`, stdin then `/dev/null`); `pipe` sends it
-//! only once the group is registered. A `pipe` killed between the spawn and the
-//! registration closes the gate's pipe instead, and the gate exits without running the
-//! stage, so no stage ever runs unregistered.
+//! A stage starts behind a gate ([`gated`]): `/bin/sh -c 'read -r _ && exec "$@" </dev/null'
+//! pipe-gate PROGRAM ARGS…` waits for a line on its stdin before it becomes the stage; `pipe`
+//! sends it only once the group is registered. A `pipe` killed between the spawn and the
+//! registration closes the gate's pipe instead: `read` meets the end of its input, and the
+//! gate exits without running the stage, so no stage ever runs unregistered. (A shell
+//! rather than `pipe` itself: `exec`ing the large `pipe` binary cost 2–3 ms of system time
+//! per stage, dash a fraction of one.)
 
 use std::collections::BTreeSet;
 use std::io::{BufRead as _, Write as _};
@@ -27,9 +29,9 @@ use rustix::process::{Pid, Signal, kill_process_group};
 
 /// The argument that makes `pipe` a watchdog.
 pub const ARG: &str = "__watchdog";
-/// The argument that makes `pipe` a stage's gate.
-pub const GATE_ARG: &str = "__gate";
-/// The gate's exit code when it could not start the stage's program.
+/// The gate's script: one line read (the go), then the stage, stdin `/dev/null`.
+const GATE: &str = "read -r _ && exec \"$@\" </dev/null";
+/// The gate's exit code when it could not start the stage's program (the shell's).
 pub const GATE_NOT_STARTED: i32 = 127;
 
 static PROGRAM: OnceLock<PathBuf> = OnceLock::new();
@@ -63,46 +65,17 @@ pub(crate) fn available() -> bool {
 /// (its stdin is the gate's: callers set arguments, environment, folder and output, never
 /// stdin; the stage's stdin is `/dev/null`), else `program` itself with stdin `/dev/null`.
 pub(crate) fn gated(program: &std::ffi::OsStr) -> Command {
-    match PROGRAM.get().filter(|_| available()) {
-        Some(pipe) => {
-            let mut cmd = Command::new(pipe);
-            cmd.arg(GATE_ARG).arg(program).stdin(Stdio::piped());
-            cmd
-        }
-        None => {
-            let mut cmd = Command::new(program);
-            cmd.stdin(Stdio::null());
-            cmd
-        }
+    if available() {
+        let mut cmd = Command::new("/bin/sh");
+        cmd.args(["-c", GATE, "pipe-gate"])
+            .arg(program)
+            .stdin(Stdio::piped());
+        cmd
+    } else {
+        let mut cmd = Command::new(program);
+        cmd.stdin(Stdio::null());
+        cmd
     }
-}
-
-/// The gate itself (`pipe __gate PROGRAM ARGS…`): once `pipe` opens it (one byte on stdin),
-/// becomes the stage with stdin `/dev/null`; exits quietly if `pipe` died first. Returns
-/// only when the program could not be started: the exit code.
-pub fn serve_gate(mut args: impl Iterator<Item = std::ffi::OsString>) -> i32 {
-    use std::io::Read as _;
-    use std::os::unix::process::CommandExt as _;
-    let mut go = [0u8; 1];
-    if !matches!(std::io::stdin().lock().read(&mut go), Ok(1)) {
-        return GATE_NOT_STARTED;
-    }
-    let Some(program) = args.next() else {
-        return GATE_NOT_STARTED;
-    };
-    let e = match std::fs::File::open("/dev/null") {
-        Ok(null) => match rustix::stdio::dup2_stdin(&null) {
-            Ok(()) => Command::new(&program).args(args).exec(),
-            Err(e) => e.into(),
-        },
-        Err(e) => e,
-    };
-    let _ = writeln!(
-        std::io::stderr(),
-        "pipe: failed to start `{}`: {e}",
-        std::path::Path::new(&program).display()
-    );
-    GATE_NOT_STARTED
 }
 
 fn send(line: &str) -> bool {
