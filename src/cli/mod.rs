@@ -3,6 +3,7 @@
 
 mod aws;
 mod cache;
+mod credentials;
 mod dag;
 mod error;
 pub mod exit_code;

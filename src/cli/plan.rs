@@ -91,23 +91,7 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
     } else {
         remote_holdings(&project, args.remote.as_deref())?
     };
-    let mut p = match &remote {
-        None => project.plan()?,
-        Some((_, held)) => {
-            let at: HashMap<Fingerprint, Elsewhere> = held
-                .remote
-                .iter()
-                .filter_map(|(&i, hit)| {
-                    let elsewhere = Elsewhere {
-                        outputs: hit.record.outputs,
-                        bytes: hit.bytes,
-                    };
-                    Some((held.fingerprints[i]?, elsewhere))
-                })
-                .collect();
-            project.plan_with(&|fp| at.get(fp).copied())?
-        }
-    };
+    let mut p = plan_with_remote(&project, remote.as_ref())?;
     // Estimates for what this cache has no history of, from the durations the remote's
     // records hold (another machine's runs of the same stages).
     let from_remote = remote.as_ref().map(|(name, held)| {
@@ -154,7 +138,45 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
     } else {
         stage_table(&rows, remote.is_some())
     };
-    let pulls = if remote.is_some() || totals.will_pull > 0 {
+    write_totals(&mut text, &totals, remote.is_some());
+    if let Some((name, n)) = from_remote.filter(|(_, n)| *n > 0) {
+        let _ = writeln!(
+            text,
+            "({n} of the estimates from the durations the remote `{name}` recorded)"
+        );
+    }
+    if let Some(lines) = &sbatch {
+        write_sbatch(&mut text, lines);
+    }
+    out(&text);
+    Ok(())
+}
+
+/// The plan, with what the remote holds (`remote`: its name and holdings) as `will pull`.
+fn plan_with_remote(
+    project: &Project,
+    remote: Option<&(String, Holdings)>,
+) -> Result<Plan, CliError> {
+    let Some((_, held)) = remote else {
+        return project.plan();
+    };
+    let at: HashMap<Fingerprint, Elsewhere> = held
+        .remote
+        .iter()
+        .filter_map(|(&i, hit)| {
+            let elsewhere = Elsewhere {
+                outputs: hit.record.outputs,
+                bytes: hit.bytes,
+            };
+            Some((held.fingerprints[i]?, elsewhere))
+        })
+        .collect();
+    project.plan_with(&|fp| at.get(fp).copied())
+}
+
+/// The counts line and the estimate, under the table.
+fn write_totals(text: &mut String, totals: &Totals, with_remote: bool) {
+    let pulls = if with_remote || totals.will_pull > 0 {
         format!(
             "{} will pull ({} bytes), ",
             totals.will_pull, totals.pull_bytes
@@ -167,30 +189,24 @@ pub(crate) fn run(args: &PlanArgs, cache: Option<&Path>) -> Result<(), CliError>
         "\n{} instances: {} cached, {pulls}{} will run, {} waiting on upstream",
         totals.instances, totals.cached, totals.will_run, totals.waiting
     );
-    write_estimate(&mut text, &totals);
-    if let Some((name, n)) = from_remote.filter(|(_, n)| *n > 0) {
-        let _ = writeln!(
-            text,
-            "({n} of the estimates from the durations the remote `{name}` recorded)"
-        );
-    }
-    if let Some(lines) = &sbatch {
-        let _ = writeln!(
-            text,
-            "\non Slurm: {} sbatch call(s){}",
-            lines.len(),
-            if lines.len() > 5 {
-                ", the first 5:"
-            } else {
-                ":"
-            }
-        );
-        for l in lines.iter().take(5) {
-            let _ = writeln!(text, "  {l}");
+    write_estimate(text, totals);
+}
+
+/// The first 5 of the `sbatch` calls a Slurm run would make, and their count.
+fn write_sbatch(text: &mut String, lines: &[String]) {
+    let _ = writeln!(
+        text,
+        "\non Slurm: {} sbatch call(s){}",
+        lines.len(),
+        if lines.len() > 5 {
+            ", the first 5:"
+        } else {
+            ":"
         }
+    );
+    for l in lines.iter().take(5) {
+        let _ = writeln!(text, "  {l}");
     }
-    out(&text);
-    Ok(())
 }
 
 /// The `sbatch` lines a Slurm run would submit for what `p` computes (what it would pull

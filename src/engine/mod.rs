@@ -22,6 +22,7 @@ mod ready;
 pub(crate) mod registry;
 pub(crate) mod regular_file;
 pub(crate) mod scheduler;
+mod slots;
 pub(crate) mod stage;
 pub mod store;
 pub(crate) mod summary;

@@ -26,6 +26,7 @@ use crate::engine::fingerprint::Fingerprint;
 use crate::engine::ledger::{Executed, Found, Ledger};
 use crate::engine::pipeline::Pipeline;
 use crate::engine::ready::ReadyQueue;
+use crate::engine::slots::{Held, Slots};
 use crate::engine::store::{Artifact, Store};
 use crate::engine::summary::Status;
 
@@ -249,17 +250,14 @@ pub(crate) fn execute_pipeline(
     jobs: usize,
     keep_going: bool,
 ) -> Executed {
-    let jobs = jobs.max(1);
     let fetch_limit = executor.fetch_limit();
     let mut run = Run::new(pipeline, store, observer, fetch_limit > 0);
-
     let (tx, rx) = mpsc::channel::<Report>();
-    let mut free_slots = jobs;
-    let mut gpu_free = true;
-    let mut running = 0usize;
-    let mut fetching = 0usize;
-    let mut held: BTreeMap<usize, (usize, bool)> = BTreeMap::new();
-
+    let mut flight = InFlight {
+        slots: Slots::new(jobs),
+        held: BTreeMap::new(),
+        fetching: 0,
+    };
     // Fetches go to `fetch_limit` threads kept for the run (a thread per lookup would cost
     // more than a local lookup does).
     let (to_fetchers, fetches) = mpsc::channel::<(usize, &str, Fingerprint)>();
@@ -283,38 +281,16 @@ pub(crate) fn execute_pipeline(
             if crate::process::interrupt::requested().is_some() {
                 run.stopping = true;
             }
-            while !run.stopping && fetching < fetch_limit {
+            while !run.stopping && flight.fetching < fetch_limit {
                 let Some(i) = run.to_fetch.pop_front() else {
                     break;
                 };
-                fetching += 1;
+                flight.fetching += 1;
                 run.state[i] = State::Running;
                 let job = (i, run.ledger.name(i), run.ledger.fingerprint(i));
                 to_fetchers.send(job).expect("fetch threads wait for work");
             }
-            // Start what fits, in the queue's order (the longest chains first). Every instance
-            // needs a slot, so the scan ends when none is free: a completion costs what it
-            // starts, not the queue length.
-            let mut after = None;
-            while !run.stopping && free_slots > 0 {
-                let Some(i) = run.queue.next_after(after) else {
-                    break;
-                };
-                after = Some(i);
-                let res = pipeline.instances[i].resources;
-                let need = res.threads.clamp(1, jobs);
-                if need > free_slots || (res.gpu && !gpu_free) {
-                    continue;
-                }
-                run.queue.remove(i);
-                free_slots -= need;
-                if res.gpu {
-                    gpu_free = false;
-                }
-                held.insert(i, (need, res.gpu));
-                running += 1;
-                run.state[i] = State::Running;
-                let job = run.job(pipeline, i, need);
+            flight.start_ready(&mut run, pipeline, |i, job| {
                 let tx = tx.clone();
                 std::thread::Builder::new()
                     .name(format!("pipe-worker-{i}"))
@@ -323,32 +299,67 @@ pub(crate) fn execute_pipeline(
                         let _ = tx.send(Report::Ended(i, outcome));
                     })
                     .expect("a worker thread");
-            }
-            if running == 0 && fetching == 0 {
+            });
+            if flight.held.is_empty() && flight.fetching == 0 {
                 break;
             }
-            match rx.recv().expect("workers report") {
-                Report::Fetched(i, Some(outcome)) => {
-                    fetching -= 1;
-                    run.ended(i, outcome, keep_going);
-                }
-                Report::Fetched(i, None) => {
-                    fetching -= 1;
-                    run.state[i] = State::Queued;
-                    run.queue.insert(i);
-                }
-                Report::Ended(i, outcome) => {
-                    running -= 1;
-                    let (need, gpu) = held.remove(&i).expect("held slots");
-                    free_slots += need;
-                    if gpu {
-                        gpu_free = true;
-                    }
-                    run.ended(i, outcome, keep_going);
-                }
-            }
+            flight.take(&mut run, rx.recv().expect("workers report"), keep_going);
         }
         drop(to_fetchers);
     });
     run.finish()
+}
+
+/// What a run has in flight: its slots, what each running instance holds of them, and the
+/// lookups being fetched.
+struct InFlight {
+    slots: Slots,
+    held: BTreeMap<usize, Held>,
+    fetching: usize,
+}
+
+impl InFlight {
+    /// Starts what fits, in the queue's order (the longest chains first), each through
+    /// `spawn`. Every instance needs a slot, so the scan ends when none is free: a completion
+    /// costs what it starts, not the queue length.
+    fn start_ready<'a>(
+        &mut self,
+        run: &mut Run<'a>,
+        pipeline: &'a Pipeline,
+        mut spawn: impl FnMut(usize, Job<'a>),
+    ) {
+        let mut after = None;
+        while !run.stopping && self.slots.any_free() {
+            let Some((i, held)) = self
+                .slots
+                .admit_next(&mut run.queue, after, |i| pipeline.instances[i].resources)
+            else {
+                break;
+            };
+            after = Some(i);
+            self.held.insert(i, held);
+            run.state[i] = State::Running;
+            spawn(i, run.job(pipeline, i, Slots::slots_of(held)));
+        }
+    }
+
+    /// Takes in what a fetch or an instance reported.
+    fn take(&mut self, run: &mut Run<'_>, report: Report, keep_going: bool) {
+        match report {
+            Report::Fetched(i, Some(outcome)) => {
+                self.fetching -= 1;
+                run.ended(i, outcome, keep_going);
+            }
+            Report::Fetched(i, None) => {
+                self.fetching -= 1;
+                run.state[i] = State::Queued;
+                run.queue.insert(i);
+            }
+            Report::Ended(i, outcome) => {
+                let held = self.held.remove(&i).expect("held slots");
+                self.slots.release(held);
+                run.ended(i, outcome, keep_going);
+            }
+        }
+    }
 }

@@ -232,6 +232,44 @@ fn circles(graph: &BTreeMap<String, BTreeSet<String>>) -> Vec<Vec<String>> {
     out
 }
 
+/// The longest a source file may be (its tests apart: `tests.rs` files and `tests/`
+/// folders); functions are held at 80 lines by clippy (`clippy.toml`).
+const MAX_FILE_LINES: usize = 500;
+
+#[test]
+fn no_source_file_of_any_crate_is_over_500_lines() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut roots = vec![root.join("src")];
+    for e in std::fs::read_dir(root.join("crates")).unwrap() {
+        roots.push(e.unwrap().path().join("src"));
+    }
+    let mut long = Vec::new();
+    let mut scanned = 0;
+    for r in &roots {
+        for (path, text) in walk(r) {
+            let p = std::path::Path::new(&path);
+            if p.file_name().is_some_and(|n| n == "tests.rs")
+                || p.components().any(|c| c.as_os_str() == "tests")
+            {
+                continue;
+            }
+            scanned += 1;
+            let n = text.lines().count();
+            if n > MAX_FILE_LINES {
+                long.push(format!(
+                    "{} ({n} lines)",
+                    p.strip_prefix(root).unwrap().display()
+                ));
+            }
+        }
+    }
+    assert!(scanned > 100, "the scan found {scanned} files");
+    assert!(
+        long.is_empty(),
+        "files over {MAX_FILE_LINES} lines (split them by what they hold, not by line count): {long:#?}"
+    );
+}
+
 #[test]
 fn no_module_imports_another_that_imports_it_back() {
     let graph = import_graph();

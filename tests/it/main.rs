@@ -1,4 +1,8 @@
 //! The integration tests: one binary (one link against libtorch), one module per concern.
+#![allow(
+    clippy::too_many_lines,
+    reason = "a scenario test reads top to bottom, one step after another"
+)]
 
 mod architecture; // which modules may name which
 mod caching; // reruns: cached, param edits, renames, early cutoff, --jobs

@@ -1,9 +1,9 @@
 //! Which upstream instances an input may bind, and which of their axes it keeps.
 
 use crate::engine::pipeline::Instance;
-use crate::engine::pipeline::expand::{Expanded, same_value};
 use crate::engine::pipeline::problem::Problem;
 use crate::engine::pipeline::raw::{Bind, RawInput};
+use crate::engine::pipeline::rows::{Expanded, same_value};
 use std::collections::BTreeSet;
 
 /// The upstream instances an input may bind and the upstream axes it keeps (what a

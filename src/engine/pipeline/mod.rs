@@ -17,6 +17,7 @@ mod raw;
 mod read;
 mod read_inputs;
 mod references;
+mod rows;
 pub(crate) mod slurm_block;
 mod yaml;
 

@@ -19,4 +19,5 @@ pub mod risk_mdp;
 pub mod risk_sampler;
 pub mod sensor;
 pub mod step_risk;
+pub mod texture;
 pub mod world;
