@@ -32,6 +32,8 @@ pub struct InstanceResult {
     pub name: String,
     /// Its stage id.
     pub stage: String,
+    /// Its matrix values, axis by axis (the values its name shows, typed).
+    pub axes: std::collections::BTreeMap<String, serde_json::Value>,
     /// Its kind.
     pub kind: String,
     /// How it ended.
@@ -57,6 +59,7 @@ impl InstanceResult {
             .map(|inst| InstanceResult {
                 name: inst.name.clone(),
                 stage: pipeline.stages[inst.stage].id.clone(),
+                axes: inst.axes.clone(),
                 kind: inst.kind.clone(),
                 status: Status::NotRun,
                 fingerprint: None,

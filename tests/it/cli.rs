@@ -386,3 +386,24 @@ fn a_fresh_clone_plans_what_it_would_pull_and_estimates_the_rest_from_the_remote
         "{text}"
     );
 }
+
+#[test]
+fn run_and_plan_json_give_each_instance_its_matrix_values_typed() {
+    let p = TestProject::new();
+    p.pipeline(
+        "m",
+        "version: 1\nstages:\n  g:\n    kind: command\n    matrix: { vars.n: [1, 2], vars.tag: [a] }\n    params: { vars: {}, argv: [\"true\"] }\n",
+    );
+    let run = p.run("m", &[]).success().summary();
+    let first = &run["instances"][0];
+    assert_eq!(
+        first["axes"],
+        serde_json::json!({ "vars.n": 1, "vars.tag": "a" })
+    );
+    let plan = p.pipe(&["plan", "pipelines/m.yaml", "--json"]).success();
+    let plan: serde_json::Value = serde_json::from_str(&plan.stdout).unwrap();
+    assert_eq!(
+        plan["entries"][1]["axes"],
+        serde_json::json!({ "vars.n": 2, "vars.tag": "a" })
+    );
+}

@@ -59,6 +59,8 @@ pub struct PlanEntry {
     pub name: String,
     /// Its stage id.
     pub stage: String,
+    /// Its matrix values, axis by axis (the values its name shows, typed).
+    pub axes: std::collections::BTreeMap<String, serde_json::Value>,
     /// What would happen.
     pub status: PlanStatus,
     /// Its fingerprint, when known.
@@ -187,6 +189,7 @@ pub fn plan(
         entries.push(PlanEntry {
             name: inst.name.clone(),
             stage: pipeline.stages[inst.stage].id.clone(),
+            axes: inst.axes.clone(),
             status,
             fingerprint,
             reasons,

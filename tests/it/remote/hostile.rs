@@ -365,6 +365,8 @@ pub(super) fn huge_records(fresh: fn() -> TestRemote) {
             format!("honest {n}\n")
         );
     }
+    // A GiB of junk: not left on the server's disk.
+    let _ = std::fs::remove_dir_all(&r.root);
 }
 
 fn output_of_in(p: &TestProject, name: &str, instance: &str) -> String {
