@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use crate::backends::remote::dates::utc_time;
 use crate::backends::slurm;
 use crate::cli::error::CliError;
 use crate::cli::out;
@@ -22,6 +23,10 @@ pub(crate) struct ShowArgs {
     /// `--set` overrides, and the experiment they make (`--name`).
     #[command(flatten)]
     variant: Variant,
+    /// As JSON: matrix values, params, inputs, deps, the result (fingerprint, output folder,
+    /// files, when and where it ran) and the log.
+    #[arg(long)]
+    json: bool,
 }
 
 pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError> {
@@ -37,6 +42,14 @@ pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError>
     let store = ReadOnly(project.store.clone());
     let p = project.plan()?;
     let entry = &p.entries[index];
+    if args.json {
+        out(
+            &(serde_json::to_string_pretty(&shown(&project, &store, entry, index)?)
+                .expect("JSON serializes")
+                + "\n"),
+        );
+        return Ok(());
+    }
     let mut text = format!("instance  {}\nstage     {}\n", entry.name, entry.stage);
     let inst = &project.pipeline.instances[index];
     let _ = writeln!(text, "kind      {} (v{})", inst.kind, inst.version);
@@ -72,8 +85,11 @@ pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError>
     }
     let _ = writeln!(
         text,
-        "ran       on {} with pipe {}, {:.2}s, started at unix time {}",
-        r.host, r.pipe_version, r.duration_s, r.started_unix
+        "ran       on {} with pipe {}, {:.2}s, started {}",
+        r.host,
+        r.pipe_version,
+        r.duration_s,
+        utc_time(r.started_unix)
     );
     if !r.numerics.is_empty() {
         let facts: Vec<String> = r.numerics.iter().map(|(k, v)| format!("{k}={v}")).collect();
@@ -88,6 +104,70 @@ pub(crate) fn run(args: &ShowArgs, cache: Option<&Path>) -> Result<(), CliError>
     text.push_str(&String::from_utf8_lossy(&log));
     out(&text);
     Ok(())
+}
+
+/// `pipe show --json`: the instance and, when cached, its result.
+fn shown(
+    project: &Project,
+    store: &dyn Store,
+    entry: &PlanEntry,
+    index: usize,
+) -> Result<serde_json::Value, CliError> {
+    let inst = &project.pipeline.instances[index];
+    let inputs: serde_json::Map<String, serde_json::Value> = inst
+        .inputs
+        .iter()
+        .map(|(name, b)| {
+            let names: Vec<&str> = b
+                .instances
+                .iter()
+                .map(|&u| project.pipeline.instances[u].name.as_str())
+                .collect();
+            (name.clone(), serde_json::json!(names))
+        })
+        .collect();
+    let deps: serde_json::Map<String, serde_json::Value> = inst
+        .file_deps
+        .iter()
+        .map(|d| (d.name.clone(), serde_json::json!(d.key())))
+        .collect();
+    let mut v = serde_json::json!({
+        "instance": entry.name,
+        "stage": entry.stage,
+        "axes": entry.axes,
+        "kind": inst.kind,
+        "version": inst.version,
+        "params": inst.params,
+        "inputs": inputs,
+        "deps": deps,
+        "status": entry.status,
+        "fingerprint": entry.fingerprint,
+        "reasons": entry.reasons,
+    });
+    let record = match (entry.status, entry.fingerprint) {
+        (PlanStatus::Cached, Some(fp)) => store.record(&fp)?,
+        _ => None,
+    };
+    let Some(r) = record else {
+        return Ok(v);
+    };
+    let manifest: Manifest = serde_json::from_slice(&store.read_blob(&r.outputs)?)
+        .map_err(|e| CliError::Internal(e.into()))?;
+    let folder = project.store.view(&r.outputs, &manifest).ok();
+    let log = store.read_blob(&r.log)?;
+    v["result"] = serde_json::json!({
+        "outputs": r.outputs,
+        "folder": folder,
+        "files": manifest.files,
+        "host": r.host,
+        "pipe_version": r.pipe_version,
+        "duration_s": r.duration_s,
+        "started_unix": r.started_unix,
+        "started": utc_time(r.started_unix),
+        "numerics": r.numerics,
+        "log": String::from_utf8_lossy(&log),
+    });
+    Ok(v)
 }
 
 /// Why an instance has no result, and the logs of its last failed attempt and Slurm job.

@@ -407,3 +407,52 @@ fn run_and_plan_json_give_each_instance_its_matrix_values_typed() {
         serde_json::json!({ "vars.n": 2, "vars.tag": "a" })
     );
 }
+
+#[test]
+fn show_json_gives_axes_deps_the_output_folder_and_a_human_time() {
+    let p = TestProject::new();
+    std::fs::write(p.path().join("pipelines/scale.txt"), "2\n").unwrap();
+    p.pipeline(
+        "s",
+        "version: 1\nstages:\n  g:\n    kind: command\n    matrix: { vars.n: [1, 2] }\n    deps: { scale: scale.txt }\n    params: { argv: [sh, -c, 'cat {deps.scale} > {out}/x; echo {vars.n} >> {out}/x'], outputs: [x] }\n",
+    );
+    p.run("s", &[]).success();
+    let shown = p
+        .pipe(&["show", "pipelines/s.yaml", "g[vars.n=2]", "--json"])
+        .success();
+    let v: serde_json::Value = serde_json::from_str(&shown.stdout).unwrap();
+    assert_eq!(v["axes"], serde_json::json!({ "vars.n": 2 }));
+    assert_eq!(v["status"], "cached");
+    assert!(v["deps"]["scale"].is_string(), "{}", v["deps"]);
+    let folder = std::path::PathBuf::from(v["result"]["folder"].as_str().unwrap());
+    assert_eq!(std::fs::read(folder.join("x")).unwrap(), b"2\n2\n");
+    assert_eq!(v["result"]["files"]["x"]["size"], 4);
+    let started = v["result"]["started"].as_str().unwrap();
+    assert!(
+        started.ends_with(" UTC") && started.starts_with("20"),
+        "{started}"
+    );
+    let text = p
+        .pipe(&["show", "pipelines/s.yaml", "g[vars.n=2]"])
+        .success();
+    assert!(
+        text.stdout.contains(&format!("started {started}")),
+        "{}",
+        text.stdout
+    );
+    // Not run yet: the instance and why, no result.
+    p.pipeline(
+        "s",
+        &std::fs::read_to_string(p.pipeline_path("s"))
+            .unwrap()
+            .replace("[1, 2]", "[3]"),
+    );
+    let v: serde_json::Value = serde_json::from_str(
+        &p.pipe(&["show", "pipelines/s.yaml", "g[vars.n=3]", "--json"])
+            .success()
+            .stdout,
+    )
+    .unwrap();
+    assert_eq!(v["status"], "will_run");
+    assert!(v.get("result").is_none());
+}

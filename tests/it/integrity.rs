@@ -387,18 +387,24 @@ fn wait_for_pid(file: &Path) -> u32 {
     }
 }
 
+/// A project whose one stage writes its pid to the returned file, then sleeps a minute.
+fn long_stage() -> (TestProject, std::path::PathBuf) {
+    let p = TestProject::new();
+    let pidfile = p.path().join("pid");
+    p.pipeline(
+        "long",
+        &format!(
+            "version: 1\nstages:\n  a:\n    kind: command\n    params:\n      argv: {}\n",
+            sh(&format!("echo $$ > {}; exec sleep 60", pidfile.display()))
+        ),
+    );
+    (p, pidfile)
+}
+
 #[test]
 fn stage_processes_die_with_pipe_and_a_signal_stops_the_run_cleanly() {
     for (signal, code) in [("KILL", None), ("TERM", Some(143)), ("INT", Some(130))] {
-        let p = TestProject::new();
-        let pidfile = p.path().join("pid");
-        p.pipeline(
-            "long",
-            &format!(
-                "version: 1\nstages:\n  a:\n    kind: command\n    params:\n      argv: {}\n",
-                sh(&format!("echo $$ > {}; exec sleep 60", pidfile.display()))
-            ),
-        );
+        let (p, pidfile) = long_stage();
         let child = p
             .command(&["run", "pipelines/long.yaml"])
             .stdout(Stdio::piped())
@@ -465,15 +471,7 @@ fn a_stage_never_outlives_a_sigkilled_pipe_whenever_the_kill_lands() {
         })
         .collect();
     let start_one = || {
-        let p = TestProject::new();
-        let pidfile = p.path().join("pid");
-        p.pipeline(
-            "long",
-            &format!(
-                "version: 1\nstages:\n  a:\n    kind: command\n    params:\n      argv: {}\n",
-                sh(&format!("echo $$ > {}; exec sleep 60", pidfile.display()))
-            ),
-        );
+        let (p, pidfile) = long_stage();
         let child = p
             .command(&["run", "pipelines/long.yaml"])
             .stdout(Stdio::null())

@@ -64,11 +64,11 @@ pub(crate) fn iso8601(s: &str) -> Option<u64> {
     )
 }
 
-/// SigV4's `YYYYMMDDTHHMMSSZ` of a time in seconds since the Unix epoch (UTC).
-pub(crate) fn amz_date(unix_secs: u64) -> String {
+/// The UTC year, month, day, hour, minute and second of a time in seconds since the Unix
+/// epoch (Howard Hinnant's civil-from-days).
+fn civil(unix_secs: u64) -> (i64, i64, i64, u64, u64, u64) {
     let days = i64::try_from(unix_secs / 86_400).unwrap_or(i64::MAX);
     let secs = unix_secs % 86_400;
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
     let z = days + 719_468;
     let era = z.div_euclid(146_097);
     let doe = z.rem_euclid(146_097);
@@ -78,12 +78,19 @@ pub(crate) fn amz_date(unix_secs: u64) -> String {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}{month:02}{day:02}T{:02}{:02}{:02}Z",
-        secs / 3_600,
-        secs / 60 % 60,
-        secs % 60
-    )
+    (year, month, day, secs / 3_600, secs / 60 % 60, secs % 60)
+}
+
+/// SigV4's `YYYYMMDDTHHMMSSZ` of a time in seconds since the Unix epoch (UTC).
+pub(crate) fn amz_date(unix_secs: u64) -> String {
+    let (year, month, day, h, m, s) = civil(unix_secs);
+    format!("{year:04}{month:02}{day:02}T{h:02}{m:02}{s:02}Z")
+}
+
+/// `YYYY-MM-DD HH:MM:SS UTC`, for people.
+pub(crate) fn utc_time(unix_secs: u64) -> String {
+    let (year, month, day, h, m, s) = civil(unix_secs);
+    format!("{year:04}-{month:02}-{day:02} {h:02}:{m:02}:{s:02} UTC")
 }
 
 #[cfg(test)]
@@ -105,6 +112,7 @@ mod tests {
 
     #[test]
     fn formats_utc_dates() {
+        assert_eq!(utc_time(1_797_916_723), "2026-12-22 05:18:43 UTC");
         assert_eq!(amz_date(0), "19700101T000000Z");
         assert_eq!(amz_date(1_369_353_600), "20130524T000000Z");
         assert_eq!(amz_date(951_782_400 + 3_661), "20000229T010101Z");

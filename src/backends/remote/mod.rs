@@ -22,7 +22,7 @@
 
 mod budget;
 mod bulk;
-mod dates;
+pub(crate) mod dates;
 mod deadline;
 pub mod dir;
 mod gc;
