@@ -133,7 +133,7 @@ pub(crate) fn spawn_in_group(mut cmd: Command, persistent: bool) -> io::Result<C
     // `vfork`ed from that thread. A persistent worker, or a stage without a watchdog, gets
     // `PR_SET_PDEATHSIG`, forked from the one thread that lives as long as the process.
     let watched = !persistent && watchdog::available();
-    let child = if watched {
+    let mut child = if watched {
         cmd.spawn()?
     } else {
         die_with_parent(&mut cmd);
@@ -147,7 +147,6 @@ pub(crate) fn spawn_in_group(mut cmd: Command, persistent: bool) -> io::Result<C
             .recv()
             .map_err(|_| io::Error::other("the spawner thread is gone"))??
     };
-    let mut child = child;
     let pgid = i32::try_from(child.id()).unwrap_or(0);
     if watched {
         watchdog::register(pgid);
