@@ -37,7 +37,7 @@ impl ReadyQueue {
     /// An empty queue for instances whose consumers are `consumers` and whose weights
     /// (seconds) are `weight` (instances in dependency order: every consumer comes after
     /// what it reads).
-    fn new(consumers: &[Vec<usize>], weight: &[u64]) -> ReadyQueue {
+    pub(super) fn new(consumers: &[Vec<usize>], weight: &[u64]) -> ReadyQueue {
         let mut level = weight.to_vec();
         for i in (0..consumers.len()).rev() {
             let after = consumers[i].iter().map(|&c| level[c]).max().unwrap_or(0);

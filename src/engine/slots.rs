@@ -83,3 +83,49 @@ impl Slots {
         held.slots
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn res(threads: usize, gpu: bool) -> Resources {
+        Resources {
+            threads,
+            gpu,
+            ..Resources::default()
+        }
+    }
+
+    /// Four independent instances, in order: 0 and 1 ask for the GPU, 2 for three threads,
+    /// 3 for one.
+    #[test]
+    fn the_first_that_fits_starts_and_what_it_holds_comes_back() {
+        let asks = [res(1, true), res(1, true), res(3, false), res(1, false)];
+        let mut ready = ReadyQueue::new(&vec![Vec::new(); 4], &[1; 4]);
+        for i in 0..4 {
+            ready.insert(i);
+        }
+        let mut slots = Slots::new(2);
+        let (a, held_a) = slots.admit_next(&mut ready, None, |i| asks[i]).unwrap();
+        assert_eq!(a, 0);
+        // 1 waits for the GPU; 2 takes both slots (clamped from 3) but only one is free,
+        // so 3 starts.
+        let (b, held_b) = slots.admit_next(&mut ready, Some(a), |i| asks[i]).unwrap();
+        assert_eq!(b, 3);
+        assert!(!slots.any_free());
+        assert!(slots.admit_next(&mut ready, None, |i| asks[i]).is_none());
+        slots.release(held_b);
+        assert!(
+            slots.admit_next(&mut ready, None, |i| asks[i]).is_none(),
+            "2 needs both"
+        );
+        slots.release(held_a);
+        // Both free, the GPU too: 1 comes first in the queue's order.
+        let (c, held_c) = slots.admit_next(&mut ready, None, |i| asks[i]).unwrap();
+        assert_eq!(c, 1);
+        assert_eq!(Slots::slots_of(held_c), 1);
+        slots.release(held_c);
+        let (d, held_d) = slots.admit_next(&mut ready, None, |i| asks[i]).unwrap();
+        assert_eq!((d, Slots::slots_of(held_d)), (2, 2));
+    }
+}
