@@ -154,7 +154,7 @@ fn record_journal(
 ) -> Result<(), StoreError> {
     let name = journal_name(pipeline, experiment);
     let journal = Journal {
-        pipeline: project_path(&pipeline.dir.join(file_name(pipeline)), &pipeline.root),
+        pipeline: pipeline_path(pipeline),
         experiment: experiment.cloned(),
         finished_unix: SystemTime::now()
             .duration_since(UNIX_EPOCH)
@@ -191,9 +191,11 @@ pub fn journal_name(pipeline: &Pipeline, experiment: Option<&Experiment>) -> Jou
     )
 }
 
-/// The file's name, for its project path (`pipeline.dir` is absolute).
-fn file_name(pipeline: &Pipeline) -> &Path {
-    Path::new(pipeline.file.file_name().unwrap_or_default())
+/// The pipeline file's path in its project, as journals and experiment notes name it
+/// (`pipeline.dir` is absolute, the file as given may not be).
+fn pipeline_path(pipeline: &Pipeline) -> String {
+    let name = Path::new(pipeline.file.file_name().unwrap_or_default());
+    project_path(&pipeline.dir.join(name), &pipeline.root)
 }
 
 /// Where under `reports/` a run of `pipeline` publishes: `<pipeline>`, or
@@ -214,7 +216,7 @@ fn write_experiment_note(
 ) -> Result<(), StoreError> {
     let note = serde_json::json!({
         "experiment": e.name,
-        "pipeline": project_path(&pipeline.dir.join(file_name(pipeline)), &pipeline.root),
+        "pipeline": pipeline_path(pipeline),
         "overrides": e.overrides,
     });
     let path = folder.join("experiment.json");

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use super::*;
-use crate::support::{Ran, TestProject, mkfifo, sh, within, writable};
+use crate::support::{Ran, TestProject, files_under, mkfifo, sh, within, writable};
 
 fn b64(bytes: &[u8]) -> String {
     use base64::Engine as _;
@@ -219,13 +219,13 @@ pub(super) fn secrets_stay_in_pipe(fresh: fn() -> TestRemote) {
     look("the stage's output", &env_txt);
     look("pipe's messages", &format!("{}{}", run.stdout, run.stderr));
     let mut objects = 0;
-    for e in walk(&r.root) {
+    for (name, bytes) in files_under(&r.root) {
         look(
-            &format!("remote object {}", e.display()),
-            &String::from_utf8_lossy(&std::fs::read(&e).unwrap()),
+            &format!("remote object {name}"),
+            &String::from_utf8_lossy(&bytes),
         );
         // Inlined logs are base64 inside a record.
-        if let Ok(rec) = serde_json::from_slice::<Value>(&std::fs::read(&e).unwrap()) {
+        if let Ok(rec) = serde_json::from_slice::<Value>(&bytes) {
             for part in rec["inline"].as_object().into_iter().flatten() {
                 let bytes = {
                     use base64::Engine as _;
@@ -265,21 +265,6 @@ pub(super) fn secrets_stay_in_pipe(fresh: fn() -> TestRemote) {
     assert_eq!(bad.code, 2, "{}", bad.stderr);
     assert!(bad.stderr.contains("is a signing key"), "{}", bad.stderr);
     look("a trust error", &bad.stderr);
-}
-
-fn walk(root: &Path) -> Vec<std::path::PathBuf> {
-    let mut files = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
-            if e.file_type().unwrap().is_dir() {
-                stack.push(e.path());
-            } else {
-                files.push(e.path());
-            }
-        }
-    }
-    files
 }
 
 #[test]
@@ -343,7 +328,10 @@ pub(super) fn huge_records(fresh: fn() -> TestRemote) {
         j.extend_from_slice(b"0]}");
         j
     };
-    let records = walk(&r.root.join("ac"));
+    let records: Vec<_> = std::fs::read_dir(r.root.join("ac"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     assert_eq!(records.len(), 16);
     for rec in &records {
         rewrite(rec, &junk);
@@ -361,16 +349,12 @@ pub(super) fn huge_records(fresh: fn() -> TestRemote) {
     assert!(run.stderr.contains("larger than"), "{}", run.stderr);
     for n in [1, 16] {
         assert_eq!(
-            output_of_in(&b, "sixteen", &format!("a[vars.n={n}]")),
-            format!("honest {n}\n")
+            x_of(&b, "sixteen", &format!("a[vars.n={n}]")),
+            format!("honest {n}\n").into_bytes()
         );
     }
     // A GiB of junk: not left on the server's disk.
     let _ = std::fs::remove_dir_all(&r.root);
-}
-
-fn output_of_in(p: &TestProject, name: &str, instance: &str) -> String {
-    String::from_utf8(x_of(p, name, instance)).unwrap()
 }
 
 #[test]
